@@ -19,6 +19,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(nlohmann_json 3.10 REQUIRED CONFIG)
 find_package(assimp 5.2 REQUIRED CONFIG)
+find_package(ZLIB REQUIRED)
 
 # ---- Per-target settings --------------------------------------------------------------------------
 # C++17, no extensions, warnings on; -ffp-contract=off keeps results bit-identical across builds.
@@ -37,6 +38,7 @@ function(pliant_target_defaults target)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(assets)
 add_subdirectory(haptics)
 add_subdirectory(curriculum)
 add_subdirectory(app)

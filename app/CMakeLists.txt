@@ -2,6 +2,7 @@
 add_executable(pliant
   main.cpp
   app_paths.cpp
+  bake_command.cpp
   bench_command.cpp
   json_output.cpp
   rod_command.cpp

@@ -1,5 +1,6 @@
 # pliant_app_tests: the rod config parser and the `pliant` command line, run as a real process.
 add_executable(pliant_app_tests
+  bake_command_test.cpp
   rod_config_test.cpp
   rod_command_test.cpp
 )

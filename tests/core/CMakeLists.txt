@@ -1,13 +1,18 @@
 # pliant_core_tests: one executable for the core module (STYLE.md), explicit file list.
 add_executable(pliant_core_tests
+  baked_mesh_test.cpp
   band_lu_test.cpp
   block_tridiagonal_test.cpp
   bounding_sphere_test.cpp
   capsule_mesh_query_test.cpp
   corotational_element_test.cpp
   corotational_rod_test.cpp
+  force_filter_test.cpp
   linear_rod_test.cpp
+  mesh_bake_test.cpp
   mesh_import_test.cpp
+  rod_collision_test.cpp
+  rod_contact_test.cpp
   rod_determinism_test.cpp
   rod_extremes_test.cpp
   rod_loads_test.cpp
