@@ -15,6 +15,7 @@
 #include "pliant/core/rotation.h"
 #include "pliant/core/seed_procedure.h"
 #include "pliant/core/triangle_bvh.h"
+#include "allocation_count.h"
 #include "procedural_meshes.h"
 
 namespace {
@@ -68,16 +69,14 @@ void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::fre
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 #pragma GCC diagnostic pop
 
+namespace pliant::test {
+long AllocationCount() { return g_allocations.load(); }
+}  // namespace pliant::test
+
 namespace pliant::core {
 namespace {
 
-// Counts the allocations made while `f` runs.
-template <typename F>
-long CountAllocations(F&& f) {
-  const long before = g_allocations.load();
-  f();
-  return g_allocations.load() - before;
-}
+using pliant::test::CountAllocations;
 
 RodModel CurvedRod(int elements) {
   RodDef def;
