@@ -1,16 +1,27 @@
-# pliant_bench: the rod solver benchmark (docs/PERFORMANCE.md). LAPACK is a benchmark peer only.
+# pliant_bench: the rod solver and contact benchmarks (docs/PERFORMANCE.md). LAPACK, CGAL's AABB
+# tree and FCL are benchmark peers only; CGAL sits in one translation unit (cgal_peer.cpp).
 find_package(benchmark CONFIG REQUIRED)
 find_package(LAPACK REQUIRED)
+find_package(fcl 0.7 REQUIRED CONFIG)
+
+add_library(pliant_bench_cgal OBJECT cgal_peer.cpp)
+target_link_libraries(pliant_bench_cgal PRIVATE pliant_core CGAL::CGAL)
+pliant_target_defaults(pliant_bench_cgal)
 
 add_executable(pliant_bench
+  $<TARGET_OBJECTS:pliant_bench_cgal>
   allocation_counter.cpp
+  contact_cases.cpp
+  contact_report.cpp
+  fcl_peer.cpp
   lapack_info.cpp
   pliant_bench_main.cpp
   rod_cases.cpp
   rod_reporter.cpp
   rod_scene.cpp
 )
-target_link_libraries(pliant_bench PRIVATE pliant_core benchmark::benchmark LAPACK::LAPACK
+target_link_libraries(pliant_bench PRIVATE pliant_core benchmark::benchmark LAPACK::LAPACK fcl
+                                           nlohmann_json::nlohmann_json $<LINK_ONLY:CGAL::CGAL>
                                            ${CMAKE_DL_LIBS})
 pliant_target_defaults(pliant_bench)
 # The allocation counter wraps malloc, which the sanitizers interpose too.
@@ -26,5 +37,8 @@ if(PLIANT_BUILD_TESTS)
   add_test(NAME BenchRodSmokeJson
            COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:pliant_bench>
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_json.cmake)
+  add_test(NAME BenchContactSmoke
+           COMMAND pliant_bench contact --quick --json --benchmark_min_time=0.001)
   set_tests_properties(BenchRodSmoke BenchRodSmokeJson PROPERTIES TIMEOUT 60)
+  set_tests_properties(BenchContactSmoke PROPERTIES TIMEOUT 120)
 endif()

@@ -1,6 +1,6 @@
-/// `pliant_bench rod [--json] [--quick] [--benchmark_* ...]`: the rod solver benchmark (see
-/// rod_bench.h and docs/PERFORMANCE.md). Timings never change the exit code: 0 after a run, 2 on
-/// bad arguments.
+/// `pliant_bench rod|contact [--json] [--quick] [--benchmark_* ...]`: the rod solver benchmark
+/// (rod_bench.h) and the collision + contact benchmark (contact_bench.h); docs/PERFORMANCE.md.
+/// Timings never change the exit code: 0 after a run, 2 on bad arguments.
 
 #include <benchmark/benchmark.h>
 
@@ -12,18 +12,27 @@
 #include <thread>
 #include <vector>
 
+#include "contact_bench.h"
+#include "contact_report.h"
 #include "rod_bench.h"
 #include "rod_reporter.h"
 
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pliant_bench rod [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "usage: pliant_bench rod|contact [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "rod:\n"
     "  Times the seed's per-tick procedure, its peers and Pliant's solvers on one cantilever\n"
     "  for 4..18, 50, 100, 200 nodes (6 DOF per node) and one co-rotational Newton iteration at\n"
     "  20 nodes; prints medians and the ratio targets of issue 2.\n"
+    "contact:\n"
+    "  Times one element capsule query, Pliant's segment distance, CGAL's AABB tree (segment and\n"
+    "  point distance) and FCL's capsule distance against a 10k, 100k and 1M triangle mesh, and\n"
+    "  the whole 20-element rod's collision + contact tick; prints medians and the targets of\n"
+    "  issue 3.\n"
     "  --json    print one JSON object {machine, cases, ratios} on stdout and nothing else\n"
-    "  --quick   nodes 4, 10, 18 only, 5 repetitions of 5 ms (default: 15 repetitions of 20 ms)\n"
+    "  --quick   rod: nodes 4, 10, 18 only; contact: 10k and 100k triangles; 5 repetitions of\n"
+    "            5 ms (default: 15 repetitions of 20 ms)\n"
     "  --benchmark_*  passed to Google Benchmark (e.g. --benchmark_repetitions=30,\n"
     "                 --benchmark_min_time=0.1, --benchmark_filter=lapack)\n";
 
@@ -59,8 +68,9 @@ int main(int argc, char** argv) {
     std::cerr << kUsage;
     return argc < 2 ? 2 : 0;
   }
-  if (std::string(argv[1]) != "rod") {
-    std::cerr << "pliant_bench: unknown benchmark \"" << argv[1] << "\" (expected \"rod\")\n";
+  const std::string which = argv[1];
+  if (which != "rod" && which != "contact") {
+    std::cerr << "pliant_bench: unknown benchmark \"" << which << "\" (expected rod or contact)\n";
     return 2;
   }
   bool json = false, quick = false;
@@ -77,7 +87,7 @@ int main(int argc, char** argv) {
     } else if (a.rfind("--benchmark_", 0) == 0) {
       user_flags.push_back(a);
     } else {
-      std::cerr << "pliant_bench rod: unknown argument \"" << a << "\" (see --help)\n";
+      std::cerr << "pliant_bench " << which << ": unknown argument \"" << a << "\" (see --help)\n";
       return 2;
     }
   }
@@ -98,8 +108,15 @@ int main(int argc, char** argv) {
   // 3. Scenes and cases (setup and the same-solution check happen here, untimed).
   std::vector<CaseInfo> cases;
   std::vector<CaseCheck> checks;
-  pliant::bench::RegisterRodCases(quick ? pliant::bench::kQuickNodes : pliant::bench::kTableNodes,
-                                  &cases, &checks);
+  std::vector<pliant::bench::DistanceCheck> distance_checks;
+  if (which == "rod") {
+    pliant::bench::RegisterRodCases(quick ? pliant::bench::kQuickNodes : pliant::bench::kTableNodes,
+                                    &cases, &checks);
+  } else {
+    pliant::bench::RegisterContactCases(
+        quick ? pliant::bench::kQuickContactTriangles : pliant::bench::kContactTriangles, &cases,
+        &distance_checks);
+  }
 
   // 4. Run and report.
   pliant::bench::RodReporter reporter;
@@ -114,7 +131,13 @@ int main(int argc, char** argv) {
   machine.compiler = std::string("GCC ") + __VERSION__;
   machine.benchmark_flags = flag_text;
   reporter.FillMachine(&machine);
-  if (json) {
+  if (which == "contact") {
+    if (json) {
+      pliant::bench::PrintContactJson(reporter, cases, distance_checks, machine, std::cout);
+    } else {
+      pliant::bench::PrintContactTable(reporter, cases, distance_checks, machine, std::cout);
+    }
+  } else if (json) {
     reporter.PrintJson(cases, checks, machine, std::cout);
   } else {
     reporter.PrintTable(cases, checks, machine, std::cout);

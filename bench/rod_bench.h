@@ -48,7 +48,7 @@ struct RodScene {
 /// 60 % of the length. Returns false with a message in `error` if the core rejects it.
 bool MakeRodScene(int nodes, double tip_force_n, RodScene* scene, std::string* error);
 
-/// Name and node count of one registered case.
+/// Name and size of one registered case: node count for `rod`, triangle count for `contact`.
 struct CaseInfo {
   std::string name;  ///< case name, e.g. "seed_band_lu".
   int nodes = 0;

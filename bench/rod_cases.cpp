@@ -16,6 +16,7 @@
 #include "pliant/core/corotational_rod.h"
 #include "pliant/core/linear_rod.h"
 #include "pliant/core/seed_procedure.h"
+#include "bench_case.h"
 #include "rod_bench.h"
 
 extern "C" {
@@ -32,15 +33,6 @@ namespace {
 using core::BlockTridiagonal;
 using core::Pose;
 
-/// Owner of every case; cases live until the program ends.
-class CaseBase {
- public:
-  virtual ~CaseBase() = default;
-};
-std::vector<std::unique_ptr<CaseBase>>& CaseStore() {
-  static std::vector<std::unique_ptr<CaseBase>> store;
-  return store;
-}
 std::vector<std::unique_ptr<RodScene>>& SceneStore() {
   static std::vector<std::unique_ptr<RodScene>> store;
   return store;
@@ -430,45 +422,6 @@ class CorotationalIterationCase final : public CaseBase {
   core::CorotationalState state_;
   double tip_rotation_rad_ = 0.0;
 };
-
-/// The timed loop shared by every case: allocations per iteration go into a counter.
-template <class C>
-void RunCase(benchmark::State& state, C* c) {
-  size_t i = 0;
-  bool ok = true;
-  const long allocs_before = AllocationCount();
-  for (auto _ : state) {
-    ok = c->Step(i++) && ok;
-  }
-  const long allocs_after = AllocationCount();
-  if (!ok) state.SkipWithError("solver reported a failure (singular matrix or non-finite value)");
-  if (allocs_before >= 0 && state.iterations() > 0) {
-    state.counters["allocs_per_iter"] =
-        static_cast<double>(allocs_after - allocs_before) / static_cast<double>(state.iterations());
-  }
-}
-
-/// Registers an already set-up case as "name/nodes", or a case that reports `error` if its Setup()
-/// failed.
-template <class C>
-void Register(const std::string& name, int nodes, std::unique_ptr<C> c, bool ok,
-              const std::string& error, std::vector<CaseInfo>* cases) {
-  const std::string full = name + "/" + std::to_string(nodes);
-  C* raw = c.get();
-  CaseStore().push_back(std::move(c));
-  if (ok) {
-    benchmark::RegisterBenchmark(full.c_str(), [raw](benchmark::State& st) { RunCase(st, raw); })
-        ->Unit(benchmark::kNanosecond)
-        ->UseRealTime();
-  } else {
-    benchmark::RegisterBenchmark(full.c_str(), [error](benchmark::State& st) {
-      st.SkipWithError(error.c_str());
-      for (auto _ : st) {
-      }
-    });
-  }
-  cases->push_back({name, nodes});
-}
 
 /// Sets up `c`, records its tip against the block Cholesky's `ref` in `checks`, registers it.
 template <class C>

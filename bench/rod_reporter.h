@@ -36,7 +36,8 @@ struct MachineInfo {
   std::string benchmark_flags;  ///< the Google Benchmark flags in effect (defaults + user).
 };
 
-/// The Google Benchmark reporter of `pliant_bench rod`.
+/// The Google Benchmark reporter of `pliant_bench rod` (also the sample collector of
+/// `pliant_bench contact`, which prints its own report).
 class RodReporter : public benchmark::BenchmarkReporter {
  public:
   bool ReportContext(const Context& context) override;
@@ -52,9 +53,13 @@ class RodReporter : public benchmark::BenchmarkReporter {
   /// Context facts Google Benchmark measured (MHz, load average) merged into `machine`.
   void FillMachine(MachineInfo* machine) const;
 
- private:
+  /// Computes the medians (idempotent); Print* call it.
   void Finish();
-  const CaseResult* Find(const std::string& name, int nodes) const;
+  /// The result of case `name` registered as "name/size" (size: nodes, or triangles for the
+  /// contact benchmark), or null when it was not measured. Call Finish first.
+  const CaseResult* Find(const std::string& name, int size) const;
+
+ private:
 
   std::map<std::string, CaseResult> results_;  ///< by "name/nodes".
   double mhz_ = 0.0;
