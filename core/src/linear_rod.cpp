@@ -12,7 +12,11 @@ struct LinearRod::Impl {
   virtual ~Impl() = default;
   virtual void Solve(const Pose& handle, const NodalLoads& loads, LinearRodWorkspace* ws,
                      RodSolution* out, const LinearSolveOptions& options) const = 0;
+  virtual void PackWorldLoads(const Pose& handle, const NodalLoads& loads,
+                              Eigen::VectorXd* b) const = 0;
+  virtual void SolveAssembly(const Eigen::VectorXd& b, Eigen::VectorXd* x) const = 0;
   RodModel model;
+  Eigen::Matrix3d asm_from_handle = Eigen::Matrix3d::Identity();
   LinearSolverKind kind = LinearSolverKind::kBlockCholesky;
   int dof = 6;
   double condition = 0.0;
@@ -24,8 +28,7 @@ template <int B>
 struct LinearRodImpl final : LinearRod::Impl {
   using Block = Eigen::Matrix<double, B, B>;
 
-  BlockTridiagonal<B> k;
-  Eigen::Matrix3d asm_from_handle;    // identity (B = 6) or rod_frame^T (B = 5).
+  BlockTridiagonal<B> k;  // asm_from_handle (base): identity (B = 6) or rod_frame^T (B = 5).
   BlockCholesky<B> chol;
   BandLU band;
   Eigen::PartialPivLU<Eigen::MatrixXd> dense;
@@ -67,21 +70,30 @@ struct LinearRodImpl final : LinearRod::Impl {
     return Status::Ok();
   }
 
-  void Solve(const Pose& handle, const NodalLoads& loads, LinearRodWorkspace* ws, RodSolution* out,
-             const LinearSolveOptions& options) const override {
-    const int n = model.num_elements;
-    // 1. Rotate the world loads into the assembly frame: R_asm<-handle * R_handle<-world.
+  void PackWorldLoads(const Pose& handle, const NodalLoads& loads,
+                      Eigen::VectorXd* b) const override {
+    // Rotate the world loads into the assembly frame: R_asm<-handle * R_handle<-world.
     const Eigen::Matrix3d asm_from_world = asm_from_handle * handle.rotation.transpose();
-    for (int i = 1; i <= n; ++i) {
-      ws->f.template segment<B>((i - 1) * B) = internal::PackNodeLoad<B>(
+    for (int i = 1; i <= model.num_elements; ++i) {
+      b->template segment<B>((i - 1) * B) = internal::PackNodeLoad<B>(
           asm_from_world * loads.force_n[i], asm_from_world * loads.moment_nm[i]);
     }
-    // 2. Solve with the cached factor.
+  }
+
+  void SolveAssembly(const Eigen::VectorXd& b, Eigen::VectorXd* x) const override {
     switch (kind) {
-      case LinearSolverKind::kBlockCholesky: chol.Solve(ws->f, &ws->d); break;
-      case LinearSolverKind::kBandLU: band.Solve(ws->f, &ws->d); break;
-      case LinearSolverKind::kDenseLU: ws->d = dense.solve(ws->f); break;
+      case LinearSolverKind::kBlockCholesky: chol.Solve(b, x); break;
+      case LinearSolverKind::kBandLU: band.Solve(b, x); break;
+      case LinearSolverKind::kDenseLU: *x = dense.solve(b); break;
     }
+  }
+
+  void Solve(const Pose& handle, const NodalLoads& loads, LinearRodWorkspace* ws, RodSolution* out,
+             const LinearSolveOptions& options) const override {
+    // 1. Rotate the world loads into the assembly frame.
+    PackWorldLoads(handle, loads, &ws->f);
+    // 2. Solve with the cached factor.
+    SolveAssembly(ws->f, &ws->d);
     // 3. Relative backward error of this solve.
     if (options.residual) {
       k.Multiply(ws->d, &ws->r);
@@ -141,6 +153,30 @@ LinearRodWorkspace LinearRod::MakeWorkspace() const {
 void LinearRod::Solve(const Pose& handle, const NodalLoads& world_loads, LinearRodWorkspace* ws,
                       RodSolution* out, const LinearSolveOptions& options) const {
   impl_->Solve(handle, world_loads, ws, out, options);
+}
+
+int LinearRod::num_unknowns() const { return impl_->model.num_elements * impl_->dof; }
+const Eigen::Matrix3d& LinearRod::assembly_from_handle() const { return impl_->asm_from_handle; }
+void LinearRod::PackWorldLoads(const Pose& handle, const NodalLoads& world_loads,
+                               Eigen::VectorXd* b) const {
+  impl_->PackWorldLoads(handle, world_loads, b);
+}
+void LinearRod::SolveAssembly(const Eigen::VectorXd& b, Eigen::VectorXd* x) const {
+  impl_->SolveAssembly(b, x);
+}
+void LinearRod::DenseCompliance(Eigen::MatrixXd* out) const {
+  const int size = num_unknowns();
+  out->resize(size, size);
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(size), x(size);
+  for (int j = 0; j < size; ++j) {
+    e[j] = 1.0;
+    impl_->SolveAssembly(e, &x);
+    out->col(j) = x;
+    e[j] = 0.0;
+  }
+  // K is symmetric, so is K^-1; averaging removes the round-off asymmetry of the column solves.
+  const Eigen::MatrixXd sym = 0.5 * (*out + out->transpose());
+  *out = sym;
 }
 
 const RodModel& LinearRod::model() const { return impl_->model; }

@@ -1,1 +1,757 @@
-// placeholder: being written (issue 3)
+// Contact solve of the linear rod (rod_contact.h): penalty spring-damper contact with Coulomb
+// stick-slip friction, solved together with the rod by projected block Gauss-Seidel on the
+// Delassus problem, or by the seed's staggered scheme for comparison.
+
+#include "pliant/core/rod_contact.h"
+
+#include <Eigen/Dense>
+#include <Eigen/StdVector>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "linear_assembly.h"
+
+namespace pliant::core {
+
+// ---------------------------------------------------------------------------------------------
+// Validation
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+// The rule of ValidateContactMaterial without a message (allocation-free, for the tick).
+bool MaterialOk(const ContactMaterial& m) {
+  return std::isfinite(m.stiffness_n_per_m) && m.stiffness_n_per_m > 0.0 &&
+         std::isfinite(m.damping_n_s_per_m) && m.damping_n_s_per_m >= 0.0 &&
+         std::isfinite(m.mu_static) && m.mu_static >= 0.0 && std::isfinite(m.mu_dynamic) &&
+         m.mu_dynamic >= 0.0 && m.mu_dynamic <= m.mu_static;
+}
+
+}  // namespace
+
+Status ValidateContactMaterial(const ContactMaterial& m) {
+  if (!std::isfinite(m.stiffness_n_per_m) || !(m.stiffness_n_per_m > 0.0)) {
+    return Status::Error("contact material: \"stiffness_n_per_m\" must be finite and > 0 (got " +
+                         Num(m.stiffness_n_per_m) + ")");
+  }
+  if (!std::isfinite(m.damping_n_s_per_m) || m.damping_n_s_per_m < 0.0) {
+    return Status::Error("contact material: \"damping_n_s_per_m\" must be finite and >= 0 (got " +
+                         Num(m.damping_n_s_per_m) + ")");
+  }
+  if (!std::isfinite(m.mu_static) || m.mu_static < 0.0) {
+    return Status::Error("contact material: \"mu_static\" must be finite and >= 0 (got " +
+                         Num(m.mu_static) + ")");
+  }
+  if (!std::isfinite(m.mu_dynamic) || m.mu_dynamic < 0.0 || m.mu_dynamic > m.mu_static) {
+    return Status::Error("contact material: \"mu_dynamic\" must be finite and in [0, mu_static = " +
+                         Num(m.mu_static) + "] (got " + Num(m.mu_dynamic) + ")");
+  }
+  if (!MaterialOk(m)) return Status::Error("contact material: invalid values");
+  return Status::Ok();
+}
+
+Status ValidateRodContactOptions(const RodContactOptions& o) {
+  const std::string w = "rod contact options: ";
+  if (o.max_contacts < 1) {
+    return Status::Error(w + "\"max_contacts\" must be >= 1 (got " +
+                         std::to_string(o.max_contacts) + ")");
+  }
+  if (o.dense_max_unknowns < 0) {
+    return Status::Error(w + "\"dense_max_unknowns\" must be >= 0 (got " +
+                         std::to_string(o.dense_max_unknowns) + ")");
+  }
+  if (o.max_sweeps < 1) {
+    return Status::Error(w + "\"max_sweeps\" must be >= 1 (got " + std::to_string(o.max_sweeps) +
+                         ")");
+  }
+  if (!std::isfinite(o.relative_tolerance) || !(o.relative_tolerance > 0.0)) {
+    return Status::Error(w + "\"relative_tolerance\" must be finite and > 0 (got " +
+                         Num(o.relative_tolerance) + ")");
+  }
+  if (!std::isfinite(o.tangential_stiffness_ratio) || !(o.tangential_stiffness_ratio > 0.0)) {
+    return Status::Error(w + "\"tangential_stiffness_ratio\" must be finite and > 0 (got " +
+                         Num(o.tangential_stiffness_ratio) + ")");
+  }
+  if (!std::isfinite(o.restick_speed_m_per_s) || o.restick_speed_m_per_s < 0.0) {
+    return Status::Error(w + "\"restick_speed_m_per_s\" must be finite and >= 0 (got " +
+                         Num(o.restick_speed_m_per_s) + ")");
+  }
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model and state
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+
+// A contact remembered from last tick, by key.
+struct Record {
+  std::uint64_t key = 0;
+  int element = 0;
+  double t = 0.0;
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   // on the rod, world (N)
+  Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  // friction anchor, world (m)
+  double penetration = 0.0;                          // (m)
+  bool slipping = false;
+};
+
+// Per-contact scratch of a tick.
+struct Slot {
+  bool active = false;      // passed validation
+  int element = 0;
+  double t = 0.0;
+  int block0 = -1, block1 = -1;  // assembly blocks of the element's nodes (-1: the clamp)
+  Eigen::Matrix3d basis;         // world, columns n, t1, t2
+  // Generalised loads (assembly frame, top B rows) per unit contact-frame force at the two nodes:
+  // the columns of J^T (consistent point-load mapping).
+  Eigen::Matrix<double, 6, 3> g0, g1;
+  Eigen::Vector3d x_star;   // contact point on the predicted shape (m)
+  Eigen::Vector3d anchor;   // friction anchor (m)
+  double pen_star = 0.0;    // collided penetration (m)
+  double pen_prev = 0.0;    // max(0, last tick's penetration) (m)
+  double k_n = 0.0, b_hat = 0.0, k_t = 0.0, mu_s = 0.0, mu_d = 0.0, damping = 0.0;
+  bool slipping_prev = false;  // slipping at the end of last tick
+  bool latched = false;        // broke away this tick
+  bool on_cone = false;        // force on the disk edge after the last local solve
+  Eigen::Matrix3d a_inv;       // inverse of the contact's diagonal block of A
+  Eigen::Vector3d r;           // right-hand side (contact frame)
+  Eigen::Vector3d lambda;      // force (contact frame)
+};
+
+template <typename T>
+using AlignedVector = std::vector<T, Eigen::aligned_allocator<T>>;
+
+// Orthonormal contact frame (n, t1, t2): t1 from the world axis least aligned with n, so the choice
+// is deterministic. Friction state is kept in world vectors, so the tangent choice never matters.
+Eigen::Matrix3d ContactBasis(const Eigen::Vector3d& n) {
+  int k = 0;
+  if (std::abs(n.y()) < std::abs(n.x())) k = 1;
+  if (std::abs(n.z()) < std::abs(n[k])) k = 2;
+  Eigen::Matrix3d b;
+  b.col(0) = n;
+  b.col(1) = n.cross(Eigen::Vector3d::Unit(k)).normalized();
+  b.col(2) = n.cross(b.col(1));
+  return b;
+}
+
+bool PoseFinite(const Pose& p) { return p.rotation.allFinite() && p.position_m.allFinite(); }
+
+bool LoadsOk(const NodalLoads& l, int num_nodes) {
+  if (static_cast<int>(l.force_n.size()) != num_nodes ||
+      static_cast<int>(l.moment_nm.size()) != num_nodes) {
+    return false;
+  }
+  for (int i = 0; i < num_nodes; ++i) {
+    if (!l.force_n[i].allFinite() || !l.moment_nm[i].allFinite()) return false;
+  }
+  return true;
+}
+
+bool SamePose(const Pose& a, const Pose& b) {
+  return a.rotation == b.rotation && a.position_m == b.position_m;
+}
+
+// Adds the consistent nodal loads of a world force at (element, t) of the rod at `handle`.
+void AddPointForce(const RodModel& m, const Pose& handle, int e, double t,
+                   const Eigen::Vector3d& f, NodalLoads* loads) {
+  Eigen::Vector3d f1, m1, f2, m2;
+  const Eigen::Vector3d e1 = handle.rotation * m.element_frame[e].col(0);
+  ConsistentPointLoad(e1, m.element_length_m[e], t, f, Eigen::Vector3d::Zero(), &f1, &m1, &f2,
+                      &m2);
+  loads->force_n[e] += f1;
+  loads->moment_nm[e] += m1;
+  loads->force_n[e + 1] += f2;
+  loads->moment_nm[e + 1] += m2;
+}
+
+// Fills the J^T columns of a contact: the consistent nodal loads of the unit forces along the
+// columns of `basis` (world) at (e, t), rotated into the assembly frame and packed.
+template <int B>
+void ContactJacobian(const LinearRod& rod, const Pose& handle, int e, double t,
+                     const Eigen::Matrix3d& basis, Eigen::Matrix<double, 6, 3>* g0,
+                     Eigen::Matrix<double, 6, 3>* g1, int* block0, int* block1) {
+  const RodModel& m = rod.model();
+  const Eigen::Vector3d e1 = handle.rotation * m.element_frame[e].col(0);
+  const Eigen::Matrix3d asm_from_world = rod.assembly_from_handle() * handle.rotation.transpose();
+  g0->setZero();
+  g1->setZero();
+  Eigen::Vector3d f1, m1, f2, m2;
+  for (int k = 0; k < 3; ++k) {
+    ConsistentPointLoad(e1, m.element_length_m[e], t, basis.col(k), Eigen::Vector3d::Zero(), &f1,
+                        &m1, &f2, &m2);
+    g0->col(k).template head<B>() =
+        internal::PackNodeLoad<B>(asm_from_world * f1, asm_from_world * m1);
+    g1->col(k).template head<B>() =
+        internal::PackNodeLoad<B>(asm_from_world * f2, asm_from_world * m2);
+  }
+  *block0 = e - 1;  // node e is block e - 1; node 0 is the clamp
+  *block1 = e;
+}
+
+// J v: contact-frame displacement of the contact point for assembly unknowns v.
+template <int B>
+Eigen::Vector3d ApplyJ(const Slot& s, const Eigen::VectorXd& v) {
+  Eigen::Vector3d y = s.g1.template topRows<B>().transpose() * v.template segment<B>(s.block1 * B);
+  if (s.block0 >= 0) {
+    y.noalias() += s.g0.template topRows<B>().transpose() * v.template segment<B>(s.block0 * B);
+  }
+  return y;
+}
+
+}  // namespace
+
+struct RodContactState::Data {
+  RodContactWarnings warnings;
+  // Last tick's contacts, sorted by key through `order`.
+  std::vector<Record> prev, next;
+  std::vector<int> order;
+  int num_prev = 0;
+  // The predicted shape (Predict) and its pose.
+  bool has_prediction = false;
+  Pose predicted_pose;
+  Eigen::VectorXd d_pred, d_ext, dd, rhs, x;
+  Eigen::MatrixXd columns;  // N x 3: K^-1 J_j^T of one contact (kSolvePerContact)
+  LinearRodWorkspace ws;
+  NodalLoads loads;
+  AlignedVector<Slot> slots;
+  std::vector<int> active;  // slots that passed validation
+  Eigen::MatrixXd a;        // 3m x 3m: W + penalty compliance (contact frames)
+
+  void Forget() {
+    num_prev = 0;
+    has_prediction = false;
+  }
+  // Index into prev of `key`, or -1.
+  int Find(std::uint64_t key) const {
+    if (key == 0) return -1;
+    int lo = 0, hi = num_prev;
+    while (lo < hi) {
+      const int mid = (lo + hi) / 2;
+      if (prev[order[mid]].key < key) {
+        lo = mid + 1;
+      } else {
+        hi = mid;
+      }
+    }
+    return (lo < num_prev && prev[order[lo]].key == key) ? order[lo] : -1;
+  }
+};
+
+RodContactState::RodContactState() = default;
+RodContactState::~RodContactState() = default;
+RodContactState::RodContactState(RodContactState&&) noexcept = default;
+RodContactState& RodContactState::operator=(RodContactState&&) noexcept = default;
+const RodContactWarnings& RodContactState::warnings() const {
+  static const RodContactWarnings kNone;
+  return data_ ? data_->warnings : kNone;
+}
+void RodContactState::Forget() {
+  if (data_) data_->Forget();
+}
+
+struct RodContactModel::Impl {
+  const LinearRod* rod = nullptr;
+  RodContactOptions options;
+  bool dense = false;
+  Eigen::MatrixXd compliance;  // K^-1, assembly frame (dense mode)
+
+  template <int B>
+  void SolveT(const Pose& handle, const NodalLoads& external,
+              const std::vector<RodContact>& contacts,
+              const std::vector<ContactMaterial>& materials, double dt,
+              RodContactState::Data* s, RodContactResult* out) const;
+  template <int B>
+  void BuildDelassus(RodContactState::Data* s) const;
+  void Pgs(RodContactState::Data* s, RodContactResult* out) const;
+  bool Predict(const Pose& handle, const NodalLoads& external, RodContactState::Data* s,
+               RodSolution* predicted) const;
+};
+
+RodContactModel::RodContactModel() = default;
+RodContactModel::~RodContactModel() = default;
+RodContactModel::RodContactModel(RodContactModel&&) noexcept = default;
+RodContactModel& RodContactModel::operator=(RodContactModel&&) noexcept = default;
+
+Status RodContactModel::Create(const LinearRod& rod, const RodContactOptions& options,
+                               RodContactModel* out) {
+  if (Status st = ValidateRodContactOptions(options); !st.ok()) return st;
+  auto impl = std::make_unique<Impl>();
+  impl->rod = &rod;
+  impl->options = options;
+  const int n = rod.num_unknowns();
+  impl->dense = options.delassus == DelassusMode::kDense ||
+                (options.delassus == DelassusMode::kAuto && n <= options.dense_max_unknowns);
+  if (impl->dense) rod.DenseCompliance(&impl->compliance);
+  out->impl_ = std::move(impl);
+  return Status::Ok();
+}
+
+RodContactState RodContactModel::MakeState() const {
+  const int n = impl_->rod->num_unknowns();
+  const int m = impl_->options.max_contacts;
+  const int nodes = impl_->rod->model().num_nodes;
+  RodContactState state;
+  state.data_ = std::make_unique<RodContactState::Data>();
+  RodContactState::Data& d = *state.data_;
+  d.prev.assign(m, Record());
+  d.next.assign(m, Record());
+  d.order.assign(m, 0);
+  d.d_pred.setZero(n);
+  d.d_ext.setZero(n);
+  d.dd.setZero(n);
+  d.rhs.setZero(n);
+  d.x.setZero(n);
+  d.columns.setZero(n, 3);
+  d.ws = impl_->rod->MakeWorkspace();
+  d.loads.Resize(nodes);
+  d.slots.assign(m, Slot());
+  d.active.assign(m, 0);
+  d.a.setZero(3 * m, 3 * m);
+  return state;
+}
+
+RodContactResult RodContactModel::MakeResult() const {
+  RodContactResult r;
+  r.contacts.reserve(impl_->options.max_contacts);
+  r.rod.Resize(impl_->rod->model().num_nodes);
+  return r;
+}
+
+const RodContactOptions& RodContactModel::options() const { return impl_->options; }
+bool RodContactModel::dense_compliance() const { return impl_->dense; }
+const LinearRod& RodContactModel::rod() const { return *impl_->rod; }
+
+bool RodContactModel::Impl::Predict(const Pose& handle, const NodalLoads& external,
+                                    RodContactState::Data* s, RodSolution* predicted) const {
+  const RodModel& m = rod->model();
+  s->has_prediction = false;
+  if (!PoseFinite(handle) || !LoadsOk(external, m.num_nodes)) return false;
+  // 1. External loads plus last tick's contact forces as dead loads at their points.
+  for (int i = 0; i < m.num_nodes; ++i) {
+    s->loads.force_n[i] = external.force_n[i];
+    s->loads.moment_nm[i] = external.moment_nm[i];
+  }
+  for (int k = 0; k < s->num_prev; ++k) {
+    const Record& r = s->prev[k];
+    if (r.force.squaredNorm() > 0.0) AddPointForce(m, handle, r.element, r.t, r.force, &s->loads);
+  }
+  // 2. Solve with the cached factor; keep the unknowns d*.
+  LinearSolveOptions opt;
+  opt.residual = false;
+  rod->Solve(handle, s->loads, &s->ws, predicted, opt);
+  s->d_pred = s->ws.d;
+  s->predicted_pose = handle;
+  s->has_prediction = true;
+  return true;
+}
+
+bool RodContactModel::Predict(const Pose& handle, const NodalLoads& external_loads,
+                              RodContactState* state, RodSolution* predicted) const {
+  RodContactState::Data* s = state->data_.get();
+  if (s == nullptr || s->d_pred.size() != impl_->rod->num_unknowns()) return false;
+  if (!impl_->Predict(handle, external_loads, s, predicted)) {
+    ++s->warnings.bad_ticks;
+    return false;
+  }
+  return true;
+}
+
+// W_ij = J_i K^-1 J_j^T in contact frames, plus the penalty compliance on the diagonal.
+template <int B>
+void RodContactModel::Impl::BuildDelassus(RodContactState::Data* s) const {
+  const int m = static_cast<int>(s->active.size());
+  using GT = Eigen::Matrix<double, 3, B>;
+  if (dense) {
+    // Dense K^-1: sum over the (at most) 2 x 2 node blocks of the two elements.
+    for (int a = 0; a < m; ++a) {
+      const Slot& si = s->slots[s->active[a]];
+      const int bi[2] = {si.block0, si.block1};
+      const GT gi[2] = {si.g0.template topRows<B>().transpose(),
+                        si.g1.template topRows<B>().transpose()};
+      for (int b = a; b < m; ++b) {
+        const Slot& sj = s->slots[s->active[b]];
+        const int bj[2] = {sj.block0, sj.block1};
+        const Eigen::Matrix<double, B, 3>* gj[2] = {nullptr, nullptr};
+        Eigen::Matrix<double, B, 3> gj0 = sj.g0.template topRows<B>();
+        Eigen::Matrix<double, B, 3> gj1 = sj.g1.template topRows<B>();
+        gj[0] = &gj0;
+        gj[1] = &gj1;
+        Eigen::Matrix3d w = Eigen::Matrix3d::Zero();
+        for (int p = 0; p < 2; ++p) {
+          if (bi[p] < 0) continue;
+          for (int q = 0; q < 2; ++q) {
+            if (bj[q] < 0) continue;
+            const Eigen::Matrix<double, B, 3> t =
+                compliance.template block<B, B>(bi[p] * B, bj[q] * B) * (*gj[q]);
+            w.noalias() += gi[p] * t;
+          }
+        }
+        s->a.template block<3, 3>(3 * a, 3 * b) = w;
+        if (b != a) s->a.template block<3, 3>(3 * b, 3 * a) = w.transpose();
+      }
+    }
+  } else {
+    // Column by column: X_j = K^-1 J_j^T (3 solves), W_ij = J_i X_j.
+    for (int b = 0; b < m; ++b) {
+      const Slot& sj = s->slots[s->active[b]];
+      for (int k = 0; k < 3; ++k) {
+        s->rhs.setZero();
+        s->rhs.template segment<B>(sj.block1 * B) = sj.g1.col(k).template head<B>();
+        if (sj.block0 >= 0) s->rhs.template segment<B>(sj.block0 * B) = sj.g0.col(k).template head<B>();
+        rod->SolveAssembly(s->rhs, &s->x);
+        s->columns.col(k) = s->x;
+      }
+      for (int a = 0; a <= b; ++a) {
+        const Slot& si = s->slots[s->active[a]];
+        Eigen::Matrix3d w =
+            si.g1.template topRows<B>().transpose() * s->columns.template middleRows<B>(si.block1 * B);
+        if (si.block0 >= 0) {
+          w.noalias() += si.g0.template topRows<B>().transpose() *
+                         s->columns.template middleRows<B>(si.block0 * B);
+        }
+        s->a.template block<3, 3>(3 * a, 3 * b) = w;
+        if (a != b) s->a.template block<3, 3>(3 * b, 3 * a) = w.transpose();
+      }
+    }
+    // Symmetrise the diagonal blocks (round-off of the solves).
+    for (int a = 0; a < m; ++a) {
+      const Eigen::Matrix3d w = s->a.template block<3, 3>(3 * a, 3 * a);
+      s->a.template block<3, 3>(3 * a, 3 * a) = 0.5 * (w + w.transpose());
+    }
+  }
+  // Penalty compliance: 1/(K + B/dt) normal, 1/K_t tangential.
+  for (int a = 0; a < m; ++a) {
+    Slot& si = s->slots[s->active[a]];
+    s->a(3 * a, 3 * a) += 1.0 / si.k_n;
+    s->a(3 * a + 1, 3 * a + 1) += 1.0 / si.k_t;
+    s->a(3 * a + 2, 3 * a + 2) += 1.0 / si.k_t;
+    si.a_inv = s->a.template block<3, 3>(3 * a, 3 * a).inverse();
+  }
+}
+
+namespace {
+
+// The local problem of one contact in a PGS sweep: A_ii lambda = q with lambda_n >= 0 and the
+// friction disk. Stick trial first (exact 3 x 3 solve); outside the disk, radial return onto it
+// with mu_d (Wriggers 2006, sec. 5.2) and the normal row re-solved with that tangential force.
+Eigen::Vector3d LocalSolve(const Eigen::Matrix3d& a, const Eigen::Vector3d& q, Slot* s) {
+  const Eigen::Vector3d trial = s->a_inv * q;
+  const double tt = trial.tail<2>().norm();
+  const double mu_limit = (s->latched || s->slipping_prev) ? s->mu_d : s->mu_s;
+  if (trial[0] > 0.0 && tt <= mu_limit * trial[0]) {
+    s->on_cone = false;
+    return trial;
+  }
+  const Eigen::Vector2d tau = tt > 0.0 ? Eigen::Vector2d(trial.tail<2>() / tt)
+                                       : Eigen::Vector2d(Eigen::Vector2d::Zero());
+  const double den = a(0, 0) + s->mu_d * a.block<1, 2>(0, 1).dot(tau);
+  if (den > 0.0) {
+    const double ln = q[0] / den;
+    if (ln > 0.0) {
+      s->on_cone = true;
+      if (s->mu_s > 0.0) s->latched = true;
+      Eigen::Vector3d out;
+      out[0] = ln;
+      out.tail<2>() = s->mu_d * ln * tau;
+      return out;
+    }
+    s->on_cone = false;
+    return Eigen::Vector3d::Zero();
+  }
+  // Coupling so strong that sliding would pull the contact shut: frictionless normal force.
+  s->on_cone = true;
+  return Eigen::Vector3d(std::max(0.0, q[0] / a(0, 0)), 0.0, 0.0);
+}
+
+}  // namespace
+
+void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out) const {
+  const int m = static_cast<int>(s->active.size());
+  double change = 0.0;
+  out->converged = (m == 0);
+  out->sweeps = 0;
+  for (int sweep = 1; sweep <= options.max_sweeps && m > 0; ++sweep) {
+    change = 0.0;
+    double largest = 0.0;
+    for (int a = 0; a < m; ++a) {
+      Slot& si = s->slots[s->active[a]];
+      // q = r_i - sum_{j != i} A_ij lambda_j.
+      Eigen::Vector3d q = si.r;
+      for (int b = 0; b < m; ++b) {
+        if (b == a) continue;
+        q.noalias() -= s->a.block<3, 3>(3 * a, 3 * b) * s->slots[s->active[b]].lambda;
+      }
+      const Eigen::Vector3d next = LocalSolve(s->a.block<3, 3>(3 * a, 3 * a), q, &si);
+      change = std::max(change, (next - si.lambda).cwiseAbs().maxCoeff());
+      largest = std::max(largest, next.cwiseAbs().maxCoeff());
+      si.lambda = next;
+    }
+    out->sweeps = sweep;
+    if (change <= options.relative_tolerance * largest) {
+      out->converged = true;
+      break;
+    }
+  }
+  out->max_force_change_n = change;
+  // Complementarity residual (m): w = A lambda - r.
+  double res = 0.0;
+  for (int a = 0; a < m; ++a) {
+    const Slot& si = s->slots[s->active[a]];
+    Eigen::Vector3d w = -si.r;
+    for (int b = 0; b < m; ++b) {
+      w.noalias() += s->a.block<3, 3>(3 * a, 3 * b) * s->slots[s->active[b]].lambda;
+    }
+    res = std::max(res, std::abs(std::min(s->a(3 * a, 3 * a) * si.lambda[0], w[0])));
+    if (si.lambda[0] > 0.0 && !si.on_cone) res = std::max(res, w.tail<2>().cwiseAbs().maxCoeff());
+  }
+  out->residual_m = res;
+}
+
+template <int B>
+void RodContactModel::Impl::SolveT(const Pose& handle, const NodalLoads& external,
+                                   const std::vector<RodContact>& contacts,
+                                   const std::vector<ContactMaterial>& materials, double dt,
+                                   RodContactState::Data* s, RodContactResult* out) const {
+  const RodModel& model = rod->model();
+  const int capacity = options.max_contacts;
+  const int count = std::min(static_cast<int>(contacts.size()), capacity);
+  const bool implicit = options.scheme == ContactScheme::kImplicit;
+
+  // 1. The shape the collider ran on: predicted at this pose, or predicted now (flagged).
+  if (!s->has_prediction || !SamePose(s->predicted_pose, handle)) {
+    out->flags |= kContactFlagNotPredicted;
+    ++s->warnings.not_predicted;
+    Predict(handle, external, s, &out->rod);
+  }
+  // 2. d_ext = K^-1 f_ext, and the change d* - d_ext the contact forces of d* caused.
+  if (implicit) {
+    rod->PackWorldLoads(handle, external, &s->rhs);
+    rod->SolveAssembly(s->rhs, &s->d_ext);
+    s->dd = s->d_pred - s->d_ext;
+  }
+  // 3. Validate each contact and set up its frame, J^T columns, material and history.
+  s->active.clear();
+  out->contacts.resize(count);
+  for (int i = 0; i < count; ++i) {
+    const RodContact& c = contacts[i];
+    ContactForce& cf = out->contacts[i];
+    cf = ContactForce();
+    cf.key = c.key;
+    cf.phase = ContactPhase::kRejected;
+    Slot& sl = s->slots[i];
+    sl.active = false;
+    const double nn = c.normal.norm();
+    if (c.element < 0 || c.element >= model.num_elements || !std::isfinite(c.segment_t) ||
+        c.segment_t < -1e-9 || c.segment_t > 1.0 + 1e-9 || !c.normal.allFinite() ||
+        !(std::abs(nn - 1.0) <= 1e-6) || !std::isfinite(c.penetration_depth_m) ||
+        !c.point_on_rod_m.allFinite()) {
+      out->flags |= kContactFlagBadContact;
+      ++s->warnings.bad_contacts;
+      continue;
+    }
+    if (c.object < 0 || c.object >= static_cast<int>(materials.size()) ||
+        !MaterialOk(materials[c.object])) {
+      out->flags |= kContactFlagBadMaterial;
+      ++s->warnings.bad_materials;
+      continue;
+    }
+    const ContactMaterial& mat = materials[c.object];
+    sl.active = true;
+    sl.element = c.element;
+    sl.t = std::clamp(c.segment_t, 0.0, 1.0);
+    sl.basis = ContactBasis(c.normal / nn);
+    ContactJacobian<B>(*rod, handle, sl.element, sl.t, sl.basis, &sl.g0, &sl.g1, &sl.block0,
+                       &sl.block1);
+    sl.x_star = c.point_on_rod_m;
+    sl.pen_star = c.penetration_depth_m;
+    sl.damping = mat.damping_n_s_per_m;
+    sl.k_n = mat.stiffness_n_per_m + mat.damping_n_s_per_m / dt;
+    sl.k_t = options.tangential_stiffness_ratio * mat.stiffness_n_per_m;
+    sl.mu_s = mat.mu_static;
+    sl.mu_d = mat.mu_dynamic;
+    sl.latched = false;
+    sl.on_cone = false;
+    const int p = s->Find(c.key);
+    if (p >= 0) {
+      const Record& r = s->prev[p];
+      sl.anchor = r.anchor;
+      sl.pen_prev = std::max(0.0, r.penetration);
+      sl.slipping_prev = r.slipping;
+      sl.lambda = options.warm_start ? Eigen::Vector3d(sl.basis.transpose() * r.force)
+                                     : Eigen::Vector3d(Eigen::Vector3d::Zero());
+    } else {
+      sl.anchor = sl.x_star;
+      sl.pen_prev = 0.0;
+      sl.slipping_prev = false;
+      sl.lambda.setZero();
+    }
+    sl.b_hat = (mat.damping_n_s_per_m / dt) * sl.pen_prev;
+    // Tangential offset of the predicted contact point from the anchor (contact frame).
+    const Eigen::Vector3d offset = sl.basis.transpose() * (sl.x_star - sl.anchor);
+    if (implicit) {
+      // r_n = c_n - b_hat / k_n with c_n = pen* + n . J (d* - d_ext); r_t = -e_t with
+      // e_t = offset_t - (J (d* - d_ext))_t (design note).
+      const Eigen::Vector3d delta = ApplyJ<B>(sl, s->dd);
+      sl.r[0] = sl.pen_star + delta[0] - sl.b_hat / sl.k_n;
+      sl.r.tail<2>() = -(offset.tail<2>() - delta.tail<2>());
+    } else {
+      // Staggered (seed): explicit penalty from the collided depth, friction trial at x*.
+      Eigen::Vector3d f;
+      f[0] = std::max(0.0, sl.k_n * sl.pen_star - sl.b_hat);
+      f.tail<2>() = -sl.k_t * offset.tail<2>();
+      const double tt = f.tail<2>().norm();
+      const double mu_limit = sl.slipping_prev ? sl.mu_d : sl.mu_s;
+      if (f[0] <= 0.0) {
+        f.setZero();
+      } else if (tt > mu_limit * f[0]) {
+        f.tail<2>() *= sl.mu_d * f[0] / tt;
+        sl.on_cone = true;
+      }
+      sl.lambda = f;
+    }
+    s->active.push_back(i);
+  }
+  if (static_cast<int>(contacts.size()) > capacity) {
+    out->flags |= kContactFlagOverflow;
+    s->warnings.overflowed += static_cast<long>(contacts.size()) - capacity;
+  }
+  // 4. Implicit: the Delassus problem, solved by projected block Gauss-Seidel.
+  out->sweeps = 0;
+  out->converged = true;
+  out->max_force_change_n = 0.0;
+  out->residual_m = 0.0;
+  if (implicit && !s->active.empty()) {
+    BuildDelassus<B>(s);
+    Pgs(s, out);
+    if (!out->converged) {
+      out->flags |= kContactFlagNotConverged;
+      ++s->warnings.not_converged;
+    }
+  }
+  // 5. The rod with external and contact loads (consistent point loads).
+  for (int i = 0; i < model.num_nodes; ++i) {
+    s->loads.force_n[i] = external.force_n[i];
+    s->loads.moment_nm[i] = external.moment_nm[i];
+  }
+  for (int i : s->active) {
+    const Slot& sl = s->slots[i];
+    AddPointForce(model, handle, sl.element, sl.t, sl.basis * sl.lambda, &s->loads);
+  }
+  rod->Solve(handle, s->loads, &s->ws, &out->rod);
+  out->handle_force_n = -out->rod.reaction_force_n;
+  out->handle_moment_nm = -out->rod.reaction_moment_nm;
+  // 6. Report each contact at the solved shape and remember it for the next tick.
+  int kept = 0;
+  for (int i : s->active) {
+    Slot& sl = s->slots[i];
+    ContactForce& cf = out->contacts[i];
+    const Eigen::Vector3d moved = ApplyJ<B>(sl, s->ws.d) - ApplyJ<B>(sl, s->d_pred);
+    const double pen = sl.pen_star - moved[0];
+    cf.point_m = sl.x_star + sl.basis * moved;
+    cf.normal_force_n = sl.lambda[0];
+    cf.force_n = sl.basis * sl.lambda;
+    cf.tangential_force_n = sl.basis.template rightCols<2>() * sl.lambda.tail<2>();
+    cf.penetration_m = implicit ? pen : sl.pen_star;
+    cf.penetration_rate_m_per_s = (cf.penetration_m - sl.pen_prev) / dt;
+    const bool frictionless = sl.mu_s == 0.0;
+    Record& r = s->next[kept++];
+    r.key = contacts[i].key;
+    r.element = sl.element;
+    r.t = sl.t;
+    r.force = cf.force_n;
+    r.penetration = cf.penetration_m;
+    r.slipping = false;
+    if (sl.lambda[0] <= 0.0) {
+      // Separated: the spring restarts where the contact next touches.
+      cf.phase = ContactPhase::kSeparated;
+      r.anchor = cf.point_m;
+    } else if (sl.on_cone && !frictionless) {
+      // Slipping: move the anchor so the spring carries exactly the friction force.
+      const Eigen::Vector3d where = implicit ? cf.point_m : sl.x_star;
+      r.anchor = where + sl.basis.template rightCols<2>() * (sl.lambda.tail<2>() / sl.k_t);
+      const Eigen::Vector3d step = r.anchor - sl.anchor;
+      const double slip_speed = (step - step.dot(sl.basis.col(0)) * sl.basis.col(0)).norm() / dt;
+      r.slipping = slip_speed >= options.restick_speed_m_per_s;
+      cf.phase = ContactPhase::kSlipping;
+    } else {
+      cf.phase = ContactPhase::kSticking;
+      r.anchor = sl.anchor;
+    }
+  }
+  // 7. Swap in this tick's records, sorted by key for the next lookup.
+  std::swap(s->prev, s->next);
+  s->num_prev = kept;
+  for (int k = 0; k < kept; ++k) s->order[k] = k;
+  const std::vector<Record>& recs = s->prev;
+  std::sort(s->order.begin(), s->order.begin() + kept,
+            [&recs](int a, int b) { return recs[a].key < recs[b].key; });
+  s->has_prediction = false;
+}
+
+void RodContactModel::Solve(const Pose& handle, const NodalLoads& external_loads,
+                            const std::vector<RodContact>& contacts,
+                            const std::vector<ContactMaterial>& materials, double dt_s,
+                            RodContactState* state, RodContactResult* result) const {
+  RodContactState::Data* s = state->data_.get();
+  result->flags = 0;
+  if (s == nullptr) {  // a state not made by MakeState()
+    result->contacts.clear();
+    result->handle_force_n.setZero();
+    result->handle_moment_nm.setZero();
+    result->flags = kContactFlagBadTick;
+    return;
+  }
+  // A bad pose, load or time step: zero force everywhere, forget the history.
+  const int m = impl_->options.max_contacts;
+  const bool sized = static_cast<int>(s->prev.size()) == m &&
+                     static_cast<int>(s->slots.size()) == m &&
+                     s->d_pred.size() == impl_->rod->num_unknowns();
+  if (!sized || !PoseFinite(handle) || !LoadsOk(external_loads, impl_->rod->model().num_nodes) ||
+      !std::isfinite(dt_s) || !(dt_s > 0.0)) {
+    const int count = std::min(static_cast<int>(contacts.size()), impl_->options.max_contacts);
+    result->contacts.resize(count);
+    for (int i = 0; i < count; ++i) {
+      result->contacts[i] = ContactForce();
+      result->contacts[i].key = contacts[i].key;
+      result->contacts[i].phase = ContactPhase::kRejected;
+    }
+    result->handle_force_n.setZero();
+    result->handle_moment_nm.setZero();
+    result->sweeps = 0;
+    result->converged = true;
+    result->max_force_change_n = 0.0;
+    result->residual_m = 0.0;
+    result->flags = kContactFlagBadTick;
+    ++s->warnings.bad_ticks;
+    if (sized) s->Forget();
+    return;
+  }
+  if (impl_->rod->dof_per_node() == 6) {
+    impl_->SolveT<6>(handle, external_loads, contacts, materials, dt_s, s, result);
+  } else {
+    impl_->SolveT<5>(handle, external_loads, contacts, materials, dt_s, s, result);
+  }
+}
+
+Eigen::Vector3d ContactPointDisplacement(const LinearRod& rod, const Pose& handle, int element,
+                                         double t, const Eigen::VectorXd& d) {
+  Slot s;
+  s.basis.setIdentity();
+  if (rod.dof_per_node() == 6) {
+    ContactJacobian<6>(rod, handle, element, t, s.basis, &s.g0, &s.g1, &s.block0, &s.block1);
+    return ApplyJ<6>(s, d);
+  }
+  ContactJacobian<5>(rod, handle, element, t, s.basis, &s.g0, &s.g1, &s.block0, &s.block1);
+  return ApplyJ<5>(s, d);
+}
+
+}  // namespace pliant::core

@@ -56,6 +56,27 @@ class LinearRod {
   void Solve(const Pose& handle, const NodalLoads& world_loads, LinearRodWorkspace* ws,
              RodSolution* out, const LinearSolveOptions& options = {}) const;
 
+  /// Pieces of the solve for solvers built on the cached factor (the contact solve of
+  /// rod_contact.h). The assembly frame is the frame K is written and factored in: the handle frame
+  /// for 12-DOF rods, the rod frame (x along the rod) for 10-DOF rods. Unknowns are the
+  /// displacements and rotations of nodes 1..num_nodes-1 (node 0 is clamped), dof_per_node() each:
+  /// (u, theta) for 6, (u, theta_y, theta_z) for 5.
+  ///
+  /// Number of unknowns, (num_nodes - 1) * dof_per_node().
+  int num_unknowns() const;
+  /// Rotation assembly frame <- handle frame (identity for 12 DOF, rod_frame^T for 10 DOF).
+  const Eigen::Matrix3d& assembly_from_handle() const;
+  /// Generalised loads (size num_unknowns(), assembly frame) of nodal loads given in the world
+  /// frame with the handle at `handle`; node 0's loads go to the clamp and are not included. This is
+  /// the right-hand side Solve() uses. `b` must be sized. Allocation-free.
+  void PackWorldLoads(const Pose& handle, const NodalLoads& world_loads, Eigen::VectorXd* b) const;
+  /// x = K^-1 b in the assembly frame with the cached factor (sizes num_unknowns(); `x` must not
+  /// alias `b`). Allocation-free.
+  void SolveAssembly(const Eigen::VectorXd& b, Eigen::VectorXd* x) const;
+  /// The dense compliance K^-1 in the assembly frame (num_unknowns() square), one solve per unit
+  /// vector with the cached factor, symmetrised. Allocates; not for the tick.
+  void DenseCompliance(Eigen::MatrixXd* out) const;
+
   const RodModel& model() const;
   int dof_per_node() const;
   LinearSolverKind solver() const;
