@@ -24,6 +24,7 @@ add_library(pliant_core STATIC
   src/rod_collision.cpp
   src/rod_config.cpp
   src/rod_contact.cpp
+  src/rod_contact_step.cpp
   src/rod_loads.cpp
   src/rod_model.cpp
   src/rod_problem.cpp

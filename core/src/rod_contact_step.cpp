@@ -1,0 +1,69 @@
+#include "pliant/core/rod_contact_step.h"
+
+#include <string>
+#include <utility>
+
+namespace pliant::core {
+
+Status RodContactStep::Create(const LinearRod& rod, std::vector<CollisionObject> objects,
+                              const RodContactStepDef& def, RodContactStep* out) {
+  // 1. Objects: a body each and a valid material.
+  for (size_t i = 0; i < objects.size(); ++i) {
+    if (objects[i].body == nullptr) {
+      return Status::Error("contact step: object " + std::to_string(i) + " has no body");
+    }
+    const Status st = ValidateContactMaterial(objects[i].material);
+    if (!st.ok()) return Status::Error("contact step: object " + std::to_string(i) + ": " + st.message());
+  }
+  // 2. Contact model, collider (same capacity) and filters.
+  RodContactStep s;
+  s.rod_ = &rod;
+  s.def_ = def;
+  s.def_.collision.max_contacts = def.contact.max_contacts;
+  Status st = RodContactModel::Create(rod, def.contact, &s.contact_);
+  if (!st.ok()) return st;
+  st = s.collider_.Reset(rod.model().num_elements, static_cast<int>(objects.size()),
+                         s.def_.collision);
+  if (!st.ok()) return st;
+  st = ForceFilter::Create(def.filter, &s.force_filter_);
+  if (!st.ok()) return st;
+  st = ForceFilter::Create(def.filter, &s.moment_filter_);
+  if (!st.ok()) return st;
+  s.state_ = s.contact_.MakeState();
+  s.capsules_ = MakeRodCapsules(rod.model());
+  for (const CollisionObject& o : objects) s.materials_.push_back(o.material);
+  s.objects_ = std::move(objects);
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+RodContactStepOutput RodContactStep::MakeOutput() const {
+  RodContactStepOutput out;
+  out.contacts.reserve(def_.contact.max_contacts);
+  out.solve = contact_.MakeResult();
+  out.predicted.Resize(rod_->model().num_nodes);
+  return out;
+}
+
+void RodContactStep::Step(const Pose& handle, const NodalLoads& external_loads, double dt_s,
+                          RodContactStepOutput* out) {
+  // 1. The predicted shape: this pose, last tick's contact forces.
+  contact_.Predict(handle, external_loads, &state_, &out->predicted);
+  // 2. Collide its capsules with the objects.
+  capsules_.node_position_m = out->predicted.node_position_m;  // same size: copies, no allocation
+  collider_.Collide(objects_, capsules_, &out->contacts, &out->collision);
+  // 3. Contact forces and rod together (a bad pose or dt is a flagged tick with zero force).
+  contact_.Solve(handle, external_loads, out->contacts, materials_, dt_s, &state_, &out->solve);
+  // 4. Smooth what the device renders.
+  out->handle_force_n = force_filter_.Update(out->solve.handle_force_n);
+  out->handle_moment_nm = moment_filter_.Update(out->solve.handle_moment_nm);
+}
+
+void RodContactStep::Reset() {
+  state_.Forget();
+  collider_.Reset(rod_->model().num_elements, static_cast<int>(objects_.size()), def_.collision);
+  force_filter_.Reset();
+  moment_filter_.Reset();
+}
+
+}  // namespace pliant::core
