@@ -263,4 +263,113 @@ int QueryCapsuleMesh(const TriangleMesh& mesh, const TriangleBvh& bvh, const Cap
   return 1;
 }
 
+namespace {
+
+// True when triangle `other` contains the feature (edge or vertex) of `tri` that holds a closest
+// point: both vertex indices of the edge, or the vertex index (a welded mesh).
+bool SharesFeature(const Eigen::Vector3i& tri, TriangleFeature feature, int index,
+                   const Eigen::Vector3i& other) {
+  auto has = [&other](int v) { return other[0] == v || other[1] == v || other[2] == v; };
+  switch (feature) {
+    case TriangleFeature::kFace: return false;
+    case TriangleFeature::kEdge: return has(tri[index]) && has(tri[(index + 1) % 3]);
+    case TriangleFeature::kVertex: return has(tri[index]);
+  }
+  return false;
+}
+
+// Step 3 of the file comment: `b` repeats the kept contact `a` (same closest pair or same plane).
+bool SameFeature(const ContactPoint& a, const ContactPoint& b) {
+  if ((a.point_on_mesh_m - b.point_on_mesh_m).norm() <= kDuplicatePointM &&
+      (a.point_on_segment_m - b.point_on_segment_m).norm() <= kDuplicatePointM) {
+    return true;
+  }
+  // cos(angle) to second order (the fourth-order term is 4e-18).
+  constexpr double kCosDuplicate = 1.0 - 0.5 * kDuplicateAngleRad * kDuplicateAngleRad;
+  return a.normal.dot(b.normal) >= kCosDuplicate &&
+         std::abs((b.point_on_mesh_m - a.point_on_mesh_m).dot(a.normal)) <= kDuplicatePlaneM;
+}
+
+}  // namespace
+
+int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
+                             const Capsule& capsule, const CapsuleQueryOptions& options,
+                             CapsuleQueryScratch* scratch, int max_contacts, ContactPoint* out,
+                             int* count, int* overflow) {
+  *count = 0;
+  if (overflow != nullptr) *overflow = 0;
+  const int capacity = static_cast<int>(
+      std::min({scratch->triangles.size(), scratch->candidates.size(), scratch->order.size()}));
+  if (capacity <= 0) return 0;
+  int* tris = scratch->triangles.data();
+  ContactPoint* cand = scratch->candidates.data();
+  int* order = scratch->order.data();
+
+  // 1. Candidates: triangles within reach of the axis, each with its own contact.
+  const double reach = std::max(capsule.radius_a_m, capsule.radius_b_m) + options.margin_m;
+  const int found = bvh.FindTrianglesNearSegment(capsule.a_m, capsule.b_m, reach, capacity, tris);
+  int n = std::min(found, capacity);
+  for (int i = 0; i < n; ++i) cand[i] = CapsuleTriangleContact(mesh, tris[i], capsule);
+  if (found > capacity) {
+    if (overflow != nullptr) *overflow = found - capacity;
+    // The buffer is full: make sure the closest triangle is among the candidates, in place of the
+    // farthest one.
+    int closest_tri = -1;
+    SegmentTriangleClosest closest;
+    if (bvh.FindClosestTriangle(mesh, capsule.a_m, capsule.b_m, reach, &closest_tri, &closest)) {
+      bool present = false;
+      int farthest = 0;
+      for (int i = 0; i < n; ++i) {
+        present = present || tris[i] == closest_tri;
+        if (cand[i].distance_m > cand[farthest].distance_m) farthest = i;
+      }
+      if (!present) {
+        tris[farthest] = closest_tri;
+        cand[farthest] = CapsuleTriangleContact(mesh, closest_tri, capsule);
+      }
+    }
+  }
+
+  // Order by distance, ties by triangle index (insertion sort of indices: deterministic, no
+  // allocation, n is a few tens).
+  for (int i = 0; i < n; ++i) order[i] = i;
+  auto before = [&](int x, int y) {
+    if (cand[x].distance_m != cand[y].distance_m) return cand[x].distance_m < cand[y].distance_m;
+    return cand[x].triangle < cand[y].triangle;
+  };
+  for (int i = 1; i < n; ++i) {
+    for (int j = i; j > 0 && before(order[j], order[j - 1]); --j) std::swap(order[j], order[j - 1]);
+  }
+
+  int kept = 0;
+  int written = 0;
+  for (int i = 0; i < n; ++i) {
+    const ContactPoint& ci = cand[order[i]];
+    // 2. Local minimum: no triangle through the closest point's edge or vertex is closer. Closer
+    //    triangles come earlier in the order.
+    bool dominated = false;
+    if (ci.feature != TriangleFeature::kFace) {
+      const Eigen::Vector3i& ti = mesh.triangles[ci.triangle];
+      for (int j = 0; j < i && !dominated; ++j) {
+        const ContactPoint& cj = cand[order[j]];
+        if (!(cj.distance_m < ci.distance_m - kDominanceToleranceM)) break;
+        dominated = SharesFeature(ti, ci.feature, ci.feature_index, mesh.triangles[cj.triangle]);
+      }
+    }
+    if (dominated) continue;
+    // Depth and side.
+    if (!(ci.penetration_depth_m > -options.margin_m)) continue;
+    if (options.one_sided && ci.signed_distance_m < 0.0) continue;
+    // 3. Distinct from the features kept so far (compared against the first written ones; the
+    //    ones beyond max_contacts are counted only).
+    bool repeat = false;
+    for (int k = 0; k < written && !repeat; ++k) repeat = SameFeature(out[k], ci);
+    if (repeat) continue;
+    if (written < max_contacts) out[written++] = ci;
+    ++kept;
+  }
+  *count = written;
+  return kept;
+}
+
 }  // namespace pliant::core

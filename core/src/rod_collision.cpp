@@ -1,1 +1,479 @@
-// placeholder: being written (issue 3)
+#include "pliant/core/rod_collision.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+namespace pliant::core {
+
+Status MakeCollisionBody(TriangleMesh mesh, bool closed, CollisionBody* out) {
+  const Status valid = ValidateTriangleMesh(mesh);
+  if (!valid.ok()) return Status::Error("MakeCollisionBody: mesh: " + valid.message());
+  // Normals are part of the model; compute them when the caller built the mesh by hand.
+  const std::size_t nt = mesh.triangles.size();
+  if (mesh.face_normals.size() != nt || mesh.edge_normals.size() != 3 * nt ||
+      mesh.vertex_normals.size() != mesh.vertices_m.size()) {
+    ComputeMeshNormals(&mesh);
+  }
+  out->mesh = std::move(mesh);
+  out->bvh.Build(out->mesh);
+  out->sphere = RitterSphere(out->mesh.vertices_m);
+  out->closed = closed;
+  return Status::Ok();
+}
+
+RodCapsules MakeRodCapsules(const RodModel& model) {
+  RodCapsules rod;
+  const int ne = model.num_elements;
+  const int nn = model.num_nodes;
+  rod.node_position_m = model.rest_position_m;
+  rod.node_arc_length_m = model.node_arc_length_m;
+  rod.radius_a_m.assign(ne, 0.0);
+  rod.radius_b_m.assign(ne, 0.0);
+  if (ne <= 0 || nn != ne + 1) return rod;
+  // Mid-length arc length and radius of each element.
+  auto mid = [&](int e) {
+    return 0.5 * (model.node_arc_length_m[e] + model.node_arc_length_m[e + 1]);
+  };
+  auto rho = [&](int e) { return model.element_section[e].radius_m; };
+  // Radius at arc length s on the line through the mid-points of elements e and e + 1.
+  auto line = [&](int e, double s) {
+    const double m0 = mid(e), m1 = mid(e + 1);
+    return rho(e) + (s - m0) / (m1 - m0) * (rho(e + 1) - rho(e));
+  };
+  std::vector<double> node_radius(nn, rho(0));
+  if (ne >= 2) {
+    for (int i = 1; i < nn - 1; ++i) node_radius[i] = line(i - 1, model.node_arc_length_m[i]);
+    // Ends extrapolated along the first and last pair; a non-positive value (a taper that is not
+    // linear) falls back to half the adjacent element's radius.
+    const double r0 = line(0, model.node_arc_length_m[0]);
+    const double rn = line(ne - 2, model.node_arc_length_m[nn - 1]);
+    node_radius[0] = r0 > 0.0 ? r0 : 0.5 * rho(0);
+    node_radius[nn - 1] = rn > 0.0 ? rn : 0.5 * rho(ne - 1);
+  }
+  for (int e = 0; e < ne; ++e) {
+    rod.radius_a_m[e] = node_radius[e];
+    rod.radius_b_m[e] = node_radius[e + 1];
+  }
+  return rod;
+}
+
+namespace {
+
+// Object frame point of world point x for the pose world <- object.
+Eigen::Vector3d ToObject(const Pose& pose, const Eigen::Vector3d& x) {
+  return pose.rotation.transpose() * (x - pose.position_m);
+}
+
+// Smallest sphere holding spheres a and b.
+BoundingSphere Enclose(const BoundingSphere& a, const BoundingSphere& b) {
+  const double d = (b.center_m - a.center_m).norm();
+  if (d + b.radius_m <= a.radius_m) return a;
+  if (d + a.radius_m <= b.radius_m) return b;
+  BoundingSphere s;
+  s.radius_m = 0.5 * (d + a.radius_m + b.radius_m);
+  s.center_m = a.center_m + ((s.radius_m - a.radius_m) / d) * (b.center_m - a.center_m);
+  return s;
+}
+
+// Sphere around the segment a-b grown by `grow`.
+BoundingSphere SegmentSphere(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double grow) {
+  BoundingSphere s;
+  s.center_m = 0.5 * (a + b);
+  s.radius_m = 0.5 * (b - a).norm() + grow;
+  return s;
+}
+
+// Every entry finite and, with `nonnegative`, >= 0.
+bool AllFinite(const std::vector<double>& v, bool nonnegative = false) {
+  for (double x : v) {
+    if (!std::isfinite(x) || (nonnegative && x < 0.0)) return false;
+  }
+  return true;
+}
+
+// Step 6 of the design note: `f` repeats the accepted contact `a` (capsule_mesh_query.h, step 3).
+bool Repeats(const ContactPoint& a, const ContactPoint& f) {
+  if ((a.point_on_mesh_m - f.point_on_mesh_m).norm() <= kDuplicatePointM &&
+      (a.point_on_segment_m - f.point_on_segment_m).norm() <= kDuplicatePointM) {
+    return true;
+  }
+  constexpr double kCosDuplicate = 1.0 - 0.5 * kDuplicateAngleRad * kDuplicateAngleRad;
+  return a.normal.dot(f.normal) >= kCosDuplicate &&
+         std::abs((f.point_on_mesh_m - a.point_on_mesh_m).dot(a.normal)) <= kDuplicatePlaneM;
+}
+
+}  // namespace
+
+Status RodCollider::Reset(int num_elements, int num_objects, const RodCollisionOptions& options) {
+  auto bad = [](const std::string& field, const std::string& rule, double value) {
+    return Status::Error("RodCollider::Reset: " + field + " " + rule + " (got " +
+                         std::to_string(value) + ")");
+  };
+  if (num_elements < 1 || num_elements > kMaxRodElements) {
+    return bad("num_elements", "must be in [1, " + std::to_string(kMaxRodElements) + "]",
+               num_elements);
+  }
+  if (num_objects < 0) return bad("num_objects", "must be >= 0", num_objects);
+  if (options.max_contacts_per_element < 1) {
+    return bad("max_contacts_per_element", "must be >= 1", options.max_contacts_per_element);
+  }
+  if (options.max_contacts < 1) return bad("max_contacts", "must be >= 1", options.max_contacts);
+  if (!std::isfinite(options.margin_m) || options.margin_m < 0.0) {
+    return bad("margin_m", "must be finite and >= 0", options.margin_m);
+  }
+  if (options.max_candidate_triangles < 1) {
+    return bad("max_candidate_triangles", "must be >= 1", options.max_candidate_triangles);
+  }
+  options_ = options;
+  num_elements_ = num_elements;
+  num_objects_ = num_objects;
+  has_previous_ = false;
+  previous_nodes_m_.assign(num_elements + 1, Eigen::Vector3d::Zero());
+  previous_poses_.assign(num_objects, Pose());
+  previous_rod_sphere_ = BoundingSphere();
+  previous_.clear();
+  previous_.reserve(options.max_contacts);
+  current_.clear();
+  current_.reserve(options.max_contacts);
+  scratch_.Reserve(options.max_candidate_triangles);
+  swept_triangles_.assign(options.max_candidate_triangles, 0);
+  features_.assign(options.max_candidate_triangles, ContactPoint());
+  feature_source_.assign(options.max_candidate_triangles, -1);
+  sources_.clear();
+  sources_.reserve(options.max_contacts_per_element + 1);
+  pending_.clear();
+  pending_.reserve(options.max_contacts_per_element);
+  next_key_ = 1;
+  return Status::Ok();
+}
+
+void RodCollider::Collide(const std::vector<CollisionObject>& objects, const RodCapsules& rod,
+                          std::vector<RodContact>* contacts, RodCollisionStats* stats) {
+  RodCollisionStats local;
+  RodCollisionStats* st = stats != nullptr ? stats : &local;
+  *st = RodCollisionStats();
+  st->objects = static_cast<int>(objects.size());
+  if (contacts->capacity() < static_cast<std::size_t>(options_.max_contacts)) {
+    contacts->reserve(options_.max_contacts);
+  }
+  contacts->clear();
+
+  // Input checks: sizes as given to Reset, bodies present, finite positions, radii >= 0.
+  const int nn = num_elements_ + 1;
+  bool ok = num_elements_ >= 1 && static_cast<int>(objects.size()) == num_objects_ &&
+            static_cast<int>(rod.node_position_m.size()) == nn &&
+            static_cast<int>(rod.node_arc_length_m.size()) == nn &&
+            static_cast<int>(rod.radius_a_m.size()) == num_elements_ &&
+            static_cast<int>(rod.radius_b_m.size()) == num_elements_;
+  for (int i = 0; ok && i < nn; ++i) ok = rod.node_position_m[i].allFinite();
+  ok = ok && AllFinite(rod.radius_a_m, true) && AllFinite(rod.radius_b_m, true) &&
+       AllFinite(rod.node_arc_length_m);
+  for (std::size_t o = 0; ok && o < objects.size(); ++o) {
+    ok = objects[o].body != nullptr && objects[o].pose.rotation.allFinite() &&
+         objects[o].pose.position_m.allFinite();
+  }
+  if (!ok) {
+    st->rejected_input = true;
+    has_previous_ = false;
+    previous_.clear();
+    return;
+  }
+
+  // Broad phase, rod level: the rod's sphere (with last tick's when sweeping) against each
+  // object's sphere in the world.
+  double max_radius = 0.0;
+  for (int e = 0; e < num_elements_; ++e) {
+    max_radius = std::max({max_radius, rod.radius_a_m[e], rod.radius_b_m[e]});
+  }
+  const BoundingSphere rod_sphere = RodSphere(rod.node_position_m, max_radius + options_.margin_m);
+  const bool sweep = options_.swept_test && has_previous_;
+  const BoundingSphere reach_sphere =
+      sweep ? Enclose(rod_sphere, previous_rod_sphere_) : rod_sphere;
+
+  current_.clear();
+  std::size_t cursor = 0;  // into previous_, sorted by (object, element)
+  for (int o = 0; o < num_objects_; ++o) {
+    const CollisionObject& object = objects[o];
+    // Last tick's contacts with this object.
+    while (cursor < previous_.size() && previous_[cursor].object < o) ++cursor;
+    const std::size_t object_begin = cursor;
+    while (cursor < previous_.size() && previous_[cursor].object == o) ++cursor;
+    const std::size_t object_end = cursor;
+    BoundingSphere object_sphere;
+    object_sphere.center_m =
+        object.pose.rotation * object.body->sphere.center_m + object.pose.position_m;
+    object_sphere.radius_m = object.body->sphere.radius_m;
+    if (!SpheresOverlap(reach_sphere, object_sphere) && object_begin == object_end) continue;
+    ++st->objects_queried;
+
+    std::size_t pe = object_begin;
+    for (int e = 0; e < num_elements_; ++e) {
+      // Last tick's contacts of this element with this object.
+      while (pe < object_end && previous_[pe].element < e) ++pe;
+      const std::size_t element_begin = pe;
+      while (pe < object_end && previous_[pe].element == e) ++pe;
+      const std::size_t element_end = pe;
+      // Broad phase, element level: the capsule's sphere (and last tick's) against the object's.
+      const double grow = std::max(rod.radius_a_m[e], rod.radius_b_m[e]) + options_.margin_m;
+      BoundingSphere element_sphere =
+          SegmentSphere(rod.node_position_m[e], rod.node_position_m[e + 1], grow);
+      if (sweep) {
+        element_sphere = Enclose(
+            element_sphere, SegmentSphere(previous_nodes_m_[e], previous_nodes_m_[e + 1], grow));
+      }
+      if (!SpheresOverlap(element_sphere, object_sphere) && element_begin == element_end) continue;
+      ++st->element_queries;
+      CollideElement(object, o, e, rod, static_cast<int>(element_begin),
+                     static_cast<int>(element_end), contacts, st);
+    }
+  }
+
+  // Remember this tick.
+  for (int i = 0; i < nn; ++i) previous_nodes_m_[i] = rod.node_position_m[i];
+  for (int o = 0; o < num_objects_; ++o) previous_poses_[o] = objects[o].pose;
+  previous_rod_sphere_ = rod_sphere;
+  std::swap(previous_, current_);
+  current_.clear();
+  has_previous_ = true;
+  st->contacts = static_cast<int>(contacts->size());
+}
+
+void RodCollider::CollideElement(const CollisionObject& object, int object_index, int element,
+                                 const RodCapsules& rod, int prev_begin, int prev_end,
+                                 std::vector<RodContact>* contacts, RodCollisionStats* stats) {
+  const CollisionBody& body = *object.body;
+  const TriangleMesh& mesh = body.mesh;
+  const int e = element;
+  // 1. The element in the object frame.
+  Capsule cap;
+  cap.a_m = ToObject(object.pose, rod.node_position_m[e]);
+  cap.b_m = ToObject(object.pose, rod.node_position_m[e + 1]);
+  cap.radius_a_m = rod.radius_a_m[e];
+  cap.radius_b_m = rod.radius_b_m[e];
+  const double max_radius = std::max(cap.radius_a_m, cap.radius_b_m);
+  const double reach = max_radius + options_.margin_m;
+  const double length = (cap.b_m - cap.a_m).norm();
+  const bool have_previous_nodes = has_previous_;
+  Eigen::Vector3d prev_a = cap.a_m, prev_b = cap.b_m;
+  if (have_previous_nodes) {
+    prev_a = ToObject(previous_poses_[object_index], previous_nodes_m_[e]);
+    prev_b = ToObject(previous_poses_[object_index], previous_nodes_m_[e + 1]);
+  }
+  const double displacement = std::max((cap.a_m - prev_a).norm(), (cap.b_m - prev_b).norm());
+  const double match_radius = length + displacement + reach;
+
+  // 2. Narrow phase: the distinct local closest features.
+  CapsuleQueryOptions query;
+  query.margin_m = options_.margin_m;
+  query.one_sided = !body.closed;
+  const int capacity = static_cast<int>(features_.size());
+  int num_features = 0, overflow = 0;
+  QueryCapsuleMeshFeatures(mesh, body.bvh, cap, query, &scratch_, capacity, features_.data(),
+                           &num_features, &overflow);
+  stats->candidate_overflow += overflow;
+
+  // Sources: last tick's contacts of this (object, element), then the swept entry if any.
+  sources_.clear();
+  bool previous_penetrating = false;
+  for (int i = prev_begin; i < prev_end; ++i) {
+    sources_.push_back(previous_[i]);
+    previous_penetrating = previous_penetrating || previous_[i].penetration_depth_m > 0.0;
+  }
+  const int num_previous = static_cast<int>(sources_.size());
+
+  // 5. Swept test: paths of points along the axis from last tick's position, earliest
+  //    front-to-back crossing of a triangle.
+  bool have_entry = false;
+  if (options_.swept_test && have_previous_nodes && !previous_penetrating && displacement > 0.0) {
+    const double min_radius = std::max(std::min(cap.radius_a_m, cap.radius_b_m), 1e-300);
+    const double spacing = 2.0 * min_radius;
+    const int samples = static_cast<int>(
+        std::clamp(std::ceil(std::max(length, (prev_b - prev_a).norm()) / spacing) + 1.0, 2.0,
+                   static_cast<double>(kMaxSweptSamples)));
+    double best_u = std::numeric_limits<double>::infinity();
+    int best_tri = -1;
+    Memory entry;
+    const int swept_capacity = static_cast<int>(swept_triangles_.size());
+    for (int k = 0; k < samples; ++k) {
+      const double t = static_cast<double>(k) / (samples - 1);
+      const Eigen::Vector3d p0 = prev_a + t * (prev_b - prev_a);
+      const Eigen::Vector3d p1 = cap.a_m + t * (cap.b_m - cap.a_m);
+      if (p0 == p1) continue;
+      const int found =
+          body.bvh.FindTrianglesNearSegment(p0, p1, 0.0, swept_capacity, swept_triangles_.data());
+      if (found > swept_capacity) stats->candidate_overflow += found - swept_capacity;
+      const int n = std::min(found, swept_capacity);
+      for (int i = 0; i < n; ++i) {
+        const int tri = swept_triangles_[i];
+        const Eigen::Vector3i& v = mesh.triangles[tri];
+        const Eigen::Vector3d& va = mesh.vertices_m[v[0]];
+        const Eigen::Vector3d& vb = mesh.vertices_m[v[1]];
+        const Eigen::Vector3d& vc = mesh.vertices_m[v[2]];
+        const Eigen::Vector3d& nf = mesh.face_normals[tri];
+        // Front-to-back: p0 strictly in front of the face's plane, p1 on or behind it.
+        const double s0 = (p0 - va).dot(nf), s1 = (p1 - va).dot(nf);
+        if (!(s0 > 0.0 && s1 <= 0.0)) continue;
+        const double u = s0 / (s0 - s1);
+        if (u > best_u || (u == best_u && tri >= best_tri)) continue;
+        // Inside the triangle (edges included, so a path through an edge is caught).
+        const Eigen::Vector3d x = p0 + u * (p1 - p0);
+        const Eigen::Vector3d n = (vb - va).cross(vc - va);
+        if (n.dot((vc - vb).cross(x - vb)) < 0.0 || n.dot((va - vc).cross(x - vc)) < 0.0 ||
+            n.dot((vb - va).cross(x - va)) < 0.0) {
+          continue;
+        }
+        best_u = u;
+        best_tri = tri;
+        have_entry = true;
+        entry.object = object_index;
+        entry.element = e;
+        entry.point_on_mesh_m = x;
+        entry.normal = nf;
+        entry.segment_t = t;
+        entry.penetration_depth_m = std::numeric_limits<double>::infinity();
+      }
+    }
+    if (have_entry) sources_.push_back(entry);
+  }
+  const int num_sources = static_cast<int>(sources_.size());
+
+  // 3. Matching: each source takes the nearest unused feature on its side within match radius.
+  for (int f = 0; f < num_features; ++f) feature_source_[f] = -1;
+  for (int s = 0; s < num_sources; ++s) {
+    const Memory& src = sources_[s];
+    int best = -1;
+    double best_d = match_radius;
+    for (int f = 0; f < num_features; ++f) {
+      if (feature_source_[f] >= 0) continue;
+      if (!(features_[f].normal.dot(src.normal) > 0.0)) continue;
+      const double d = (features_[f].point_on_mesh_m - src.point_on_mesh_m).norm();
+      if (d <= best_d && (best < 0 || d < best_d)) {
+        best = f;
+        best_d = d;
+      }
+    }
+    if (best >= 0) feature_source_[best] = s;
+  }
+
+  // Plane contact of a source (design note 4): entry-side plane through its mesh point.
+  auto plane_contact = [&](const Memory& src, ContactPoint* cp) {
+    const double t = src.segment_t;
+    const Eigen::Vector3d x = cap.a_m + t * (cap.b_m - cap.a_m);
+    const double radius = (1.0 - t) * cap.radius_a_m + t * cap.radius_b_m;
+    const double gap = (x - src.point_on_mesh_m).dot(src.normal);
+    const double depth = radius - gap;
+    if (!(depth > -options_.margin_m)) return false;
+    const Eigen::Vector3d y = x - gap * src.normal;
+    // The plane stands for the wall only where the wall is: its projection within reach.
+    int tri = -1;
+    SegmentTriangleClosest closest;
+    if (!body.bvh.FindClosestTriangle(mesh, y, y, reach, &tri, &closest)) return false;
+    cp->point_on_mesh_m = y;
+    cp->point_on_segment_m = x;
+    cp->segment_t = t;
+    cp->distance_m = std::abs(gap);
+    cp->signed_distance_m = gap;
+    cp->penetration_depth_m = depth;
+    cp->normal = src.normal;
+    cp->triangle = tri;
+    cp->feature = closest.feature;
+    cp->feature_index = closest.feature_index;
+    return true;
+  };
+
+  pending_.clear();
+  const int max_pending = options_.max_contacts_per_element;
+  auto accept = [&](const ContactPoint& cp, std::uint64_t key, bool swept, bool persisted) {
+    if (static_cast<int>(pending_.size()) >= max_pending) {
+      ++stats->dropped_element_contacts;
+      return;
+    }
+    Pending p;
+    p.cp = cp;
+    p.key = key;
+    p.swept = swept;
+    p.persisted = persisted;
+    pending_.push_back(p);
+  };
+  // 6. A feature repeats or contradicts an accepted contact.
+  auto rejected = [&](const ContactPoint& f) {
+    for (const Pending& p : pending_) {
+      if (Repeats(p.cp, f)) return true;
+      const bool opposed = f.normal.dot(p.cp.normal) < 0.0;
+      if (opposed && (p.swept || p.persisted)) return true;
+      if (opposed && f.signed_distance_m <= 0.0 && p.cp.signed_distance_m <= 0.0) return true;
+    }
+    return false;
+  };
+
+  // 3-4. Sources first: last tick's contacts (coherence), then the swept entry.
+  for (int s = 0; s < num_sources; ++s) {
+    const bool is_entry = s >= num_previous;
+    if (!is_entry && !options_.coherence) continue;
+    const Memory& src = sources_[s];
+    int matched = -1;
+    for (int f = 0; f < num_features && matched < 0; ++f) {
+      if (feature_source_[f] == s) matched = f;
+    }
+    const std::uint64_t key = is_entry ? 0 : src.key;
+    if (matched >= 0) {
+      if (!rejected(features_[matched])) accept(features_[matched], key, is_entry, false);
+      continue;
+    }
+    if (!is_entry && !(src.penetration_depth_m > 0.0)) continue;  // a near contact just ends
+    ContactPoint cp;
+    if (plane_contact(src, &cp) && !rejected(cp)) accept(cp, key, is_entry, !is_entry);
+  }
+  // 6. The remaining features, nearest first.
+  for (int f = 0; f < num_features; ++f) {
+    const int s = feature_source_[f];
+    if (s >= 0 && (options_.coherence || s >= num_previous)) continue;  // accepted above
+    if (rejected(features_[f])) continue;
+    accept(features_[f], s >= 0 ? sources_[s].key : 0, false, false);
+  }
+
+  // 7. Write to the world, remember in the object frame.
+  const Eigen::Matrix3d& rot = object.pose.rotation;
+  const Eigen::Vector3d& pos = object.pose.position_m;
+  const Eigen::Vector3d& wa = rod.node_position_m[e];
+  const Eigen::Vector3d& wb = rod.node_position_m[e + 1];
+  for (const Pending& p : pending_) {
+    if (static_cast<int>(contacts->size()) >= options_.max_contacts) {
+      ++stats->dropped_contacts;
+      continue;
+    }
+    RodContact c;
+    c.object = object_index;
+    c.element = e;
+    c.segment_t = p.cp.segment_t;
+    c.arc_length_m =
+        (1.0 - c.segment_t) * rod.node_arc_length_m[e] + c.segment_t * rod.node_arc_length_m[e + 1];
+    c.point_on_rod_m = wa + c.segment_t * (wb - wa);
+    c.point_on_mesh_m = rot * p.cp.point_on_mesh_m + pos;
+    c.normal = rot * p.cp.normal;
+    c.penetration_depth_m = p.cp.penetration_depth_m;
+    c.triangle = p.cp.triangle;
+    c.feature = p.cp.feature;
+    c.feature_index = p.cp.feature_index;
+    c.key = p.key != 0 ? p.key : next_key_++;
+    c.swept = p.swept;
+    c.persisted = p.persisted;
+    contacts->push_back(c);
+    stats->swept_contacts += c.swept;
+    stats->persisted_contacts += c.persisted;
+    Memory m;
+    m.object = object_index;
+    m.element = e;
+    m.key = c.key;
+    m.point_on_mesh_m = p.cp.point_on_mesh_m;
+    m.normal = p.cp.normal;
+    m.segment_t = p.cp.segment_t;
+    m.penetration_depth_m = p.cp.penetration_depth_m;
+    current_.push_back(m);
+  }
+}
+
+}  // namespace pliant::core

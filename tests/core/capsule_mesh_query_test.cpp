@@ -215,5 +215,97 @@ TEST(CapsuleMesh, QueryReportsNothingOutOfReachAndCountsPastCapacity) {
   EXPECT_EQ(count, 0);
 }
 
+// QueryCapsuleMeshFeatures with a scratch of `capacity` triangles; returns the features.
+std::vector<ContactPoint> Features(const TriangleMesh& mesh, const TriangleBvh& bvh,
+                                   const Capsule& cap, const CapsuleQueryOptions& options = {},
+                                   int capacity = 256, int* overflow = nullptr) {
+  CapsuleQueryScratch scratch;
+  scratch.Reserve(capacity);
+  std::vector<ContactPoint> out(64);
+  int count = 0;
+  const int found = QueryCapsuleMeshFeatures(mesh, bvh, cap, options, &scratch,
+                                             static_cast<int>(out.size()), out.data(), &count,
+                                             overflow);
+  EXPECT_EQ(found, count);
+  out.resize(count);
+  return out;
+}
+
+TEST(CapsuleMesh, FeaturesOfConvexMeshSeenFromOutsideAreTheSingleClosestOne) {
+  // Outside a convex mesh the distance to the surface is the distance to a convex set: its local
+  // minima are global, so every reported feature must be QueryCapsuleMesh's, exactly once.
+  const TriangleMesh sphere = Icosphere(3, 0.01);
+  TriangleBvh bvh;
+  bvh.Build(sphere);
+  std::mt19937 rng(7);
+  int tested = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d a = RandomPoint(&rng, -0.012, 0.012);
+    const Capsule cap{a, a + RandomPoint(&rng, -0.004, 0.004), 0.001, 0.0015};
+    ContactPoint single;
+    int count = 0;
+    if (QueryCapsuleMesh(sphere, bvh, cap, 1, &single, &count) == 0) continue;
+    if (single.signed_distance_m <= 0.0) continue;  // axis inside or touching: not this property
+    ++tested;
+    const std::vector<ContactPoint> f = Features(sphere, bvh, cap);
+    ASSERT_EQ(f.size(), 1u) << "capsule " << i;
+    // Same distance (the two may hold the closest point through different triangles of one
+    // vertex or edge): a few ulps of 1e-2 m.
+    EXPECT_NEAR(f[0].distance_m, single.distance_m, 1e-17);
+    EXPECT_LE((f[0].normal - single.normal).norm(), 1e-12);
+  }
+  EXPECT_GT(tested, 200);
+}
+
+TEST(CapsuleMesh, FeaturesGiveOneContactOverAConvexEdgeAndOnePerFaceInsideACorner) {
+  // A box seen from outside: over its top face near the edge x = z = 5 mm, over the edge, and over
+  // the face diagonal (both top triangles equidistant): one feature each. Axis parallel to the
+  // edge (non-unique closest pairs) and oblique.
+  const TriangleMesh box = Box(Eigen::Vector3d(0.005, 0.005, 0.005));
+  TriangleBvh bvh;
+  bvh.Build(box);
+  for (const Eigen::Vector3d& axis :
+       {Eigen::Vector3d(0, 0.001, 0), Eigen::Vector3d(0.0003, 0.001, 0.0001)}) {
+    for (double x : {0.0049, 0.004999999, 0.005, 0.0051, 0.0}) {
+      const Eigen::Vector3d c(x, 0.0003, 0.0052);
+      const std::vector<ContactPoint> f = Features(box, bvh, {c - axis, c + axis, 0.0003, 0.0003});
+      EXPECT_EQ(f.size(), 1u) << "x " << x;
+    }
+  }
+  // Inside the box near a corner the axis is near three faces: three ways out, one per face.
+  const std::vector<ContactPoint> corner =
+      Features(box, bvh, {{0.0048, 0.0047, 0.0046}, {0.00481, 0.00471, 0.00461}, 0.001, 0.001});
+  ASSERT_EQ(corner.size(), 3u);
+  EXPECT_NEAR(corner[0].penetration_depth_m, 0.001 + 0.0002 - 0.00001, 1e-15);  // +x face
+  for (const ContactPoint& k : corner) EXPECT_LT(k.signed_distance_m, 0.0);
+}
+
+TEST(CapsuleMesh, FeaturesHonourMarginOneSidednessAndCountOverflow) {
+  const TriangleMesh grid = FlatGrid(20, 0.0005);
+  TriangleBvh bvh;
+  bvh.Build(grid);
+  // Axis 0.35 mm above, radius 0.3 mm: no contact, but a near contact with a 0.1 mm margin.
+  const Capsule above{{0.002, 0.003, 0.00035}, {0.004, 0.0041, 0.00035}, 0.0003, 0.0003};
+  EXPECT_TRUE(Features(grid, bvh, above).empty());
+  CapsuleQueryOptions margin;
+  margin.margin_m = 0.0001;
+  const std::vector<ContactPoint> near = Features(grid, bvh, above, margin);
+  ASSERT_EQ(near.size(), 1u);
+  EXPECT_NEAR(near[0].penetration_depth_m, -0.00005, 1e-16);
+  // Behind (z < 0): a contact of a closed mesh (inside), none of a one-sided surface.
+  const Capsule below{{0.002, 0.003, -0.0001}, {0.004, 0.0041, -0.0001}, 0.0003, 0.0003};
+  ASSERT_EQ(Features(grid, bvh, below).size(), 1u);
+  CapsuleQueryOptions one_sided;
+  one_sided.one_sided = true;
+  EXPECT_TRUE(Features(grid, bvh, below, one_sided).empty());
+  // A scratch of 4 triangles: the overflow is counted and the deepest contact still exact.
+  int overflow = 0;
+  const Capsule tilted{{0.002, 0.003, 0.0001}, {0.004, 0.0041, 0.0002}, 0.0003, 0.0003};
+  const std::vector<ContactPoint> few = Features(grid, bvh, tilted, {}, 4, &overflow);
+  EXPECT_GT(overflow, 0);
+  ASSERT_GE(few.size(), 1u);
+  EXPECT_NEAR(few[0].penetration_depth_m, 0.0002, 1e-16);
+}
+
 }  // namespace
 }  // namespace pliant::core

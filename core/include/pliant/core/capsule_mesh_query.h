@@ -26,11 +26,35 @@
 /// closest parameter t. This is the capsule's exact depth for equal radii; for a tapered capsule the
 /// deepest point may lie elsewhere on the segment and the depth is low by at most |r_b - r_a|.
 ///
-/// Contacts per query: QueryCapsuleMesh reports the single closest feature of the mesh (found through
-/// the BVH), one contact at most. Alternative rejected for now: the deepest contact per connected
-/// patch needs triangle adjacency and a merge rule; it is the next step when a rod touches two walls.
+/// Contacts per query. QueryCapsuleMesh reports the single closest feature of the mesh (found
+/// through the BVH), one contact at most. QueryCapsuleMeshFeatures reports every distinct *local*
+/// closest feature, so a rod in a groove or a canal gets one contact per wall:
+///  1. Candidates: every triangle whose box is within reach = max(r_a, r_b) + margin of the axis
+///     (TriangleBvh::FindTrianglesNearSegment into a fixed scratch buffer), each with its own
+///     closest pair and contact (CapsuleTriangleContact).
+///  2. Local minima: the distance of the segment to one triangle is a convex function, so every
+///     local minimum of the distance to the surface is some triangle's minimum; that minimum (x, c)
+///     is a local minimum of the whole surface iff no other triangle containing c comes closer
+///     (convexity again: a closer triangle through c gives a descent direction from c). A candidate
+///     whose c lies on an edge or a vertex is dropped when a triangle sharing that edge (both
+///     vertex indices) or vertex (its index) is closer by more than kDominanceToleranceM. This needs
+///     a welded mesh, as the pseudo-normals already do (triangle_mesh.h).
+///  3. Distinct features: in order of increasing distance (ties: lower triangle index) a survivor
+///     is kept unless it repeats a kept one: the same closest pair (both points within
+///     kDuplicatePointM: a convex edge or vertex seen from each triangle around it) or the same
+///     plane (normals within kDuplicateAngleRad and mesh points within kDuplicatePlaneM of the kept
+///     contact's tangent plane: the triangles of one flat patch, or an element parallel to an edge
+///     whose closest pairs are not unique). So a capsule sliding over a convex edge gives one
+///     contact, a capsule on a flat grid one per element, a capsule in a V-groove two.
+/// Alternative rejected: the deepest contact per connected patch, which needs triangle adjacency
+/// in the model and a merge rule that splits a groove's two walls only through the dihedral angle.
+/// Limits: near a concave edge whose two walls both reach the axis, the two contacts become one
+/// (the edge's pseudo-normal) only when the axis touches the edge (distance 0), so the summed force
+/// can step there; an element lying exactly parallel to a flat patch gets one contact at one of its
+/// equidistant points (the first in the order above), not at the middle of the overlap.
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "pliant/core/triangle_mesh.h"
 
@@ -112,5 +136,60 @@ ContactPoint CapsuleTriangleContact(const TriangleMesh& mesh, int triangle, cons
 /// `mesh`, and the mesh's normals computed.
 int QueryCapsuleMesh(const TriangleMesh& mesh, const TriangleBvh& bvh, const Capsule& capsule,
                      int max_contacts, ContactPoint* out, int* count);
+
+/// Distance (m) by which another triangle through a candidate's closest point must be closer to
+/// drop the candidate as not a local minimum. Far above the round-off of a distance in
+/// metre-scale coordinates (~1e-16 m) and small enough that a candidate kept by a near-tie lies
+/// within kDuplicatePointM or kDuplicateAngleRad of the true minimum (file comment, step 3): the
+/// two closest points then differ by about sqrt(2 d kDominanceToleranceM) and the normals by
+/// sqrt(2 kDominanceToleranceM / d), for any distance d up to 0.5 mm and down to 0.2 um
+/// respectively.
+constexpr double kDominanceToleranceM = 1e-15;
+/// Two contacts with both closest points this close (m) are one feature.
+constexpr double kDuplicatePointM = 1e-9;
+/// Two contacts whose normals differ by less than this angle (rad) and whose mesh points lie in
+/// one plane (kDuplicatePlaneM) are one feature. Facets of anatomy meshes differ by far more
+/// (> 1e-2 rad); 1e-4 rad changes a contact force's direction by 0.01 %.
+constexpr double kDuplicateAngleRad = 1e-4;
+/// Off-plane distance (m) below which two mesh points count as lying in one tangent plane.
+constexpr double kDuplicatePlaneM = 1e-9;
+
+/// Options of QueryCapsuleMeshFeatures.
+struct CapsuleQueryOptions {
+  /// Also report contacts down to penetration depth -margin_m (m), >= 0 (near contacts).
+  double margin_m = 0.0;
+  /// Open surface: drop contacts whose axis point lies behind the surface (signed distance < 0),
+  /// so contact comes only from the side the face normals point to.
+  bool one_sided = false;
+};
+
+/// Fixed-capacity buffers of QueryCapsuleMeshFeatures, sized once by Reserve (the only call that
+/// allocates); a query uses their sizes as capacities.
+struct CapsuleQueryScratch {
+  std::vector<int> triangles;            ///< candidate triangle indices.
+  std::vector<ContactPoint> candidates;  ///< candidate contacts, one per triangle.
+  std::vector<int> order;                ///< candidate order by distance.
+  /// Room for `max_candidates` (>= 1) triangles within reach of one capsule.
+  void Reserve(int max_candidates) {
+    triangles.assign(max_candidates, 0);
+    candidates.assign(max_candidates, ContactPoint());
+    order.assign(max_candidates, 0);
+  }
+};
+
+/// Every distinct local closest feature of `mesh` to `capsule` with penetration depth > -margin
+/// (file comment: candidates, local minima, distinct features), in order of increasing axis
+/// distance, so out[0] is QueryCapsuleMesh's contact when that one penetrates. Writes
+/// min(found, max_contacts) contacts to `out` (capacity max_contacts >= 0) and that number to
+/// `*count`, and returns the number found (features beyond max_contacts are compared only with the
+/// written ones, so that number may count a repeat twice). Triangles within reach beyond the
+/// scratch capacity are not examined; their number goes to `*overflow` (may be null), and the
+/// closest triangle (FindClosestTriangle, exact) is examined in any case, so the nearest contact
+/// is never lost.
+/// Allocates nothing. `bvh` must be built from `mesh`, the mesh's normals computed.
+int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
+                             const Capsule& capsule, const CapsuleQueryOptions& options,
+                             CapsuleQueryScratch* scratch, int max_contacts, ContactPoint* out,
+                             int* count, int* overflow);
 
 }  // namespace pliant::core

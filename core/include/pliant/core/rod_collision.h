@@ -10,7 +10,55 @@
 /// element positions catches an element that crossed a surface within one tick (no tunnelling).
 ///
 /// Model and state: CollisionBody is model data (built once per mesh); RodCollider holds the state
-/// carried between ticks (previous node positions, last contacts). Collide allocates nothing.
+/// carried between ticks (previous node positions and object poses, last contacts in their
+/// object's frame). Collide allocates nothing.
+///
+/// Design note. One tick, per object the rod's sphere reaches, per element whose capsule's sphere
+/// reaches the object's (or that had a contact with it last tick):
+///  1. The element's nodes go into the object frame (world <- object pose inverted): the mesh,
+///     its BVH and its normals are never transformed. Contacts go back to the world at the end.
+///  2. Narrow phase: QueryCapsuleMeshFeatures, every distinct local closest feature with depth
+///     > -margin (one-sided for open surfaces).
+///  3. Matching: each of last tick's contacts of this (object, element) takes the nearest feature
+///     on its side (normal dot last normal > 0) whose mesh point lies within match radius =
+///     element length + node displacement since last tick + max radius + margin of last tick's
+///     (greedy in last tick's order). A matched feature keeps last tick's key.
+///  4. Coherence (thin walls): a contact of last tick that penetrated (depth > 0) and found no
+///     feature on its side (its wall's near face went out of reach, or only the far face is left)
+///     persists as the entry-side plane through last tick's mesh point with last tick's normal,
+///     measured at last tick's segment_t: depth = radius - (x - p).n, flag `persisted`, same key.
+///     It lasts while depth > -margin and the projection of x on the plane stays within reach of
+///     the mesh (the rod has not slid off the wall sideways). The rejected alternative, letting the
+///     nearest face win as the seed does, pops a rod through a 1 mm wall once its axis passes the
+///     mid-plane.
+///  5. Swept test (anti-tunnelling): for an (object, element) without a penetrating contact last
+///     tick, the paths of points spaced <= 2 r along the axis (the nodes included; at most
+///     kMaxSweptSamples) from last tick's to this tick's position are tested against the
+///     triangles (FindTrianglesNearSegment with radius 0, then an exact crossing test). The
+///     earliest front-to-back crossing (outside to inside of a closed mesh, front to back of an
+///     open surface) acts as a contact of last tick on the crossed face's plane with the face
+///     normal: a feature on its side takes its place (3), otherwise the plane contact of (4) with
+///     depth = radius + distance past the plane; flag `swept`, new key.
+///  6. The remaining features, nearest first, are new contacts (new keys) unless they repeat an
+///     accepted contact of this (object, element) (same closest pair or tangent plane, as in
+///     capsule_mesh_query.h) or contradict one: a normal opposing (dot < 0) a persisted or swept
+///     contact, or a feature with its axis point inside (signed distance <= 0) opposing an accepted
+///     contact that is also inside (the far face of a wall the axis is in).
+///  7. Capacities: max_contacts_per_element per (object, element), max_contacts per tick; what does
+///     not fit is counted (dropped_element_contacts, dropped_contacts).
+/// Continuity: a contact of (2) appears at depth -margin (0 with no margin) and its normal obeys
+/// the bound of capsule_mesh_query.h; a persisted plane continues the depth of the flat face it
+/// left. Limits: the sideways sweep is sampled, so a feature narrower than the sample spacing (2 r)
+/// along the axis that passes between two samples within one tick is missed; a one-sided surface
+/// gives a contact as soon as the axis comes in front of it (a rod passing around an open edge from
+/// behind gets its contact at once, at depth up to r); a contact whose normal would turn by more
+/// than 90 degrees within one tick (a rod whipped around a knife edge) is taken for a pass-through
+/// and persists on its first side; the depth of an axis that pierces a face is r (the closest
+/// points coincide), so it grows only once the element is wholly past the face.
+/// Measured (tests/core/rod_collision_test.cpp, PLIANT_PRINT_TABLES=1): 1 um steps over a box
+/// edge, an icosphere vertex and a box corner turn the normal by at most half the bound
+/// 2 |delta| / d per step; a capsule of radius 0.25 mm driven through a 1 mm wall at 0.5 and
+/// 2 mm per tick keeps its entry-side normal with depth r + distance past the near face.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -77,9 +125,16 @@ struct RodContact {
   /// Stable while the contact persists from tick to tick (same object, element and surface patch);
   /// a new contact gets a new key. Never 0.
   std::uint64_t key = 0;
-  bool swept = false;      ///< found by the swept (anti-tunnelling) test this tick.
-  bool persisted = false;  ///< normal kept from last tick (entry side) by temporal coherence.
+  /// Its side was decided by the swept (anti-tunnelling) test this tick: the element crossed a
+  /// face since last tick (design note, 5).
+  bool swept = false;
+  /// An entry-side plane contact kept by temporal coherence (design note, 4): normal from last
+  /// tick, point_on_mesh on that plane, `triangle` the one nearest to it.
+  bool persisted = false;
 };
+
+/// Most points along an element whose paths the swept test follows.
+constexpr int kMaxSweptSamples = 16;
 
 /// Options of RodCollider.
 struct RodCollisionOptions {
@@ -90,6 +145,9 @@ struct RodCollisionOptions {
   double margin_m = 0.0;
   bool swept_test = true;  ///< anti-tunnelling swept test between ticks.
   bool coherence = true;   ///< keep entry-side normals of persisting contacts.
+  /// Triangles examined per capsule query or swept path, >= 1 (a fixed scratch buffer). A 2 mm
+  /// element of radius 0.25 mm over a 5,600-triangle molar crown reaches a few tens.
+  int max_candidate_triangles = 512;
 };
 
 /// Counters of one Collide call.
@@ -101,19 +159,30 @@ struct RodCollisionStats {
   int swept_contacts = 0;    ///< of them, from the swept test.
   int persisted_contacts = 0;  ///< of them, with a normal kept by coherence.
   int dropped_contacts = 0;  ///< found but beyond max_contacts (raise the capacity).
+  /// Found but beyond max_contacts_per_element for their (object, element).
+  int dropped_element_contacts = 0;
+  /// Triangles within reach of a capsule or a swept path beyond max_candidate_triangles: not
+  /// examined (the closest triangle of a capsule always is). Raise the capacity when > 0.
+  int candidate_overflow = 0;
+  /// The input did not match Reset or held a non-finite position: nothing was computed.
+  bool rejected_input = false;
 };
 
 /// Collision state carried between ticks.
 class RodCollider {
  public:
-  /// Sizes the state for `num_elements` elements and `num_objects` objects; forgets the history.
-  /// Allocates; fails for bad options.
+  /// Sizes the state for `num_elements` (1..kMaxRodElements) elements and `num_objects` (>= 0)
+  /// objects; forgets the history (keys restart at 1). Allocates; fails, naming the field, for
+  /// bad sizes or options.
   Status Reset(int num_elements, int num_objects, const RodCollisionOptions& options);
 
-  /// Collides `rod` against `objects` (as many as Reset was given). Writes the contacts (at most
-  /// options.max_contacts) to `contacts` (its capacity was reserved by Reset: Collide resizes it
-  /// within that capacity and allocates nothing), fills `stats` (may be null) and remembers this
-  /// tick for the next.
+  /// Collides `rod` against `objects` (as many as Reset was given, each with a body). Writes the
+  /// contacts (at most options.max_contacts; grouped by object, then element) to `contacts`, fills
+  /// `stats` (may be null) and remembers this tick for the next. Allocates nothing once
+  /// `contacts` has capacity for options.max_contacts (the first call reserves it: keep the same
+  /// vector across ticks). A rod or object list that does not match Reset, a missing body, a
+  /// non-finite position or pose, or a negative radius gives no contacts, sets
+  /// stats->rejected_input and forgets the history.
   void Collide(const std::vector<CollisionObject>& objects, const RodCapsules& rod,
                std::vector<RodContact>* contacts, RodCollisionStats* stats);
 
@@ -121,14 +190,43 @@ class RodCollider {
   const RodCollisionOptions& options() const { return options_; }
 
  private:
-  struct ElementMemory;  // defined in rod_collision.cpp
+  /// A contact remembered for the next tick, in its object's frame.
+  struct Memory {
+    int object = -1;
+    int element = -1;
+    std::uint64_t key = 0;
+    Eigen::Vector3d point_on_mesh_m = Eigen::Vector3d::Zero();  ///< object frame (m).
+    Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();          ///< object frame.
+    double segment_t = 0.0;
+    double penetration_depth_m = 0.0;
+  };
+  /// A contact accepted for the current (object, element), object frame, before it is written.
+  struct Pending {
+    ContactPoint cp;
+    std::uint64_t key = 0;  ///< 0: new contact.
+    bool swept = false;
+    bool persisted = false;
+  };
+
+  void CollideElement(const CollisionObject& object, int object_index, int element,
+                      const RodCapsules& rod, int prev_begin, int prev_end,
+                      std::vector<RodContact>* contacts, RodCollisionStats* stats);
+
   RodCollisionOptions options_;
   int num_elements_ = 0;
   int num_objects_ = 0;
   bool has_previous_ = false;
-  std::vector<Eigen::Vector3d> previous_nodes_m_;
-  std::vector<RodContact> previous_contacts_;
-  std::vector<int> scratch_;
+  std::vector<Eigen::Vector3d> previous_nodes_m_;  ///< world, last tick.
+  std::vector<Pose> previous_poses_;                ///< object poses, last tick.
+  BoundingSphere previous_rod_sphere_;
+  std::vector<Memory> previous_;  ///< last tick's contacts, sorted by (object, element).
+  std::vector<Memory> current_;   ///< this tick's, becomes previous_.
+  CapsuleQueryScratch scratch_;
+  std::vector<int> swept_triangles_;
+  std::vector<ContactPoint> features_;
+  std::vector<int> feature_source_;  ///< per feature: matched source index, -1 none.
+  std::vector<Memory> sources_;      ///< last tick's contacts of one element + the swept entry.
+  std::vector<Pending> pending_;
   std::uint64_t next_key_ = 1;
 };
 
