@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "bake_command.h"
 #include "bench_command.h"
 #include "exit_codes.h"
 #include "rod_command.h"
@@ -21,10 +22,12 @@ constexpr const char* kUsage =
     "\n"
     "commands:\n"
     "  rod      solve one static rod problem: pliant rod --config FILE.json [--json]\n"
+    "  bake     import, repair and bake a mesh for collision: pliant bake MESH --out FILE\n"
+    "           [--units mm|cm|m|in|um] [--json]; check a baked file: pliant bake --verify FILE\n"
     "  bench    run benchmarks: pliant bench rod [--json]\n"
     "\n"
-    "Coming with later issues: bake, run, replay, report, db, and the GUI.\n"
-    "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve failed.\n";
+    "Coming with later issues: run, replay, report, db, and the GUI.\n"
+    "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve or bake failed.\n";
 
 int Run(const std::vector<std::string>& args) {
   using namespace pliant::app;
@@ -40,6 +43,7 @@ int Run(const std::vector<std::string>& args) {
     return kExitOk;
   }
   if (command == "rod") return RunRodCommand(rest);
+  if (command == "bake") return RunBakeCommand(rest);
   if (command == "bench") return RunBenchCommand(rest);
   std::cerr << "pliant: unknown " << (command.rfind('-', 0) == 0 ? "option" : "command") << " \""
             << command << "\" (see pliant --help)\n";
