@@ -225,12 +225,25 @@ ContactPoint ContactFromClosest(const TriangleMesh& mesh, int triangle, const Ca
     cp.normal = inside ? Eigen::Vector3d(-dir) : dir;
     cp.signed_distance_m = inside ? -closest.distance_m : closest.distance_m;
   } else {
-    // Touching or crossing: the feature's pseudo-normal.
+    // The axis touches or crosses the surface at the feature: the normal is the feature's
+    // pseudo-normal (the face normal for a face) and the depth that of the end point behind the
+    // plane through the crossing with that normal (the capsule's deepest point against that
+    // half-space). This continues the closest-point depth r - s of the end point through s = 0;
+    // measuring at the crossing itself (distance 0, depth r) would cap the force of a rod pushed
+    // end-on into a surface at K r.
+    const double s_a = pseudo.dot(capsule.a_m - closest.point_on_triangle_m);
+    const double s_b = pseudo.dot(capsule.b_m - closest.point_on_triangle_m);
+    const bool use_a = s_a < s_b;
+    const double s = std::min(0.0, use_a ? s_a : s_b);
     cp.normal = pseudo;
-    cp.signed_distance_m = 0.0;
+    cp.signed_distance_m = s;
+    if (s < 0.0) {
+      cp.segment_t = use_a ? 0.0 : 1.0;
+      cp.point_on_segment_m = use_a ? capsule.a_m : capsule.b_m;
+      cp.point_on_mesh_m = cp.point_on_segment_m - s * pseudo;
+    }
   }
-  const double radius =
-      (1.0 - closest.segment_t) * capsule.radius_a_m + closest.segment_t * capsule.radius_b_m;
+  const double radius = (1.0 - cp.segment_t) * capsule.radius_a_m + cp.segment_t * capsule.radius_b_m;
   cp.penetration_depth_m = radius - cp.signed_distance_m;
   return cp;
 }

@@ -9,7 +9,8 @@ target_link_libraries(pliant_app_tests PRIVATE pliant_core nlohmann_json::nlohma
 target_compile_definitions(pliant_app_tests PRIVATE
   PLIANT_EXE="$<TARGET_FILE:pliant>"
   PLIANT_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
-  PLIANT_VERSION="${PROJECT_VERSION}")
+  PLIANT_VERSION="${PROJECT_VERSION}"
+  PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}")
 add_dependencies(pliant_app_tests pliant)
 pliant_target_defaults(pliant_app_tests)
 gtest_discover_tests(pliant_app_tests DISCOVERY_TIMEOUT 60)

@@ -12,6 +12,7 @@ add_executable(pliant_core_tests
   mesh_bake_test.cpp
   mesh_import_test.cpp
   rod_collision_test.cpp
+  rod_contact_step_test.cpp
   rod_contact_test.cpp
   rod_determinism_test.cpp
   rod_extremes_test.cpp

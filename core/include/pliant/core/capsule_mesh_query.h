@@ -19,8 +19,13 @@
 ///    difference of the closest points of two convex sets is 1-Lipschitz in a translation of one of
 ///    them), a translation by delta changes the normal by at most 2 |delta| / d while the closest
 ///    feature stays on one convex part of the surface.
-///  - d <= kTouchDistanceM (the axis touches or crosses the surface): normal = N, signed distance 0.
-///    Here the normal can change between the pseudo-normals of adjacent features, by at most half the
+///  - d <= kTouchDistanceM (the axis touches or crosses the surface): normal = N, and the signed
+///    distance is that of the segment end point deepest behind the plane through c with normal N
+///    (0 when neither end is behind it); the contact point moves to that end point. This continues
+///    the closest-point depth of the end point through the surface (an end point at s > 0 in front
+///    gives depth r - s by the first rule, at s < 0 behind the plane depth r - s by this one), so a
+///    rod pushed end-on into a face feels K (r + depth) rather than a force capped at K r. The
+///    normal can change between the pseudo-normals of adjacent features, by at most half the
 ///    dihedral angle of the edge; on a flat patch all of them agree.
 /// Penetration depth = radius(t) - signed distance, with radius(t) = (1 - t) r_a + t r_b at the
 /// closest parameter t. This is the capsule's exact depth for equal radii; for a tapered capsule the
