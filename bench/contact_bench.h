@@ -15,8 +15,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "pliant/core/triangle_bvh.h"
-#include "pliant/core/triangle_mesh.h"
+#include "pliant/core/rod_collision.h"
 #include "rod_bench.h"
 
 namespace pliant::bench {
@@ -28,8 +27,7 @@ inline const std::vector<int> kQuickContactTriangles = {10000, 100000};
 /// One benchmark mesh with its BVH and the query segments.
 struct ContactScene {
   int triangles = 0;
-  core::TriangleMesh mesh;
-  core::TriangleBvh bvh;
+  core::CollisionBody body;  ///< the mesh, its BVH and bounding sphere (object frame = world).
   std::vector<Eigen::Vector3d> segment_a_m, segment_b_m;  ///< (64) query segments (m).
   std::vector<Eigen::Vector3d> surface_normal;            ///< (64) outward normal at each.
 };
@@ -44,7 +42,7 @@ struct DistanceCheck {
   double max_abs_difference_m = 0.0;  ///< over the 64 segments.
 };
 
-/// Registers every contact case for `triangles` and appends the cases and setup checks.
+/// Registers every contact case (the whole rod's tick as rod_contact_tick) for `triangles` and appends the cases and setup checks.
 void RegisterContactCases(const std::vector<int>& triangles, std::vector<CaseInfo>* cases,
                           std::vector<DistanceCheck>* checks);
 

@@ -86,12 +86,13 @@ bool MakeContactScene(int triangles, ContactScene* scene, std::string* error) {
     }
   }
   scene->triangles = triangles;
-  const core::Status st = core::MakeTriangleMesh(std::move(vertices), std::move(tris), &scene->mesh);
+  core::TriangleMesh mesh;
+  core::Status st = core::MakeTriangleMesh(std::move(vertices), std::move(tris), &mesh);
+  if (st.ok()) st = core::MakeCollisionBody(std::move(mesh), true, &scene->body);
   if (!st.ok()) {
     *error = st.message();
     return false;
   }
-  scene->bvh.Build(scene->mesh);
   // 3. Queries: 64 element-sized segments along the surface, spread by the golden ratio.
   const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
   for (int k = 0; k < kQueries; ++k) {
@@ -125,7 +126,7 @@ class CapsuleQueryCase : public CaseBase {
     capsule.b_m = s_.segment_b_m[k];
     capsule.radius_a_m = capsule.radius_b_m = kContactRadiusM;
     int count = 0;
-    const int found = core::QueryCapsuleMesh(s_.mesh, s_.bvh, capsule, 4, contacts_, &count);
+    const int found = core::QueryCapsuleMesh(s_.body.mesh, s_.body.bvh, capsule, 4, contacts_, &count);
     benchmark::DoNotOptimize(contacts_);
     return found >= 0;
   }
@@ -143,7 +144,7 @@ class SegmentDistanceCase : public CaseBase {
     const size_t k = i % kQueries;
     int triangle = -1;
     core::SegmentTriangleClosest closest;
-    const bool ok = s_.bvh.FindClosestTriangle(s_.mesh, s_.segment_a_m[k], s_.segment_b_m[k],
+    const bool ok = s_.body.bvh.FindClosestTriangle(s_.body.mesh, s_.segment_a_m[k], s_.segment_b_m[k],
                                                std::numeric_limits<double>::infinity(), &triangle,
                                                &closest);
     benchmark::DoNotOptimize(closest);
@@ -152,7 +153,7 @@ class SegmentDistanceCase : public CaseBase {
   double Distance(size_t k) const {
     int triangle = -1;
     core::SegmentTriangleClosest closest;
-    s_.bvh.FindClosestTriangle(s_.mesh, s_.segment_a_m[k], s_.segment_b_m[k],
+    s_.body.bvh.FindClosestTriangle(s_.body.mesh, s_.segment_a_m[k], s_.segment_b_m[k],
                                std::numeric_limits<double>::infinity(), &triangle, &closest);
     return closest.distance_m;
   }
@@ -160,7 +161,7 @@ class SegmentDistanceCase : public CaseBase {
     const Eigen::Vector3d mid = 0.5 * (s_.segment_a_m[k] + s_.segment_b_m[k]);
     int triangle = -1;
     core::SegmentTriangleClosest closest;
-    s_.bvh.FindClosestTriangle(s_.mesh, mid, mid, std::numeric_limits<double>::infinity(),
+    s_.body.bvh.FindClosestTriangle(s_.body.mesh, mid, mid, std::numeric_limits<double>::infinity(),
                                &triangle, &closest);
     return closest.distance_m;
   }
@@ -172,7 +173,7 @@ class SegmentDistanceCase : public CaseBase {
 /// CGAL AABB tree: segment distance (traversal with CGAL primitives) or native point distance.
 class CgalCase : public CaseBase {
  public:
-  CgalCase(const ContactScene& s, bool point) : s_(s), point_(point) { peer_.Build(s.mesh); }
+  CgalCase(const ContactScene& s, bool point) : s_(s), point_(point) { peer_.Build(s.body.mesh); }
   bool Step(size_t i) {
     const double d2 = Distance2(i % kQueries);
     benchmark::DoNotOptimize(d2);
@@ -192,7 +193,7 @@ class CgalCase : public CaseBase {
 /// FCL: capsule-mesh distance with an OBBRSS hierarchy.
 class FclCase : public CaseBase {
  public:
-  explicit FclCase(const ContactScene& s) : s_(s) { peer_.Build(s.mesh); }
+  explicit FclCase(const ContactScene& s) : s_(s) { peer_.Build(s.body.mesh); }
   bool Step(size_t i) {
     const double d = Distance(i % kQueries);
     benchmark::DoNotOptimize(d);
