@@ -12,6 +12,8 @@
 #include "contact_bench.h"
 #include "fcl_peer.h"
 #include "pliant/core/capsule_mesh_query.h"
+#include "pliant/core/linear_rod.h"
+#include "pliant/core/rod_contact_step.h"
 
 namespace pliant::bench {
 namespace {
@@ -208,6 +210,74 @@ class FclCase : public CaseBase {
   FclPeer peer_;
 };
 
+/// The whole rod's tick: a 20-element explorer (20 mm, r = 0.25 mm, stainless) held at 60 degrees
+/// to the surface, its tip pressed 0.1 mm into the torus's outer equator and slid to and fro along
+/// the ring (0.5 mm amplitude, 256-tick period: up to 12 mm/s). Each Step is predict (a rod solve),
+/// collide (20 capsules), solve (PGS + a rod solve) and filter, as in the haptic loop.
+class RodContactTickCase : public CaseBase {
+ public:
+  bool Setup(const ContactScene& s, std::string* error) {
+    core::RodDef def;
+    def.shape.kind = core::RestShapeDef::Kind::kStraight;
+    def.shape.length_m = 20e-3;
+    def.section.radius_base_m = def.section.radius_tip_m = kContactRadiusM;
+    def.material = core::StainlessSteelMaterial();
+    def.elements = 20;
+    def.torsion = core::TorsionMode::kOn;
+    core::Status st = core::CompileRod(def, &model_);
+    if (st.ok()) st = core::LinearRod::Create(model_, core::LinearSolverKind::kBlockCholesky, &rod_);
+    core::CollisionObject object;
+    object.body = &s.body;
+    object.material.stiffness_n_per_m = 1000.0;
+    object.material.damping_n_s_per_m = 0.2;
+    object.material.mu_static = 0.3;
+    object.material.mu_dynamic = 0.2;
+    if (st.ok()) st = core::RodContactStep::Create(rod_, {object}, core::RodContactStepDef{}, &step_);
+    if (!st.ok()) {
+      *error = st.message();
+      return false;
+    }
+    out_ = step_.MakeOutput();
+    loads_.Resize(model_.num_nodes);
+    loads_.SetZero();
+    // The trajectory: tip targets on the outer equator (u around 0, v = 0), pressed 0.1 mm.
+    for (int k = 0; k < 256; ++k) {
+      const double y = 0.5e-3 * std::sin(2.0 * M_PI * k / 256.0);
+      const double u = y / 14e-3;
+      Eigen::Vector3d normal, tangent;
+      TorusFrame(u, 0.0, &normal, &tangent);
+      const Eigen::Vector3d tip = TorusPoint(u, 0.0) + (kContactRadiusM - 0.1e-3) * normal;
+      // Rod axis from the handle to the tip: 60 degrees from the normal, in the normal-z plane.
+      const Eigen::Vector3d axis =
+          (-0.5 * normal - std::sqrt(0.75) * Eigen::Vector3d::UnitZ()).normalized();
+      core::Pose pose;
+      pose.rotation =
+          Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), axis).toRotationMatrix();
+      pose.position_m = tip - 20e-3 * axis;
+      poses_.push_back(pose);
+    }
+    // Warm up one period so the timed ticks are in steady contact.
+    for (size_t i = 0; i < poses_.size(); ++i) Step(i);
+    contacts_ = static_cast<int>(out_.contacts.size());
+    return out_.solve.handle_force_n.norm() > 0.0;
+  }
+  bool Step(size_t i) {
+    step_.Step(poses_[i % poses_.size()], loads_, 1e-3, &out_);
+    benchmark::DoNotOptimize(out_.handle_force_n);
+    return out_.solve.flags == 0 || out_.solve.flags == core::kContactFlagNotConverged;
+  }
+  int contacts() const { return contacts_; }
+
+ private:
+  core::RodModel model_;
+  core::LinearRod rod_;
+  core::RodContactStep step_;
+  core::RodContactStepOutput out_;
+  core::NodalLoads loads_;
+  std::vector<core::Pose> poses_;
+  int contacts_ = 0;
+};
+
 }  // namespace
 
 void RegisterContactCases(const std::vector<int>& triangles, std::vector<CaseInfo>* cases,
@@ -224,6 +294,10 @@ void RegisterContactCases(const std::vector<int>& triangles, std::vector<CaseInf
     ContactSceneStore().push_back(std::move(scene));
 
     // 2. Pliant's cases, then the peers with their setup checks against Pliant's distances.
+    auto tick = std::make_unique<RodContactTickCase>();
+    const bool tick_ok = tick->Setup(s, &error);
+    Register("rod_contact_tick", t, std::move(tick), tick_ok,
+             tick_ok ? "" : (error.empty() ? "the rod never touched the mesh" : error), cases);
     Register("capsule_query", t, std::make_unique<CapsuleQueryCase>(s), true, "", cases);
     auto ours = std::make_unique<SegmentDistanceCase>(s);
     auto cgal_segment = std::make_unique<CgalCase>(s, false);
