@@ -5,9 +5,10 @@
 ///
 /// Design note. The meshes are one closed, bumpy torus of tooth scale (R = 10 mm, r = 4 mm,
 /// 0.2 mm bumps) tessellated to exactly 2 n m triangles, so only the triangle count changes
-/// between sizes. Every case cycles through the same 64 query segments: element-sized (1 mm)
-/// segments lying along the surface with the axis 0.2 mm off it, spread over the torus, so a
-/// query never hits a warm single spot. Pliant's capsule query uses radius 0.25 mm (0.05 mm deep:
+/// between sizes. Every case cycles through the same 64 query segments spread over the torus, so a
+/// query never hits a warm single spot: element-sized (1 mm) segments whose end is 0.2 mm off the
+/// surface, rising at 30 degrees (an explorer touching with its tip); the `_parallel` cases use
+/// segments lying along the surface at 0.2 mm, the worst case of an exact closest-point search. Pliant's capsule query uses radius 0.25 mm (0.05 mm deep:
 /// a contact); FCL, whose distance query stops at "overlap" for intersecting shapes, gets the same
 /// axis with radius 0.15 mm (0.05 mm gap); CGAL gets the bare segment (and its midpoint for the
 /// native point query). A setup check compares every peer's distance with Pliant's before timing.
@@ -28,7 +29,7 @@ inline const std::vector<int> kQuickContactTriangles = {10000, 100000};
 struct ContactScene {
   int triangles = 0;
   core::CollisionBody body;  ///< the mesh, its BVH and bounding sphere (object frame = world).
-  std::vector<Eigen::Vector3d> segment_a_m, segment_b_m;  ///< (64) query segments (m).
+  std::vector<Eigen::Vector3d> segment_a_m, segment_b_m;  ///< (128) tilted, then parallel (m).
   std::vector<Eigen::Vector3d> surface_normal;            ///< (64) outward normal at each.
 };
 

@@ -97,16 +97,26 @@ bool MakeContactScene(int triangles, ContactScene* scene, std::string* error) {
   }
   // 3. Queries: 64 element-sized segments along the surface, spread by the golden ratio.
   const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
+  std::vector<Eigen::Vector3d> parallel_a, parallel_b;
   for (int k = 0; k < kQueries; ++k) {
     const double u = two_pi * std::fmod(0.37 + k * golden, 1.0);
     const double v = two_pi * std::fmod(0.11 + k * golden * golden, 1.0);
     Eigen::Vector3d normal, tangent;
     TorusFrame(u, v, &normal, &tangent);
-    const Eigen::Vector3d mid = TorusPoint(u, v) + kAxisOffsetM * normal;
-    scene->segment_a_m.push_back(mid - 0.5 * kSegmentLengthM * tangent);
-    scene->segment_b_m.push_back(mid + 0.5 * kSegmentLengthM * tangent);
+    const Eigen::Vector3d foot = TorusPoint(u, v) + kAxisOffsetM * normal;
+    // Tilted set (k < 64): the element's end 0.2 mm off the surface, the axis rising at 30 degrees
+    // (an explorer touching with its tip). Parallel set (k >= 64): the element lying along the
+    // surface, the worst case of any exact closest-point search (every triangle under it nearly
+    // ties).
+    const Eigen::Vector3d rise = std::cos(M_PI / 6) * tangent + std::sin(M_PI / 6) * normal;
+    scene->segment_a_m.push_back(foot);
+    scene->segment_b_m.push_back(foot + kSegmentLengthM * rise);
     scene->surface_normal.push_back(normal);
+    parallel_a.push_back(foot - 0.5 * kSegmentLengthM * tangent);
+    parallel_b.push_back(foot + 0.5 * kSegmentLengthM * tangent);
   }
+  scene->segment_a_m.insert(scene->segment_a_m.end(), parallel_a.begin(), parallel_a.end());
+  scene->segment_b_m.insert(scene->segment_b_m.end(), parallel_b.begin(), parallel_b.end());
   return true;
 }
 
@@ -120,9 +130,9 @@ std::vector<std::unique_ptr<ContactScene>>& ContactSceneStore() {
 /// Pliant: one element capsule against the mesh through the BVH (what the tick runs per element).
 class CapsuleQueryCase : public CaseBase {
  public:
-  explicit CapsuleQueryCase(const ContactScene& s) : s_(s) {}
+  CapsuleQueryCase(const ContactScene& s, size_t offset) : s_(s), offset_(offset) {}
   bool Step(size_t i) {
-    const size_t k = i % kQueries;
+    const size_t k = offset_ + i % kQueries;
     core::Capsule capsule;
     capsule.a_m = s_.segment_a_m[k];
     capsule.b_m = s_.segment_b_m[k];
@@ -135,15 +145,16 @@ class CapsuleQueryCase : public CaseBase {
 
  private:
   const ContactScene& s_;
+  size_t offset_;
   core::ContactPoint contacts_[4];
 };
 
 /// Pliant: unbounded segment-mesh distance (the like-for-like peer of CGAL's segment query).
 class SegmentDistanceCase : public CaseBase {
  public:
-  explicit SegmentDistanceCase(const ContactScene& s) : s_(s) {}
+  SegmentDistanceCase(const ContactScene& s, size_t offset) : s_(s), offset_(offset) {}
   bool Step(size_t i) {
-    const size_t k = i % kQueries;
+    const size_t k = offset_ + i % kQueries;
     int triangle = -1;
     core::SegmentTriangleClosest closest;
     const bool ok = s_.body.bvh.FindClosestTriangle(s_.body.mesh, s_.segment_a_m[k], s_.segment_b_m[k],
@@ -170,14 +181,18 @@ class SegmentDistanceCase : public CaseBase {
 
  private:
   const ContactScene& s_;
+  size_t offset_;
 };
 
 /// CGAL AABB tree: segment distance (traversal with CGAL primitives) or native point distance.
 class CgalCase : public CaseBase {
  public:
-  CgalCase(const ContactScene& s, bool point) : s_(s), point_(point) { peer_.Build(s.body.mesh); }
+  CgalCase(const ContactScene& s, bool point, size_t offset)
+      : s_(s), point_(point), offset_(offset) {
+    peer_.Build(s.body.mesh);
+  }
   bool Step(size_t i) {
-    const double d2 = Distance2(i % kQueries);
+    const double d2 = Distance2(offset_ + i % kQueries);
     benchmark::DoNotOptimize(d2);
     return std::isfinite(d2);
   }
@@ -189,15 +204,18 @@ class CgalCase : public CaseBase {
  private:
   const ContactScene& s_;
   bool point_;
+  size_t offset_;
   CgalPeer peer_;
 };
 
 /// FCL: capsule-mesh distance with an OBBRSS hierarchy.
 class FclCase : public CaseBase {
  public:
-  explicit FclCase(const ContactScene& s) : s_(s) { peer_.Build(s.body.mesh); }
+  FclCase(const ContactScene& s, size_t offset) : s_(s), offset_(offset) {
+    peer_.Build(s.body.mesh);
+  }
   bool Step(size_t i) {
-    const double d = Distance(i % kQueries);
+    const double d = Distance(offset_ + i % kQueries);
     benchmark::DoNotOptimize(d);
     return std::isfinite(d);
   }
@@ -207,6 +225,7 @@ class FclCase : public CaseBase {
 
  private:
   const ContactScene& s_;
+  size_t offset_;
   FclPeer peer_;
 };
 
@@ -298,29 +317,34 @@ void RegisterContactCases(const std::vector<int>& triangles, std::vector<CaseInf
     const bool tick_ok = tick->Setup(s, &error);
     Register("rod_contact_tick", t, std::move(tick), tick_ok,
              tick_ok ? "" : (error.empty() ? "the rod never touched the mesh" : error), cases);
-    Register("capsule_query", t, std::make_unique<CapsuleQueryCase>(s), true, "", cases);
-    auto ours = std::make_unique<SegmentDistanceCase>(s);
-    auto cgal_segment = std::make_unique<CgalCase>(s, false);
-    auto cgal_point = std::make_unique<CgalCase>(s, true);
-    auto fcl = std::make_unique<FclCase>(s);
-    DistanceCheck seg{"cgal_segment_distance", t, 0.0}, pt{"cgal_point_distance", t, 0.0},
-        fc{"fcl_capsule_distance", t, 0.0};
-    for (size_t k = 0; k < kQueries; ++k) {
-      const double d = ours->Distance(k);
-      seg.max_abs_difference_m =
-          std::max(seg.max_abs_difference_m, std::abs(std::sqrt(cgal_segment->Distance2(k)) - d));
-      pt.max_abs_difference_m = std::max(
-          pt.max_abs_difference_m, std::abs(std::sqrt(cgal_point->Distance2(k)) - ours->PointDistance(k)));
-      fc.max_abs_difference_m =
-          std::max(fc.max_abs_difference_m, std::abs(fcl->Distance(k) + kFclRadiusM - d));
+    for (const size_t offset : {size_t{0}, size_t{kQueries}}) {
+      const std::string suffix = offset == 0 ? "" : "_parallel";
+      Register("capsule_query" + suffix, t, std::make_unique<CapsuleQueryCase>(s, offset), true, "",
+               cases);
+      auto ours = std::make_unique<SegmentDistanceCase>(s, offset);
+      auto cgal_segment = std::make_unique<CgalCase>(s, false, offset);
+      auto cgal_point = std::make_unique<CgalCase>(s, true, offset);
+      auto fcl = std::make_unique<FclCase>(s, offset);
+      DistanceCheck seg{"cgal_segment_distance" + suffix, t, 0.0},
+          pt{"cgal_point_distance" + suffix, t, 0.0}, fc{"fcl_capsule_distance" + suffix, t, 0.0};
+      for (size_t k = offset; k < offset + kQueries; ++k) {
+        const double d = ours->Distance(k);
+        seg.max_abs_difference_m = std::max(seg.max_abs_difference_m,
+                                            std::abs(std::sqrt(cgal_segment->Distance2(k)) - d));
+        pt.max_abs_difference_m =
+            std::max(pt.max_abs_difference_m,
+                     std::abs(std::sqrt(cgal_point->Distance2(k)) - ours->PointDistance(k)));
+        fc.max_abs_difference_m =
+            std::max(fc.max_abs_difference_m, std::abs(fcl->Distance(k) + kFclRadiusM - d));
+      }
+      checks->push_back(seg);
+      checks->push_back(pt);
+      checks->push_back(fc);
+      Register("segment_distance" + suffix, t, std::move(ours), true, "", cases);
+      Register("cgal_segment_distance" + suffix, t, std::move(cgal_segment), true, "", cases);
+      Register("cgal_point_distance" + suffix, t, std::move(cgal_point), true, "", cases);
+      Register("fcl_capsule_distance" + suffix, t, std::move(fcl), true, "", cases);
     }
-    checks->push_back(seg);
-    checks->push_back(pt);
-    checks->push_back(fc);
-    Register("segment_distance", t, std::move(ours), true, "", cases);
-    Register("cgal_segment_distance", t, std::move(cgal_segment), true, "", cases);
-    Register("cgal_point_distance", t, std::move(cgal_point), true, "", cases);
-    Register("fcl_capsule_distance", t, std::move(fcl), true, "", cases);
   }
 }
 

@@ -44,6 +44,10 @@ std::vector<ContactTarget> Targets(const std::vector<CaseInfo>& cases) {
     out.push_back({"capsule_query_vs_fcl_capsule_distance_at_" + std::to_string(t),
                    ContactTarget::Kind::kSpeedup, "capsule_query", "fcl_capsule_distance", t, 0,
                    0.0});
+    out.push_back({"capsule_query_parallel_vs_cgal_segment_distance_parallel_at_" +
+                       std::to_string(t),
+                   ContactTarget::Kind::kSpeedup, "capsule_query_parallel",
+                   "cgal_segment_distance_parallel", t, 0, 0.0});
   }
   out.push_back({"capsule_query_growth_100000_to_1000000", ContactTarget::Kind::kGrowth,
                  "capsule_query", "", 100000, 1000000, 0.0});

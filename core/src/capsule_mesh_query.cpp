@@ -311,75 +311,68 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
                              int* count, int* overflow) {
   *count = 0;
   if (overflow != nullptr) *overflow = 0;
-  const int capacity = static_cast<int>(
-      std::min({scratch->triangles.size(), scratch->candidates.size(), scratch->order.size()}));
+  const int capacity = static_cast<int>(scratch->triangles.size());
   if (capacity <= 0) return 0;
-  int* tris = scratch->triangles.data();
-  ContactPoint* cand = scratch->candidates.data();
-  int* order = scratch->order.data();
-
-  // 1. Candidates: triangles within reach of the axis, each with its own contact.
+  int* ring = scratch->triangles.data();
   const double reach = std::max(capsule.radius_a_m, capsule.radius_b_m) + options.margin_m;
-  const int found = bvh.FindTrianglesNearSegment(capsule.a_m, capsule.b_m, reach, capacity, tris);
-  int n = std::min(found, capacity);
-  for (int i = 0; i < n; ++i) cand[i] = CapsuleTriangleContact(mesh, tris[i], capsule);
-  if (found > capacity) {
-    if (overflow != nullptr) *overflow = found - capacity;
-    // The buffer is full: make sure the closest triangle is among the candidates, in place of the
-    // farthest one.
-    int closest_tri = -1;
-    SegmentTriangleClosest closest;
-    if (bvh.FindClosestTriangle(mesh, capsule.a_m, capsule.b_m, reach, &closest_tri, &closest)) {
-      bool present = false;
-      int farthest = 0;
-      for (int i = 0; i < n; ++i) {
-        present = present || tris[i] == closest_tri;
-        if (cand[i].distance_m > cand[farthest].distance_m) farthest = i;
-      }
-      if (!present) {
-        tris[farthest] = closest_tri;
-        cand[farthest] = CapsuleTriangleContact(mesh, closest_tri, capsule);
-      }
-    }
-  }
 
-  // Order by distance, ties by triangle index (insertion sort of indices: deterministic, no
-  // allocation, n is a few tens).
-  for (int i = 0; i < n; ++i) order[i] = i;
-  auto before = [&](int x, int y) {
-    if (cand[x].distance_m != cand[y].distance_m) return cand[x].distance_m < cand[y].distance_m;
-    return cand[x].triangle < cand[y].triangle;
+  // Contacts kept so far (their normals define the excluded cones) and triangles rejected.
+  Eigen::Vector3d kept_normals[kMaxFeatureQueries];
+  int rejected[kMaxFeatureQueries];
+  int num_kept_normals = 0, num_rejected = 0;
+  auto allowed = [&](int t) {
+    for (int r = 0; r < num_rejected; ++r) {
+      if (rejected[r] == t) return false;
+    }
+    const Eigen::Vector3d& n = mesh.face_normals[t];
+    for (int k = 0; k < num_kept_normals; ++k) {
+      if (n.dot(kept_normals[k]) > kSeparateNormalCos) return false;
+    }
+    return true;
   };
-  for (int i = 1; i < n; ++i) {
-    for (int j = i; j > 0 && before(order[j], order[j - 1]); --j) std::swap(order[j], order[j - 1]);
-  }
 
-  int kept = 0;
-  int written = 0;
-  for (int i = 0; i < n; ++i) {
-    const ContactPoint& ci = cand[order[i]];
-    // 2. Local minimum: no triangle through the closest point's edge or vertex is closer. Closer
-    //    triangles come earlier in the order.
-    bool dominated = false;
+  int kept = 0, written = 0;
+  for (int query = 0; query < kMaxFeatureQueries; ++query) {
+    // 1. The closest allowed triangle within reach (pruned BVH search; the first is the global
+    //    closest feature, QueryCapsuleMesh's).
+    int tri = -1;
+    SegmentTriangleClosest closest;
+    if (!bvh.FindClosestTriangleIf(mesh, capsule.a_m, capsule.b_m, reach, allowed, &tri,
+                                   &closest)) {
+      break;
+    }
+    const ContactPoint ci = ContactFromClosest(mesh, tri, capsule, closest);
+    // 2. A local minimum: no triangle through its edge or vertex is closer (the triangles
+    //    containing the closest point, from a point query of radius kDuplicatePointM).
+    bool reject = false;
     if (ci.feature != TriangleFeature::kFace) {
-      const Eigen::Vector3i& ti = mesh.triangles[ci.triangle];
-      for (int j = 0; j < i && !dominated; ++j) {
-        const ContactPoint& cj = cand[order[j]];
-        if (!(cj.distance_m < ci.distance_m - kDominanceToleranceM)) break;
-        dominated = SharesFeature(ti, ci.feature, ci.feature_index, mesh.triangles[cj.triangle]);
+      const Eigen::Vector3i& ti = mesh.triangles[tri];
+      const int found = bvh.FindTrianglesNearSegment(closest.point_on_triangle_m,
+                                                     closest.point_on_triangle_m,
+                                                     kDuplicatePointM, capacity, ring);
+      if (found > capacity && overflow != nullptr) *overflow += found - capacity;
+      for (int j = 0; j < std::min(found, capacity) && !reject; ++j) {
+        const int other = ring[j];
+        if (other == tri || !SharesFeature(ti, ci.feature, ci.feature_index, mesh.triangles[other])) {
+          continue;
+        }
+        const SegmentTriangleClosest co =
+            ClosestSegmentMeshTriangle(mesh, other, capsule.a_m, capsule.b_m);
+        reject = co.distance_m < ci.distance_m - kDominanceToleranceM;
       }
     }
-    if (dominated) continue;
-    // Depth and side.
-    if (!(ci.penetration_depth_m > -options.margin_m)) continue;
-    if (options.one_sided && ci.signed_distance_m < 0.0) continue;
-    // 3. Distinct from the features kept so far (compared against the first written ones; the
-    //    ones beyond max_contacts are counted only).
-    bool repeat = false;
-    for (int k = 0; k < written && !repeat; ++k) repeat = SameFeature(out[k], ci);
-    if (repeat) continue;
+    // 3. Depth, side and distinctness.
+    reject = reject || !(ci.penetration_depth_m > -options.margin_m) ||
+             (options.one_sided && ci.signed_distance_m < 0.0);
+    for (int k = 0; k < written && !reject; ++k) reject = SameFeature(out[k], ci);
+    if (reject) {
+      rejected[num_rejected++] = tri;
+      continue;
+    }
     if (written < max_contacts) out[written++] = ci;
     ++kept;
+    kept_normals[num_kept_normals++] = ci.normal;
+    if (written >= max_contacts) break;
   }
   *count = written;
   return kept;

@@ -664,8 +664,9 @@ TEST(RodCollision, CapacityOverflowsAreCounted) {
   for (const RodContact& k : contacts) {
     EXPECT_NEAR(k.penetration_depth_m, r - (h * std::cos(alpha) - y0 * std::sin(alpha)), kDepthTol);
   }
-  // A candidate buffer of 8 triangles over a fine grid overflows, and the deepest contact is still
-  // exact (the closest triangle is always examined).
+  // A scratch buffer of 8 triangles over a fine grid (hundreds of triangles in reach): the capsule
+  // query needs no candidate buffer (pruned closest-triangle searches), so nothing overflows and the
+  // deepest contact is exact.
   Scene fine;
   fine.Add(FlatGrid(100, 0.1 * kMm), true);
   o = RodCollisionOptions();
@@ -675,7 +676,7 @@ TEST(RodCollision, CapacityOverflowsAreCounted) {
       fine.objects,
       StraightRod({2.3 * kMm, 3.1 * kMm, 0.1 * kMm}, {4.2 * kMm, 4.4 * kMm, 0.15 * kMm}, 1, r),
       &contacts, &st);
-  EXPECT_GT(st.candidate_overflow, 0);
+  EXPECT_EQ(st.candidate_overflow, 0);
   ASSERT_GE(contacts.size(), 1u);
   EXPECT_NEAR(contacts[0].penetration_depth_m, 0.2 * kMm, kDepthTol);
 }

@@ -32,31 +32,40 @@
 /// deepest point may lie elsewhere on the segment and the depth is low by at most |r_b - r_a|.
 ///
 /// Contacts per query. QueryCapsuleMesh reports the single closest feature of the mesh (found
-/// through the BVH), one contact at most. QueryCapsuleMeshFeatures reports every distinct *local*
-/// closest feature, so a rod in a groove or a canal gets one contact per wall:
-///  1. Candidates: every triangle whose box is within reach = max(r_a, r_b) + margin of the axis
-///     (TriangleBvh::FindTrianglesNearSegment into a fixed scratch buffer), each with its own
-///     closest pair and contact (CapsuleTriangleContact).
-///  2. Local minima: the distance of the segment to one triangle is a convex function, so every
+/// through the BVH), one contact at most. QueryCapsuleMeshFeatures reports the distinct *local*
+/// closest features that face different ways, so a rod in a groove or a canal gets one contact
+/// per wall, by a few pruned closest-triangle searches instead of a scan of every triangle in reach:
+///  1. The closest allowed triangle within reach = max(r_a, r_b) + margin of the axis
+///     (TriangleBvh::FindClosestTriangleIf). The first search allows every triangle and finds the
+///     global closest feature. Later searches exclude rejected triangles and every triangle whose
+///     face normal lies within kSeparateNormalAngleRad of a kept contact's normal.
+///  2. Local minimum: the distance of the segment to one triangle is a convex function, so every
 ///     local minimum of the distance to the surface is some triangle's minimum; that minimum (x, c)
 ///     is a local minimum of the whole surface iff no other triangle containing c comes closer
-///     (convexity again: a closer triangle through c gives a descent direction from c). A candidate
-///     whose c lies on an edge or a vertex is dropped when a triangle sharing that edge (both
-///     vertex indices) or vertex (its index) is closer by more than kDominanceToleranceM. This needs
-///     a welded mesh, as the pseudo-normals already do (triangle_mesh.h).
-///  3. Distinct features: in order of increasing distance (ties: lower triangle index) a survivor
-///     is kept unless it repeats a kept one: the same closest pair (both points within
-///     kDuplicatePointM: a convex edge or vertex seen from each triangle around it) or the same
-///     plane (normals within kDuplicateAngleRad and mesh points within kDuplicatePlaneM of the kept
-///     contact's tangent plane: the triangles of one flat patch, or an element parallel to an edge
-///     whose closest pairs are not unique). So a capsule sliding over a convex edge gives one
-///     contact, a capsule on a flat grid one per element, a capsule in a V-groove two.
-/// Alternative rejected: the deepest contact per connected patch, which needs triangle adjacency
-/// in the model and a merge rule that splits a groove's two walls only through the dihedral angle.
-/// Limits: near a concave edge whose two walls both reach the axis, the two contacts become one
-/// (the edge's pseudo-normal) only when the axis touches the edge (distance 0), so the summed force
-/// can step there; an element lying exactly parallel to a flat patch gets one contact at one of its
-/// equidistant points (the first in the order above), not at the middle of the overlap.
+///     (a closer triangle through c gives a descent direction from c). A candidate whose c lies on
+///     an edge or a vertex is rejected when a triangle sharing that edge (both vertex indices) or
+///     vertex (its index) is closer by more than kDominanceToleranceM (the triangles through c come
+///     from a point query of radius kDuplicatePointM). This needs a welded mesh, as the
+///     pseudo-normals already do (triangle_mesh.h).
+///  3. Distinct: a candidate that repeats a kept contact (both closest points within
+///     kDuplicatePointM, or the same tangent plane: normals within kDuplicateAngleRad and mesh
+///     points within kDuplicatePlaneM) is rejected, as is one not deep enough (penetration <=
+///     -margin) or behind a one-sided surface.
+/// At most kMaxFeatureQueries searches per call. A capsule sliding over a convex edge gives one
+/// contact, on a flat grid one per element, in a V-groove whose wall normals differ by more than
+/// kSeparateNormalAngleRad two. Cost: each search is O(log n) pruned by the best distance, so a
+/// query does not grow with the number of triangles in reach (it did when every candidate was
+/// examined: 1.2 ms per element on a 1M-triangle torus, against tens of microseconds now).
+/// Limits: two local minima whose normals differ by less than kSeparateNormalAngleRad (a rod
+/// across two parallel ridges) give one contact, the closer; a triangle's status (excluded or
+/// not) depends on the kept normals, so in a groove whose walls differ by about that angle a
+/// second contact can appear or vanish at non-zero depth. Near a concave edge whose two walls both
+/// reach the axis, the two contacts become one (the edge's pseudo-normal) only when the axis
+/// touches the edge, so the summed force can step there; an element lying exactly parallel to a
+/// flat patch gets one contact at one of its equidistant points, not at the middle of the overlap.
+/// Alternative rejected: examining every triangle in reach (exact for any number of minima but
+/// quadratic in the triangles in reach, which grow with mesh density), and the deepest contact per
+/// connected patch (needs adjacency in the model).
 
 #include <Eigen/Core>
 #include <vector>
@@ -150,6 +159,14 @@ int QueryCapsuleMesh(const TriangleMesh& mesh, const TriangleBvh& bvh, const Cap
 /// sqrt(2 kDominanceToleranceM / d), for any distance d up to 0.5 mm and down to 0.2 um
 /// respectively.
 constexpr double kDominanceToleranceM = 1e-15;
+/// Most closest-triangle searches of one QueryCapsuleMeshFeatures call (kept + rejected).
+constexpr int kMaxFeatureQueries = 8;
+/// Later searches skip triangles whose face normal is within this angle (rad) of a kept contact's
+/// normal (45 degrees): the walls of a groove or canal differ by more, the facets of one smooth
+/// patch under a 1 mm element by less.
+constexpr double kSeparateNormalAngleRad = 0.7853981633974483;
+/// cos(kSeparateNormalAngleRad).
+constexpr double kSeparateNormalCos = 0.7071067811865476;
 /// Two contacts with both closest points this close (m) are one feature.
 constexpr double kDuplicatePointM = 1e-9;
 /// Two contacts whose normals differ by less than this angle (rad) and whose mesh points lie in
@@ -171,26 +188,18 @@ struct CapsuleQueryOptions {
 /// Fixed-capacity buffers of QueryCapsuleMeshFeatures, sized once by Reserve (the only call that
 /// allocates); a query uses their sizes as capacities.
 struct CapsuleQueryScratch {
-  std::vector<int> triangles;            ///< candidate triangle indices.
-  std::vector<ContactPoint> candidates;  ///< candidate contacts, one per triangle.
-  std::vector<int> order;                ///< candidate order by distance.
-  /// Room for `max_candidates` (>= 1) triangles within reach of one capsule.
-  void Reserve(int max_candidates) {
-    triangles.assign(max_candidates, 0);
-    candidates.assign(max_candidates, ContactPoint());
-    order.assign(max_candidates, 0);
-  }
+  std::vector<int> triangles;  ///< triangles through one closest point (the local-minimum test).
+  /// Room for `max_triangles` (>= 1) triangles through a point: a vertex's valence is far lower.
+  void Reserve(int max_triangles) { triangles.assign(max_triangles, 0); }
 };
 
-/// Every distinct local closest feature of `mesh` to `capsule` with penetration depth > -margin
-/// (file comment: candidates, local minima, distinct features), in order of increasing axis
-/// distance, so out[0] is QueryCapsuleMesh's contact when that one penetrates. Writes
-/// min(found, max_contacts) contacts to `out` (capacity max_contacts >= 0) and that number to
-/// `*count`, and returns the number found (features beyond max_contacts are compared only with the
-/// written ones, so that number may count a repeat twice). Triangles within reach beyond the
-/// scratch capacity are not examined; their number goes to `*overflow` (may be null), and the
-/// closest triangle (FindClosestTriangle, exact) is examined in any case, so the nearest contact
-/// is never lost.
+/// The distinct local closest features of `mesh` to `capsule` with penetration depth > -margin
+/// (file comment: searches, local minima, distinct features), the global closest first, so out[0]
+/// is QueryCapsuleMesh's contact when that one penetrates. Writes min(found, max_contacts)
+/// contacts to `out` (capacity max_contacts >= 1) and that number to `*count`, and returns the
+/// number found (the search stops once max_contacts are written). Triangles through a closest
+/// point beyond the scratch capacity are not examined; their number goes to `*overflow` (may be
+/// null).
 /// Allocates nothing. `bvh` must be built from `mesh`, the mesh's normals computed.
 int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
                              const Capsule& capsule, const CapsuleQueryOptions& options,

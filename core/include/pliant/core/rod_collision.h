@@ -145,8 +145,9 @@ struct RodCollisionOptions {
   double margin_m = 0.0;
   bool swept_test = true;  ///< anti-tunnelling swept test between ticks.
   bool coherence = true;   ///< keep entry-side normals of persisting contacts.
-  /// Triangles examined per capsule query or swept path, >= 1 (a fixed scratch buffer). A 2 mm
-  /// element of radius 0.25 mm over a 5,600-triangle molar crown reaches a few tens.
+  /// Triangles examined per swept path, and through one closest point in the capsule query's
+  /// local-minimum test, >= 1 (fixed scratch buffers). A swept 2 mm element of radius 0.25 mm
+  /// over a 5,600-triangle molar crown reaches a few tens.
   int max_candidate_triangles = 512;
 };
 
@@ -161,8 +162,8 @@ struct RodCollisionStats {
   int dropped_contacts = 0;  ///< found but beyond max_contacts (raise the capacity).
   /// Found but beyond max_contacts_per_element for their (object, element).
   int dropped_element_contacts = 0;
-  /// Triangles within reach of a capsule or a swept path beyond max_candidate_triangles: not
-  /// examined (the closest triangle of a capsule always is). Raise the capacity when > 0.
+  /// Triangles of a swept path (or through a closest point) beyond max_candidate_triangles: not
+  /// examined. Raise the capacity when > 0.
   int candidate_overflow = 0;
   /// The input did not match Reset or held a non-finite position: nothing was computed.
   bool rejected_input = false;

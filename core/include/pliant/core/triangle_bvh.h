@@ -22,6 +22,8 @@
 /// are O(num_triangles), one pass).
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <utility>
 #include <vector>
 
 #include "pliant/core/capsule_mesh_query.h"
@@ -86,6 +88,13 @@ class TriangleBvh {
                            const Eigen::Vector3d& b, double max_distance_m, int* triangle,
                            SegmentTriangleClosest* closest) const;
 
+  /// FindClosestTriangle over the triangles t for which `keep(t)` is true (a callable
+  /// bool(int)); the others are skipped as if absent. Allocates nothing.
+  template <typename Keep>
+  bool FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::Vector3d& a,
+                             const Eigen::Vector3d& b, double max_distance_m, Keep&& keep,
+                             int* triangle, SegmentTriangleClosest* closest) const;
+
   /// Nodes, root first (empty before Build).
   const std::vector<TriangleBvhNode>& nodes() const { return nodes_; }
   /// Triangle indices in leaf order; a leaf covers [first, first + count).
@@ -107,5 +116,120 @@ class TriangleBvh {
   std::vector<Eigen::Vector3d> tri_upper_m_;
   int depth_ = 0;
 };
+
+namespace internal {
+
+/// Squared distance between two axis-aligned boxes: a lower bound of the distance between anything
+/// inside them (six compares). The traversals test it before the exact segment-box distance, which
+/// costs about ten times more; most boxes a query rejects fail this test already.
+inline double BoxBoxDistanceSquared(const Eigen::Vector3d& lower_a, const Eigen::Vector3d& upper_a,
+                                    const Eigen::Vector3d& lower_b,
+                                    const Eigen::Vector3d& upper_b) {
+  double d2 = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double gap = std::max({0.0, lower_b[i] - upper_a[i], lower_a[i] - upper_b[i]});
+    d2 += gap * gap;
+  }
+  return d2;
+}
+
+/// True when segment a-b meets the closed box (slab test, Kay & Kajiya 1986): the boxes on the
+/// path to the leaves near a query contain the segment, and their distance is 0 without the
+/// piecewise minimisation.
+inline bool SegmentCrossesBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                              const Eigen::Vector3d& lower, const Eigen::Vector3d& upper) {
+  double t0 = 0.0, t1 = 1.0;
+  for (int i = 0; i < 3; ++i) {
+    const double d = b[i] - a[i];
+    if (d == 0.0) {
+      if (a[i] < lower[i] || a[i] > upper[i]) return false;
+      continue;
+    }
+    double ta = (lower[i] - a[i]) / d, tb = (upper[i] - a[i]) / d;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+/// Exact segment-box distance, unless the cheap box-box bound already exceeds `limit2` (then that
+/// bound, which is then > limit2 as well).
+inline double PrunedSegmentBoxDistanceSquared(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                              const Eigen::Vector3d& seg_lower,
+                                              const Eigen::Vector3d& seg_upper,
+                                              const Eigen::Vector3d& lower,
+                                              const Eigen::Vector3d& upper, double limit2) {
+  const double bound = BoxBoxDistanceSquared(seg_lower, seg_upper, lower, upper);
+  if (bound > limit2) return bound;
+  if (SegmentCrossesBox(a, b, lower, upper)) return 0.0;
+  return SegmentBoxDistanceSquared(a, b, lower, upper);
+}
+
+}  // namespace internal
+
+template <typename Keep>
+bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::Vector3d& a,
+                                        const Eigen::Vector3d& b, double max_distance_m,
+                                        Keep&& keep, int* triangle,
+                                        SegmentTriangleClosest* closest) const {
+  using internal::BoxBoxDistanceSquared;
+  using internal::PrunedSegmentBoxDistanceSquared;
+  if (nodes_.empty()) return false;
+  // Depth-first, nearer child first, pruning boxes farther than the best distance so far. Box
+  // distances are exact where they decide anything; the box-box bound only skips work early.
+  double best2 = max_distance_m * max_distance_m;
+  const Eigen::Vector3d seg_lower = a.cwiseMin(b), seg_upper = a.cwiseMax(b);
+  bool any = false;
+  int stack[kMaxDepth + 1];
+  double stack_d2[kMaxDepth + 1];
+  int top = 0;
+  stack[top] = 0;
+  stack_d2[top++] = PrunedSegmentBoxDistanceSquared(a, b, seg_lower, seg_upper, nodes_[0].lower_m,
+                                                    nodes_[0].upper_m, best2);
+  while (top > 0) {
+    --top;
+    if (stack_d2[top] > best2) continue;
+    const int index = stack[top];
+    const TriangleBvhNode& node = nodes_[index];
+    if (node.count == 0) {
+      const int left = index + 1, right = node.first;
+      const double dl = PrunedSegmentBoxDistanceSquared(
+          a, b, seg_lower, seg_upper, nodes_[left].lower_m, nodes_[left].upper_m, best2);
+      const double dr = PrunedSegmentBoxDistanceSquared(
+          a, b, seg_lower, seg_upper, nodes_[right].lower_m, nodes_[right].upper_m, best2);
+      // Push the farther first so the nearer is popped next; children beyond the bound are dropped.
+      const bool left_first = dl <= dr;
+      const double d_far = left_first ? dr : dl, d_near = left_first ? dl : dr;
+      if (d_far <= best2) {
+        stack[top] = left_first ? right : left;
+        stack_d2[top++] = d_far;
+      }
+      if (d_near <= best2) {
+        stack[top] = left_first ? left : right;
+        stack_d2[top++] = d_near;
+      }
+      continue;
+    }
+    // Leaf: exact closest points of each kept triangle whose own box is within the bound.
+    for (int i = node.first; i < node.first + node.count; ++i) {
+      if (BoxBoxDistanceSquared(seg_lower, seg_upper, tri_lower_m_[i], tri_upper_m_[i]) > best2) {
+        continue;
+      }
+      const int t = order_[i];
+      if (!keep(t)) continue;
+      const SegmentTriangleClosest c = ClosestSegmentMeshTriangle(mesh, t, a, b);
+      const double d2 = c.distance_m * c.distance_m;
+      if (d2 < best2 || (!any && d2 <= best2)) {
+        best2 = d2;
+        any = true;
+        *triangle = t;
+        *closest = c;
+      }
+    }
+  }
+  return any;
+}
 
 }  // namespace pliant::core
