@@ -14,12 +14,15 @@ namespace pliant::app {
 namespace {
 
 constexpr const char* kBenchUsage =
-    "usage: pliant bench rod [--json] [benchmark options]\n"
+    "usage: pliant bench rod|contact [--json] [--quick] [benchmark options]\n"
     "\n"
-    "Runs the rod solver benchmarks (the seed's Table 3: seed band LU, dense LU, LAPACK dgbsv and\n"
+    "rod: the rod solver benchmarks (the seed's Table 3: seed band LU, dense LU, LAPACK dgbsv and\n"
     "dpbsv, Eigen SimplicialLDLT, block-tridiagonal Cholesky, factor-once tick, one co-rotational\n"
-    "iteration) and prints the median time of each case. With --json it prints\n"
-    "{\"cases\": [{\"name\", \"nodes\", \"median_ns\"}, ...]}. Other options go to pliant_bench.\n"
+    "iteration); --json prints {\"cases\": [{\"name\", \"nodes\", \"median_ns\"}, ...]}.\n"
+    "contact: a 20-element rod's collision + contact tick and one element's capsule query against\n"
+    "meshes of 10k, 100k and 1M triangles, beside CGAL's AABB tree and FCL in the same run; --json\n"
+    "prints {\"cases\": [{\"name\", \"triangles\", \"median_ns\"}, ...]}.\n"
+    "Both print the median time of each case and the targets; other options go to pliant_bench.\n"
     "\n"
     "The benchmarks are the separate program pliant_bench next to pliant; it is built when the\n"
     "project is configured with -DPLIANT_BUILD_BENCHMARKS=ON (the default for a top-level "
@@ -37,9 +40,9 @@ int RunBenchCommand(const std::vector<std::string>& args) {
     std::cout << kBenchUsage;
     return kExitOk;
   }
-  if (args[0] != "rod") {
+  if (args[0] != "rod" && args[0] != "contact") {
     std::cerr << "pliant bench: unknown benchmark \"" << args[0]
-              << "\" (available: rod; see pliant bench --help)\n";
+              << "\" (available: rod, contact; see pliant bench --help)\n";
     return kExitBadInput;
   }
   // 2. Find the sibling binary.
@@ -52,7 +55,7 @@ int RunBenchCommand(const std::vector<std::string>& args) {
         << "pliant bench: benchmarks not built (configure with -DPLIANT_BUILD_BENCHMARKS=ON)\n";
     return kExitBadInput;
   }
-  // 3. Replace this process: pliant_bench rod [args...].
+  // 3. Replace this process: pliant_bench rod|contact [args...].
   std::vector<std::string> storage;
   storage.push_back(bench.string());
   storage.insert(storage.end(), args.begin(), args.end());

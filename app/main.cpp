@@ -24,7 +24,7 @@ constexpr const char* kUsage =
     "  rod      solve one static rod problem: pliant rod --config FILE.json [--json]\n"
     "  bake     import, repair and bake a mesh for collision: pliant bake MESH --out FILE\n"
     "           [--units mm|cm|m|in|um] [--json]; check a baked file: pliant bake --verify FILE\n"
-    "  bench    run benchmarks: pliant bench rod [--json]\n"
+    "  bench    run benchmarks: pliant bench rod|contact [--json]\n"
     "\n"
     "Coming with later issues: run, replay, report, db, and the GUI.\n"
     "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve or bake failed.\n";

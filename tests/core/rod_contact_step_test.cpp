@@ -11,7 +11,11 @@
 #include <cstdio>
 #include <vector>
 
+#include <filesystem>
+
 #include "allocation_count.h"
+#include "pliant/core/mesh_bake.h"
+#include "pliant/core/mesh_import.h"
 #include "procedural_meshes.h"
 #include "test_tolerance.h"
 
@@ -292,6 +296,69 @@ TEST(RodContactStep, TickAllocatesNothingAndRepeatsBitForBit) {
   double peak = 0.0;
   for (const double v : a) peak = std::max(peak, std::abs(v));
   EXPECT_GT(peak, 1e-3);  // the rod did touch the sphere
+}
+
+// Triangle budget against force error: the FDI 36 molar crown (5,588 triangles) baked to 2,000, 1,000
+// and 500 triangles, the explorer's tip pressed 0.1 mm along the outward normal at 24 surface points
+// spread over the crown. A penalty contact's force moves by at most K times the surface's
+// displacement, which the bake bounds by its Hausdorff error: |F_budget - F_full| <= K (H + tol)
+// with tol the Hausdorff bound's own tolerance. Prints the measured errors (docs/ACCURACY.md).
+TEST(RodContactStep, TriangleBudgetForceErrorIsBoundedByStiffnessTimesHausdorff) {
+  namespace fs = std::filesystem;
+  const fs::path file = fs::path(PLIANT_SHARED_MESH_DIR) / "molar_crown_fdi36.obj";
+  if (!fs::exists(file)) GTEST_SKIP() << file << " not found";
+  MeshImportOptions import;
+  import.unit_scale_m = 1e-3;
+  std::vector<TriangleMesh> meshes;
+  ASSERT_TRUE(ImportMesh(file.string(), import, &meshes, nullptr).ok());
+  const TriangleMesh& full = meshes[0];
+  // Press points: every 233rd vertex (24 of 5,588), pressed along its pseudo-normal.
+  std::vector<Eigen::Vector3d> points, normals;
+  for (int v = 0; v < full.num_vertices() && points.size() < 24; v += 233) {
+    points.push_back(full.vertices_m[v]);
+    normals.push_back(full.vertex_normals[v]);
+  }
+  ContactMaterial material;
+  material.stiffness_n_per_m = 1000.0;
+  // Steady contact force of the rod pressed at each point into `mesh`.
+  auto forces = [&](const TriangleMesh& mesh) {
+    std::vector<double> out;
+    for (size_t k = 0; k < points.size(); ++k) {
+      Scene s;
+      MakeScene(10, mesh, Pose{}, material, RawDef(), &s);
+      // The rod arrives along -normal: its axis (handle x) is -normal.
+      const Eigen::Matrix3d rotation =
+          Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), -normals[k]).toRotationMatrix();
+      const Eigen::Vector3d tip_target = points[k] + (kRadius - 0.1e-3) * normals[k];
+      const Pose handle = HandleAt(tip_target - kLength * (-normals[k]), rotation);
+      for (int tick = 0; tick < 20; ++tick) s.step.Step(handle, s.no_loads, kDt, &s.out);
+      out.push_back(s.out.handle_force_n.norm());
+    }
+    return out;
+  };
+  const std::vector<double> reference = forces(full);
+  TablePrinter table("triangles  hausdorff (um)  max |dF| (mN)  bound K(H+tol) (mN)  mean |dF| (mN)");
+  for (const int budget : {2000, 1000, 500}) {
+    SCOPED_TRACE(budget);
+    BakeOptions options;
+    options.max_triangles = budget;
+    options.hausdorff_tolerance_fraction = 1e-3;  // 16 um on the crown: keeps the bake under a second
+    TriangleMesh baked;
+    BakeReport report;
+    ASSERT_TRUE(BakeMesh(full, options, &baked, &report).ok());
+    const std::vector<double> f = forces(baked);
+    double worst = 0.0, mean = 0.0;
+    for (size_t k = 0; k < f.size(); ++k) {
+      const double df = std::abs(f[k] - reference[k]);
+      worst = std::max(worst, df);
+      mean += df / f.size();
+    }
+    const double bound =
+        material.stiffness_n_per_m * (report.hausdorff_error_m + report.hausdorff_tolerance_m);
+    EXPECT_LE(worst, bound);
+    table.Row("%9d  %14.1f  %13.3f  %19.3f  %14.3f", report.triangles,
+              report.hausdorff_error_m * 1e6, worst * 1e3, bound * 1e3, mean * 1e3);
+  }
 }
 
 }  // namespace
