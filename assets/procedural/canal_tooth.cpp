@@ -13,13 +13,8 @@ using core::Status;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Number of equal steps no longer than `step` covering `length` (>= 1).
-int Steps(double length, double step) {
-  return std::max(1, static_cast<int>(std::ceil(length / step - 1e-9)));
-}
-
 std::string Mm(double metres) { return std::to_string(metres * 1e3) + " mm"; }
 
 // The lumen (access funnel + canal + rounded end) about the centreline.

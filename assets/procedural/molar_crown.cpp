@@ -15,12 +15,6 @@ using core::Status;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kMm = 1e-3;
-
-int Steps(double length, double step) {
-  return std::max(1, static_cast<int>(std::ceil(length / step - 1e-9)));
-}
 
 // Polar radius of the superellipse |x/a|^p + |y/b|^p = 1 at angle t.
 double Superellipse(double a, double b, double p, double t) {

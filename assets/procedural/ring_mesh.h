@@ -17,6 +17,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "pliant/core/status.h"
@@ -81,5 +83,15 @@ MeshTopology ComputeMeshTopology(const core::TriangleMesh& mesh);
 /// Signed volume (m^3) by the divergence theorem, sum of det(a, b, c) / 6 over triangles; positive
 /// for a closed outward mesh.
 double SignedVolume(const core::TriangleMesh& mesh);
+
+/// pi, and metres per millimetre, for the generators' dimensions.
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kMm = 1e-3;
+
+/// Number of steps of at most `step` that cover `length` (both > 0), at least 1; a length that is
+/// a whole number of steps up to 1e-9 of a step does not get an extra one.
+inline int Steps(double length, double step) {
+  return std::max(1, static_cast<int>(std::ceil(length / step - 1e-9)));
+}
 
 }  // namespace pliant::assets

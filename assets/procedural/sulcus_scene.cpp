@@ -13,14 +13,8 @@ using core::Status;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kMm = 1e-3;
 // Section angles of the sites (MB, B, DB, DL, L, ML), multiples of 45 degrees.
 constexpr std::array<int, kProbingSites> kSiteEighths = {1, 2, 3, 5, 6, 7};
-
-int Steps(double length, double step) {
-  return std::max(1, static_cast<int>(std::ceil(length / step - 1e-9)));
-}
 
 // Sulcus depth at section angle t: cosine blend between consecutive sites (flat at each site).
 double DepthAt(const std::array<double, kProbingSites>& depth, double t) {

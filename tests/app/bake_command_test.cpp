@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_test.h"
 #include "pliant/core/baked_mesh.h"
 
 namespace {
@@ -28,24 +29,8 @@ using Json = nlohmann::json;
 using pliant::core::BakedMesh;
 using pliant::core::LoadBakedMesh;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string ShellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using pliant::test::ReadAll;
+using pliant::test::RunResult;
 
 // The shared mesh directory: PLIANT_SHARED_MESH_DIR when the build defines it for this target,
 // else the same defaults tests/core/CMakeLists.txt tries (../shared/meshes beside the checkout,
@@ -75,49 +60,14 @@ constexpr const char* kTetraObj =
     "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\n"
     "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
 
-// Each test gets a fresh directory, the working directory of the pliant process.
-class BakeCliTest : public ::testing::Test {
+// `pliant bake ARGS...` in a fresh directory per test.
+class BakeCliTest : public pliant::test::CliTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("pliant_bake_tests_" + std::to_string(getpid())) /
-           info->name();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-    fs::remove(dir_.parent_path(), ec);
-  }
-  std::string Write(const std::string& name, const std::string& bytes) {
-    std::ofstream(dir_ / name, std::ios::binary) << bytes;
-    return name;
-  }
   RunResult Run(const std::vector<std::string>& args) {
-    std::string cmd = "cd " + ShellQuote(dir_.string()) + " && " + ShellQuote(PLIANT_EXE) + " bake";
-    for (const std::string& a : args) cmd += " " + ShellQuote(a);
-    cmd += " >" + ShellQuote((dir_ / "stdout.txt").string()) + " 2>" +
-           ShellQuote((dir_ / "stderr.txt").string()) + " </dev/null";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadAll(dir_ / "stdout.txt");
-    r.err = ReadAll(dir_ / "stderr.txt");
-    fs::remove(dir_ / "stdout.txt");
-    fs::remove(dir_ / "stderr.txt");
-    return r;
+    std::vector<std::string> full = {"bake"};
+    full.insert(full.end(), args.begin(), args.end());
+    return RunExe(PLIANT_EXE, full);
   }
-  // Regular files in the test directory (a failed bake must leave no output or temporary file).
-  std::vector<std::string> Files() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(dir_)) {
-      if (e.is_regular_file()) names.push_back(e.path().filename().string());
-    }
-    std::sort(names.begin(), names.end());
-    return names;
-  }
-  fs::path dir_;
 };
 
 // Exit `code`, exactly one stderr line starting with `prefix` and containing `rule`, no stdout.

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_test.h"
 #include "pliant/core/rod_config.h"
 
 namespace {
@@ -23,69 +24,15 @@ using Json = nlohmann::json;
 
 constexpr double kPi = 3.14159265358979323846;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// Single-quoted for /bin/sh.
-std::string ShellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using pliant::test::RunResult;
+using pliant::test::ReadAll;
 
 fs::path AssetRods() { return fs::path(PLIANT_ASSET_DIR) / "rods"; }
 
-// Each test gets a fresh directory; the pliant process runs with it as working directory.
-class CliTest : public ::testing::Test {
+// The pliant process runs in a fresh directory per test.
+class CliTest : public pliant::test::CliTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info->test_suite_name()) + "." + info->name();
-    for (char& c : name) {
-      if (c == '/') c = '_';
-    }
-    dir_ = fs::temp_directory_path() / ("pliant_app_tests_" + std::to_string(getpid())) / name;
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-    fs::remove(dir_.parent_path(), ec);  // only succeeds once empty
-  }
-
-  // Writes `text` to `name` in the test directory; returns the name (relative to the directory).
-  std::string Write(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name, std::ios::binary) << text;
-    return name;
-  }
-
   RunResult Run(const std::vector<std::string>& args) { return RunExe(PLIANT_EXE, args); }
-
-  RunResult RunExe(const std::string& exe, const std::vector<std::string>& args) {
-    std::string cmd = "cd " + ShellQuote(dir_.string()) + " && " + ShellQuote(exe);
-    for (const std::string& a : args) cmd += " " + ShellQuote(a);
-    cmd += " >" + ShellQuote((dir_ / "stdout.txt").string()) + " 2>" +
-           ShellQuote((dir_ / "stderr.txt").string());
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadAll(dir_ / "stdout.txt");
-    r.err = ReadAll(dir_ / "stderr.txt");
-    return r;
-  }
-
-  fs::path dir_;
 };
 
 // A valid config to break one field at a time.
