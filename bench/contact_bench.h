@@ -33,8 +33,13 @@ struct ContactScene {
   std::vector<Eigen::Vector3d> surface_normal;            ///< (64) outward normal at each.
 };
 
-/// The bumpy torus with `triangles` (one of kContactTriangles) triangles and its queries.
-bool MakeContactScene(int triangles, ContactScene* scene, std::string* error);
+/// The bumpy torus with `triangles` (one of kContactTriangles) triangles and its queries, its BVH
+/// built with leaves of at most `leaf_triangles` triangles.
+bool MakeContactScene(int triangles, ContactScene* scene, std::string* error,
+                      int leaf_triangles = core::TriangleBvh::kDefaultLeafTriangles);
+
+/// Leaf sizes measured at 100k triangles besides the default (cases named *_leaf<N>).
+inline const std::vector<int> kLeafSizes = {1, 2, 8, 16};
 
 /// A ratio check of the contact benchmark: setup distance agreement of a peer with Pliant.
 struct DistanceCheck {

@@ -47,7 +47,8 @@ void TorusFrame(double u, double v, Eigen::Vector3d* normal, Eigen::Vector3d* ta
 
 }  // namespace
 
-bool MakeContactScene(int triangles, ContactScene* scene, std::string* error) {
+bool MakeContactScene(int triangles, ContactScene* scene, std::string* error,
+                      int leaf_triangles) {
   // 1. Grid size: n (around the ring) x m (around the tube), 2 n m triangles.
   int n = 0, m = 0;
   if (triangles == 10000) {
@@ -94,6 +95,9 @@ bool MakeContactScene(int triangles, ContactScene* scene, std::string* error) {
   if (!st.ok()) {
     *error = st.message();
     return false;
+  }
+  if (leaf_triangles != core::TriangleBvh::kDefaultLeafTriangles) {
+    scene->body.bvh.Build(scene->body.mesh, leaf_triangles);
   }
   // 3. Queries: 64 element-sized segments along the surface, spread by the golden ratio.
   const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
@@ -344,6 +348,20 @@ void RegisterContactCases(const std::vector<int>& triangles, std::vector<CaseInf
       Register("cgal_segment_distance" + suffix, t, std::move(cgal_segment), true, "", cases);
       Register("cgal_point_distance" + suffix, t, std::move(cgal_point), true, "", cases);
       Register("fcl_capsule_distance" + suffix, t, std::move(fcl), true, "", cases);
+    }
+    // 3. The BVH leaf-size trade at 100k triangles: the tick and the element query per leaf size.
+    if (t != 100000) continue;
+    for (const int leaf : kLeafSizes) {
+      auto leaf_scene = std::make_unique<ContactScene>();
+      if (!MakeContactScene(t, leaf_scene.get(), &error, leaf)) continue;
+      const ContactScene& ls = *leaf_scene;
+      ContactSceneStore().push_back(std::move(leaf_scene));
+      const std::string suffix = "_leaf" + std::to_string(leaf);
+      auto leaf_tick = std::make_unique<RodContactTickCase>();
+      const bool ok = leaf_tick->Setup(ls, &error);
+      Register("rod_contact_tick" + suffix, t, std::move(leaf_tick), ok, error, cases);
+      Register("capsule_query" + suffix, t, std::make_unique<CapsuleQueryCase>(ls, 0), true, "",
+               cases);
     }
   }
 }

@@ -148,7 +148,8 @@ double SegmentBoxDistanceSquared(const Eigen::Vector3d& p, const Eigen::Vector3d
 
 using internal::PrunedSegmentBoxDistanceSquared;
 
-void TriangleBvh::Build(const TriangleMesh& mesh) {
+void TriangleBvh::Build(const TriangleMesh& mesh, int leaf_triangles) {
+  leaf_triangles_ = std::clamp(leaf_triangles, 1, kMaxLeafTriangles);
   const int nt = mesh.num_triangles();
   nodes_.clear();
   nodes_.reserve(nt > 0 ? 2 * nt : 1);
@@ -260,7 +261,7 @@ int TriangleBvh::BuildRange(const TriangleMesh& mesh, const std::vector<Eigen::V
   nodes_[index].lower_m = lower;
   nodes_[index].upper_m = upper;
   // Leaf.
-  if (end - begin <= kMaxLeafTriangles) {
+  if (end - begin <= leaf_triangles_) {
     nodes_[index].first = begin;
     nodes_[index].count = end - begin;
     return index;

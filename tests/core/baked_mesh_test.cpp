@@ -554,8 +554,8 @@ TEST_F(BakedMeshFile, EachStructuralRuleIsNamedWhenTheChecksumIsRecomputed) {
   });
   with("body 0: edge normal 30 must be a unit vector",
        [&](std::string* b) { PutF64(b, l.edge_normals + 24 * 30, 5.0); });
-  with("body 0: triangle bvh: node 0: leaf count 5 must be in [1, 4]",
-       [&](std::string* b) { PutU32(b, l.nodes + 52, 5); });
+  with("body 0: triangle bvh: node 0: leaf count 17 must be in [1, 16]",
+       [&](std::string* b) { PutU32(b, l.nodes + 52, 17); });
   with("body 0: triangle bvh: node 0: right child 100000 must follow the left subtree",
        [&](std::string* b) { PutU32(b, l.nodes + 48, 100000); });
   with("body 0: triangle bvh: node 0: box must be finite",

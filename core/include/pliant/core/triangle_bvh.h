@@ -7,7 +7,8 @@
 /// next node and it stores the index of its right child, a leaf stores a range of `triangle_order`.
 /// The split is at the median triangle (by centroid) along the longest axis of the centroid bounds,
 /// so the tree is balanced: depth <= ceil(log2(num_triangles)) + 1, which bounds the fixed traversal
-/// stack. Leaves hold at most kMaxLeafTriangles = 4 triangles. The rejected alternative, a SAH split,
+/// stack. Leaves hold at most kDefaultLeafTriangles = 4 triangles unless Build is given another size
+/// (1..kMaxLeafTriangles = 16; docs/ACCURACY.md measures the trade). The rejected alternative, a SAH split,
 /// builds slower and only pays off on very uneven meshes; it can replace the split later without
 /// changing the layout. Distances to boxes are exact Euclidean segment-box distances (a 1-D convex
 /// piecewise-quadratic minimisation over the slab crossings), so "within r" means what it says.
@@ -50,12 +51,15 @@ double SegmentBoxDistanceSquared(const Eigen::Vector3d& p, const Eigen::Vector3d
 class TriangleBvh {
  public:
   /// Most triangles in a leaf.
-  static constexpr int kMaxLeafTriangles = 4;
+  static constexpr int kMaxLeafTriangles = 16;
+  /// Leaf size of Build's default: the fastest per query on the contact benchmark.
+  static constexpr int kDefaultLeafTriangles = 4;
   /// Traversal stack size; Build keeps the depth below it (balanced median split).
   static constexpr int kMaxDepth = 64;
 
-  /// Builds the tree over all triangles of `mesh` (which passed ValidateTriangleMesh). Allocates.
-  void Build(const TriangleMesh& mesh);
+  /// Builds the tree over all triangles of `mesh` (which passed ValidateTriangleMesh) with leaves of
+  /// at most `leaf_triangles` triangles (clamped to [1, kMaxLeafTriangles]). Allocates.
+  void Build(const TriangleMesh& mesh, int leaf_triangles = kDefaultLeafTriangles);
 
   /// Restores a tree from the arrays of a built one (nodes(), triangle_order(),
   /// triangle_lower_m(), triangle_upper_m()) over `mesh` (which passed ValidateTriangleMesh; the
@@ -107,6 +111,7 @@ class TriangleBvh {
   int depth() const { return depth_; }
 
  private:
+  int leaf_triangles_ = kDefaultLeafTriangles;  // Build's leaf size
   int BuildRange(const TriangleMesh& mesh, const std::vector<Eigen::Vector3d>& centroids,
                  int begin, int end, int level);
 
