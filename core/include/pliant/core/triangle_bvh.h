@@ -24,6 +24,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -224,6 +225,17 @@ bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::V
       }
       const int t = order_[i];
       if (!keep(t)) continue;
+      // Lower bound from the triangle's plane: a segment that stays on one side is at least
+      // min(|s_a|, |s_b|) from it (two dot products against the exact test's ~40 flops).
+      if (!mesh.face_normals.empty()) {
+        const Eigen::Vector3d& n = mesh.face_normals[t];
+        const Eigen::Vector3d& p0 = mesh.vertices_m[mesh.triangles[t][0]];
+        const double sa = n.dot(a - p0), sb = n.dot(b - p0);
+        if (sa * sb > 0.0) {
+          const double plane = std::min(std::abs(sa), std::abs(sb));
+          if (plane * plane > best2) continue;
+        }
+      }
       const SegmentTriangleClosest c = ClosestSegmentMeshTriangle(mesh, t, a, b);
       const double d2 = c.distance_m * c.distance_m;
       if (d2 < best2 || (!any && d2 <= best2)) {
