@@ -39,7 +39,7 @@ bool MakeContactScene(int triangles, ContactScene* scene, std::string* error,
                       int leaf_triangles = core::TriangleBvh::kDefaultLeafTriangles);
 
 /// Leaf sizes measured at 100k triangles besides the default (cases named *_leaf<N>).
-inline const std::vector<int> kLeafSizes = {1, 2, 8, 16};
+inline const std::vector<int> kLeafSizes = {1, 2, 4, 8};
 
 /// A ratio check of the contact benchmark: setup distance agreement of a peer with Pliant.
 struct DistanceCheck {

@@ -7,7 +7,7 @@
 /// next node and it stores the index of its right child, a leaf stores a range of `triangle_order`.
 /// The split is at the median triangle (by centroid) along the longest axis of the centroid bounds,
 /// so the tree is balanced: depth <= ceil(log2(num_triangles)) + 1, which bounds the fixed traversal
-/// stack. Leaves hold at most kDefaultLeafTriangles = 4 triangles unless Build is given another size
+/// stack. Leaves hold at most kDefaultLeafTriangles = 16 triangles unless Build is given another size
 /// (1..kMaxLeafTriangles = 16; docs/ACCURACY.md measures the trade). The rejected alternative, a SAH split,
 /// builds slower and only pays off on very uneven meshes; it can replace the split later without
 /// changing the layout. Distances to boxes are exact Euclidean segment-box distances (a 1-D convex
@@ -54,7 +54,7 @@ class TriangleBvh {
   /// Most triangles in a leaf.
   static constexpr int kMaxLeafTriangles = 16;
   /// Leaf size of Build's default: the fastest per query on the contact benchmark.
-  static constexpr int kDefaultLeafTriangles = 4;
+  static constexpr int kDefaultLeafTriangles = 16;
   /// Traversal stack size; Build keeps the depth below it (balanced median split).
   static constexpr int kMaxDepth = 64;
 
