@@ -140,8 +140,9 @@ Status RodCollider::Reset(int num_elements, int num_objects, const RodCollisionO
   current_.reserve(options.max_contacts);
   scratch_.Reserve(options.max_candidate_triangles);
   swept_triangles_.assign(options.max_candidate_triangles, 0);
-  features_.assign(options.max_candidate_triangles, ContactPoint());
-  feature_source_.assign(options.max_candidate_triangles, -1);
+  // A capsule query returns at most kMaxFeatureQueries features (capsule_mesh_query.h).
+  features_.assign(kMaxFeatureQueries, ContactPoint());
+  feature_source_.assign(kMaxFeatureQueries, -1);
   sources_.clear();
   sources_.reserve(options.max_contacts_per_element + 1);
   pending_.clear();

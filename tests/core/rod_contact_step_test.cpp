@@ -337,7 +337,10 @@ TEST(RodContactStep, TriangleBudgetForceErrorIsBoundedByStiffnessTimesHausdorff)
     return out;
   };
   const std::vector<double> reference = forces(full);
+  double reference_mean = 0.0;
+  for (const double f : reference) reference_mean += f / reference.size();
   TablePrinter table("triangles  hausdorff (um)  max |dF| (mN)  bound K(H+tol) (mN)  mean |dF| (mN)");
+  table.Row("%9d  full mesh, mean force %.3f mN", full.num_triangles(), reference_mean * 1e3);
   for (const int budget : {2000, 1000, 500}) {
     SCOPED_TRACE(budget);
     BakeOptions options;
