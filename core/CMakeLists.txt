@@ -17,8 +17,10 @@ add_library(pliant_core STATIC
   src/beam_element.cpp
   src/bounding_sphere.cpp
   src/capsule_mesh_query.cpp
+  src/corotational_contact_step.cpp
   src/corotational_rod.cpp
   src/force_filter.cpp
+  src/instrument_preset.cpp
   src/linear_rod.cpp
   src/mesh_import.cpp
   src/rod_collision.cpp
@@ -30,6 +32,7 @@ add_library(pliant_core STATIC
   src/rod_problem.cpp
   src/rotation.cpp
   src/seed_procedure.cpp
+  src/tool_step.cpp
   src/triangle_bvh.cpp
   src/triangle_mesh.cpp
 )

@@ -1,5 +1,6 @@
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 add_subdirectory(core)
+add_subdirectory(haptics)
 add_subdirectory(app)
 add_subdirectory(assets)

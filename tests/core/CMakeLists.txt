@@ -5,9 +5,11 @@ add_executable(pliant_core_tests
   block_tridiagonal_test.cpp
   bounding_sphere_test.cpp
   capsule_mesh_query_test.cpp
+  corotational_contact_step_test.cpp
   corotational_element_test.cpp
   corotational_rod_test.cpp
   force_filter_test.cpp
+  instrument_preset_test.cpp
   linear_rod_test.cpp
   mesh_bake_test.cpp
   mesh_import_test.cpp
@@ -20,6 +22,7 @@ add_executable(pliant_core_tests
   rod_model_test.cpp
   rotation_test.cpp
   solve_allocation_test.cpp
+  tool_step_test.cpp
   triangle_bvh_test.cpp
 )
 target_link_libraries(pliant_core_tests PRIVATE pliant_core GTest::gtest_main)

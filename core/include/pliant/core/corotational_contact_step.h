@@ -1,0 +1,81 @@
+#pragma once
+/// \file corotational_contact_step.h
+/// One haptic tick of a co-rotational (large-deflection) rod against the static objects of a
+/// scene: the same Create / MakeOutput / Step / Reset verbs and the same output as RodContactStep
+/// (rod_contact_step.h), so that the tool tick (tool_step.h) can run either model.
+///
+/// Each tick: move the last tick's shape (handle frame) to this tick's handle pose, collide its
+/// capsules with the objects, then a fixed budget of Newton iterations (newton_iterations) on the
+/// rod with the contacts as implicit penalty springs (their stiffness K + B/dt in the tangent, so the
+/// iteration is stable at any ratio of contact to rod stiffness), re-factoring the tangent only every
+/// refactor_every iterations (modified Newton across ticks: the seed's "re-factor less often").
+/// Between collisions (collide_every > 1) contacts are kept against their tangent planes (the
+/// intermediate model). The design note in the .cpp says what is linearised and what is exact.
+///
+/// Model and state: the rod is a borrowed model; everything else is state. Step() allocates
+/// nothing, locks nothing, throws nothing.
+
+#include <vector>
+
+#include "pliant/core/corotational_rod.h"
+#include "pliant/core/force_filter.h"
+#include "pliant/core/rod_collision.h"
+#include "pliant/core/rod_contact_step.h"
+#include "pliant/core/status.h"
+
+namespace pliant::core {
+
+/// Settings of a CorotationalContactStep.
+struct CorotationalContactStepDef {
+  /// Collision options (margin 0.1 mm as RodContactStepDef).
+  RodCollisionOptions collision = [] {
+    RodCollisionOptions o;
+    o.margin_m = 1e-4;
+    return o;
+  }();
+  int max_contacts = 256;     ///< capacity of a tick's contact list, >= 1.
+  int newton_iterations = 2;  ///< Newton iterations per tick, >= 1 (the per-tick budget).
+  int refactor_every = 1;     ///< re-factor the tangent every k iterations, >= 1 (1 = full Newton).
+  int collide_every = 1;      ///< collide every k ticks, >= 1; between, contacts on their planes.
+  double tangential_stiffness_ratio = 1.0;  ///< K_t / K of the friction spring, > 0.
+  ForceFilterDef filter;      ///< handle force and moment smoothing.
+};
+
+/// Checks a definition; the error names the field and the rule.
+Status ValidateCorotationalContactStepDef(const CorotationalContactStepDef& def);
+
+/// A co-rotational rod and the scene's objects, stepped tick by tick.
+class CorotationalContactStep {
+ public:
+  CorotationalContactStep();
+  ~CorotationalContactStep();
+  CorotationalContactStep(CorotationalContactStep&&) noexcept;
+  CorotationalContactStep& operator=(CorotationalContactStep&&) noexcept;
+
+  /// Builds the state of `rod` (which must outlive this), the collider for `objects` (bodies must
+  /// outlive this; every material valid) and the filters. Allocates.
+  static Status Create(const CorotationalRod& rod, std::vector<CollisionObject> objects,
+                       const CorotationalContactStepDef& def, CorotationalContactStep* out);
+
+  /// Output with every capacity reserved (the same struct as the linear step's). Allocates.
+  RodContactStepOutput MakeOutput() const;
+
+  /// One tick at handle pose `handle` with time step `dt_s` (s, > 0). Fills out->contacts,
+  /// out->collision, out->solve (contacts' forces, rod solution, raw handle force, flags) and the
+  /// filtered handle force and moment. A non-finite pose or dt gives zero force and a flag.
+  /// Allocation-free.
+  void Step(const Pose& handle, double dt_s, RodContactStepOutput* out);
+
+  /// Returns the rod to rest and forgets contacts and filter state.
+  void Reset();
+
+  /// Tangent factorisations since Create() / Reset() (for the budget report).
+  long factorizations() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pliant::core

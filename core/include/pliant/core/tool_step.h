@@ -1,0 +1,82 @@
+#pragma once
+/// \file tool_step.h
+/// The tool tick of DESIGN.md, steps 2-6, for either rod model: an instrument (RodDef) compiled
+/// once into a linear (factor once) or co-rotational rod, the scene's objects, and a Step() that
+/// takes the handle pose and returns the handle force. The approximation knobs that trade accuracy
+/// for time (collide less often, re-factor less often, fewer Newton iterations) are fields of
+/// ToolStepDef, so the same script can be run with and without them and the force error measured.
+
+#include <memory>
+#include <vector>
+
+#include "pliant/core/corotational_contact_step.h"
+#include "pliant/core/linear_rod.h"
+#include "pliant/core/rod_collision.h"
+#include "pliant/core/rod_contact_step.h"
+#include "pliant/core/rod_model.h"
+#include "pliant/core/status.h"
+
+namespace pliant::core {
+
+/// Which rod model the tick runs.
+enum class ToolModelKind {
+  kLinear,        ///< small deflection, factor once (linear_rod.h, rod_contact.h).
+  kCorotational,  ///< large deflection (corotational_contact_step.h).
+};
+
+/// "linear", "corotational".
+const char* ToolModelKindName(ToolModelKind kind);
+
+/// Settings of the tool tick, with documented defaults.
+struct ToolStepDef {
+  ToolModelKind model = ToolModelKind::kLinear;
+  LinearSolverKind solver = LinearSolverKind::kBlockCholesky;  ///< linear model's factorisation.
+  int elements = 0;       ///< overrides the rod's element count when > 0.
+  int collide_every = 1;  ///< full collision every k ticks, >= 1; between, contacts on their planes.
+  int newton_iterations = 2;  ///< co-rotational: Newton iterations per tick, >= 1.
+  int refactor_every = 1;     ///< co-rotational: tangent re-factored every k iterations, >= 1.
+  double margin_m = 1e-4;     ///< collision margin (m), >= 0.
+  int max_contacts = 256;     ///< contact capacity per tick, >= 1.
+  ContactScheme scheme = ContactScheme::kImplicit;  ///< linear model's contact scheme.
+  double tangential_stiffness_ratio = 1.0;          ///< friction spring K_t / K, > 0.
+  ForceFilterDef filter;  ///< handle force smoothing (dt_s is set from the servo rate).
+};
+
+/// Checks a definition; the error names the field and the rule.
+Status ValidateToolStepDef(const ToolStepDef& def);
+
+/// An instrument in a scene, stepped tick by tick. Move-only.
+class ToolStep {
+ public:
+  ToolStep();
+  ~ToolStep();
+  ToolStep(ToolStep&&) noexcept;
+  ToolStep& operator=(ToolStep&&) noexcept;
+
+  /// Compiles `rod` (with def.elements when > 0), builds the model `def` asks for and the contact
+  /// step for `objects` (bodies must outlive this). `dt_s` (s) is the servo period the filter and the
+  /// contact dampers use. Allocates.
+  static Status Create(const RodDef& rod, std::vector<CollisionObject> objects,
+                       const ToolStepDef& def, double dt_s, ToolStep* out);
+
+  /// Output with every capacity reserved. Allocates.
+  RodContactStepOutput MakeOutput() const;
+  /// One tick at handle pose `handle` (world <- handle). Allocation-free, never throws.
+  void Step(const Pose& handle, RodContactStepOutput* out);
+  /// Forgets the state (rest shape, no contacts, filters at zero).
+  void Reset();
+
+  const RodModel& rod_model() const;
+  const ToolStepDef& def() const;
+  double dt_s() const;
+  /// Ticks since Create() / Reset(), and of them the ticks that ran the full collision.
+  long ticks() const;
+  long full_updates() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pliant::core
