@@ -4,6 +4,7 @@ find_package(Threads REQUIRED)
 
 add_library(pliant_haptics STATIC
   src/device.cpp
+  src/json_source_map.cpp
   src/replay_device.cpp
   src/safety.cpp
   src/scene.cpp

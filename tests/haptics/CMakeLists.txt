@@ -1,6 +1,7 @@
 # pliant_haptics_tests: devices, stylus scripts, scene files, safety and the servo loop.
 add_executable(pliant_haptics_tests
   allocation_counter.cpp
+  json_source_map_test.cpp
   replay_device_test.cpp
   safety_test.cpp
   scene_client_test.cpp
