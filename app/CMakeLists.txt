@@ -6,8 +6,9 @@ add_executable(pliant
   bench_command.cpp
   json_output.cpp
   rod_command.cpp
+  run_command.cpp
 )
-target_link_libraries(pliant PRIVATE pliant_curriculum pliant_core nlohmann_json::nlohmann_json)
+target_link_libraries(pliant PRIVATE pliant_curriculum pliant_haptics pliant_core nlohmann_json::nlohmann_json)
 target_compile_definitions(pliant PRIVATE
   PLIANT_VERSION="${PROJECT_VERSION}"
   PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")

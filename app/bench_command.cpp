@@ -14,7 +14,7 @@ namespace pliant::app {
 namespace {
 
 constexpr const char* kBenchUsage =
-    "usage: pliant bench rod|contact [--json] [--quick] [benchmark options]\n"
+    "usage: pliant bench rod|contact|tick [--json] [--quick] [benchmark options]\n"
     "\n"
     "rod: the rod solver benchmarks (the seed's Table 3: seed band LU, dense LU, LAPACK dgbsv and\n"
     "dpbsv, Eigen SimplicialLDLT, block-tridiagonal Cholesky, factor-once tick, one co-rotational\n"
@@ -22,7 +22,12 @@ constexpr const char* kBenchUsage =
     "contact: a 20-element rod's collision + contact tick and one element's capsule query against\n"
     "meshes of 10k, 100k and 1M triangles, beside CGAL's AABB tree and FCL in the same run; --json\n"
     "prints {\"cases\": [{\"name\", \"triangles\", \"median_ns\"}, ...]}.\n"
-    "Both print the median time of each case and the targets; other options go to pliant_bench.\n"
+    "tick: the full haptic tick of every shipped scene's demo script at 10, 20 and 50 elements,\n"
+    "linear and co-rotational (p50/p99 as a fraction of the 1 ms budget), the budget\n"
+    "approximations' force error, and the real-time servo jitter with and without a competing\n"
+    "load; --json prints {\"cases\": [{\"scene\", \"elements\", \"model\", \"p50_ns\", \"p99_ns\"}, ...],\n"
+    "\"jitter\": {...}}.\n"
+    "Each prints the median time of each case and the targets; other options go to pliant_bench.\n"
     "\n"
     "The benchmarks are the separate program pliant_bench next to pliant; it is built when the\n"
     "project is configured with -DPLIANT_BUILD_BENCHMARKS=ON (the default for a top-level "
@@ -40,9 +45,9 @@ int RunBenchCommand(const std::vector<std::string>& args) {
     std::cout << kBenchUsage;
     return kExitOk;
   }
-  if (args[0] != "rod" && args[0] != "contact") {
+  if (args[0] != "rod" && args[0] != "contact" && args[0] != "tick") {
     std::cerr << "pliant bench: unknown benchmark \"" << args[0]
-              << "\" (available: rod, contact; see pliant bench --help)\n";
+              << "\" (available: rod, contact, tick; see pliant bench --help)\n";
     return kExitBadInput;
   }
   // 2. Find the sibling binary.

@@ -10,6 +10,7 @@
 #include "bench_command.h"
 #include "exit_codes.h"
 #include "rod_command.h"
+#include "run_command.h"
 
 namespace {
 
@@ -24,10 +25,13 @@ constexpr const char* kUsage =
     "  rod      solve one static rod problem: pliant rod --config FILE.json [--json]\n"
     "  bake     import, repair and bake a mesh for collision: pliant bake MESH --out FILE\n"
     "           [--units mm|cm|m|in|um] [--json]; check a baked file: pliant bake --verify FILE\n"
-    "  bench    run benchmarks: pliant bench rod|contact [--json]\n"
+    "  run      run a scene headless with a stylus script: pliant run SCENE --stylus SCRIPT\n"
+    "           [--device simulated|scripted|replay|phantom] [--realtime] [--trace F] [--json]\n"
+    "  bench    run benchmarks: pliant bench rod|contact|tick [--json]\n"
     "\n"
-    "Coming with later issues: run, replay, report, db, and the GUI.\n"
-    "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve or bake failed.\n";
+    "Coming with later issues: replay, report, db, and the GUI.\n"
+    "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve, bake or run failed,\n"
+    "4 device not available.\n";
 
 int Run(const std::vector<std::string>& args) {
   using namespace pliant::app;
@@ -44,6 +48,7 @@ int Run(const std::vector<std::string>& args) {
   }
   if (command == "rod") return RunRodCommand(rest);
   if (command == "bake") return RunBakeCommand(rest);
+  if (command == "run") return RunRunCommand(rest);
   if (command == "bench") return RunBenchCommand(rest);
   std::cerr << "pliant: unknown " << (command.rfind('-', 0) == 0 ? "option" : "command") << " \""
             << command << "\" (see pliant --help)\n";

@@ -19,10 +19,13 @@ add_executable(pliant_bench
   rod_cases.cpp
   rod_reporter.cpp
   rod_scene.cpp
+  tick_bench.cpp
 )
-target_link_libraries(pliant_bench PRIVATE pliant_core benchmark::benchmark LAPACK::LAPACK fcl
+target_link_libraries(pliant_bench PRIVATE pliant_haptics pliant_core benchmark::benchmark LAPACK::LAPACK fcl
                                            nlohmann_json::nlohmann_json $<LINK_ONLY:CGAL::CGAL>
                                            ${CMAKE_DL_LIBS})
+target_compile_definitions(pliant_bench PRIVATE PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+add_dependencies(pliant_bench pliant_anatomy_assets)
 pliant_target_defaults(pliant_bench)
 # The allocation counter wraps malloc, which the sanitizers interpose too.
 if(NOT PLIANT_SANITIZE)
@@ -40,5 +43,6 @@ if(PLIANT_BUILD_TESTS)
   add_test(NAME BenchContactSmoke
            COMMAND pliant_bench contact --quick --json --benchmark_min_time=0.001)
   set_tests_properties(BenchRodSmoke BenchRodSmokeJson PROPERTIES TIMEOUT 60)
-  set_tests_properties(BenchContactSmoke PROPERTIES TIMEOUT 120)
+  add_test(NAME BenchTickSmoke COMMAND pliant_bench tick --quick --json)
+  set_tests_properties(BenchContactSmoke BenchTickSmoke PROPERTIES TIMEOUT 120)
 endif()

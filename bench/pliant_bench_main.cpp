@@ -16,11 +16,12 @@
 #include "contact_report.h"
 #include "rod_bench.h"
 #include "rod_reporter.h"
+#include "tick_bench.h"
 
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pliant_bench rod|contact [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "usage: pliant_bench rod|contact|tick [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
     "rod:\n"
     "  Times the seed's per-tick procedure, its peers and Pliant's solvers on one cantilever\n"
     "  for 4..18, 50, 100, 200 nodes (6 DOF per node) and one co-rotational Newton iteration at\n"
@@ -30,6 +31,12 @@ constexpr const char* kUsage =
     "  point distance) and FCL's capsule distance against a 10k, 100k and 1M triangle mesh, and\n"
     "  the whole 20-element rod's collision + contact tick; prints medians and the targets of\n"
     "  issue 3.\n"
+    "tick:\n"
+    "  Runs every shipped scene's demo script through the full haptic tick (scripted stylus,\n"
+    "  virtual time) at 10, 20 and 50 elements, linear and co-rotational: p50/p99 tick cost as a\n"
+    "  fraction of the 1 ms budget; the budget approximations' force error against a full update\n"
+    "  every tick on the same poses; the real-time servo thread's period jitter with and without\n"
+    "  a competing busy thread.\n"
     "  --json    print one JSON object {machine, cases, ratios} on stdout and nothing else\n"
     "  --quick   rod: nodes 4, 10, 18 only; contact: 10k and 100k triangles; 5 repetitions of\n"
     "            5 ms (default: 15 repetitions of 20 ms)\n"
@@ -69,8 +76,8 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string which = argv[1];
-  if (which != "rod" && which != "contact") {
-    std::cerr << "pliant_bench: unknown benchmark \"" << which << "\" (expected rod or contact)\n";
+  if (which != "rod" && which != "contact" && which != "tick") {
+    std::cerr << "pliant_bench: unknown benchmark \"" << which << "\" (expected rod, contact or tick)\n";
     return 2;
   }
   bool json = false, quick = false;
@@ -90,6 +97,13 @@ int main(int argc, char** argv) {
       std::cerr << "pliant_bench " << which << ": unknown argument \"" << a << "\" (see --help)\n";
       return 2;
     }
+  }
+  if (which == "tick") {
+    if (!user_flags.empty()) {
+      std::cerr << "pliant_bench tick: --benchmark_* flags do not apply (it is not a Google Benchmark run)\n";
+      return 2;
+    }
+    return pliant::bench::RunTickBench(json, quick, std::cout);
   }
   // 2. Defaults first so that the user's flags (parsed later) override them.
   std::vector<std::string> flags = {quick ? "--benchmark_repetitions=5" : "--benchmark_repetitions=15",

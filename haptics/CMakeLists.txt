@@ -6,9 +6,11 @@ add_library(pliant_haptics STATIC
   src/device.cpp
   src/json_source_map.cpp
   src/replay_device.cpp
+  src/run_trace.cpp
   src/safety.cpp
   src/scene.cpp
   src/scene_client.cpp
+  src/scene_run.cpp
   src/scripted_device.cpp
   src/servo_loop.cpp
   src/simulated_device.cpp

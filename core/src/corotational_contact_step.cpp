@@ -1,1 +1,653 @@
-// placeholder
+// One haptic tick of the co-rotational rod against the scene (corotational_contact_step.h).
+//
+// Design note.
+//
+// What. Quasi-static equilibrium of the co-rotational rod (corotational_rod.h) with penalty
+// contacts, solved together in one Newton iteration (implicit penalty):
+//
+//   r(u) = sum_i G_i(u)^T F_i(u) - f_int(u) = 0,
+//   pen_i(u) = c_i - n_i . x_i(u),           x_i = (1 - t) x_e + t x_{e+1}     (capsule axis)
+//   lambda_i = max(0, k_n pen_i - (B/dt) max(0, pen_i^prev)),   k_n = K + B/dt  (seed eq. 7)
+//   F_i = lambda_i n_i + F_t,i   (Coulomb stick-slip, as rod_contact.h)
+//
+// The contact point x_i is the point at segment_t on the element's chord: the capsule axis the
+// collider measured, so that at the shape it collided the gap equals the collider's depth exactly
+// (c_i = pen* + n . x*). Its force goes to the nodes through the consistent point-load map G_i
+// (rod_loads.h, ConsistentPointLoad) on the CURRENT chord and chord length, as AccumulateLoads
+// does for the co-rotational model: the linear RodContactStep uses the same map on the rest
+// chord, so both models agree at small deflection, and with the current chord length the nodal
+// loads have exactly the force and the moment of F_i at x_i (force and moment balance of the
+// handle against the contacts hold to the residual). The tangent gets the exact derivative of
+// the contact term in u at fixed chords, -d(G^T F)/du = G^T A J with J = d x_i / du =
+// [(1-t) I, 0, t I, 0] and A = -dF/dx (k_n n n^T; stick: + K_t (I - n n^T); slip: the radial
+// return's derivative), so Newton is Newton for any contact stiffness: an implicit penalty is
+// stable at any ratio K / k_rod (the staggered scheme's error is multiplied by -K/k_rod per tick).
+// G^T A J is unsymmetric; the tangent is factored by block LU anyway. Left out of the tangent:
+// the change of G with the chord direction (lambda / l against k_n: a rate change of Newton, not
+// a change of the answer). A contact couples only its element's two nodes, so the tangent stays
+// block tridiagonal.
+//
+// Why the chord point and not the element's Hermite curve: the collider's capsules are chords;
+// a Hermite point would put the gap a sag of order l theta / 8 away from what was measured.
+// G^T is the dual of J only to first order in the local element rotations (G^T = J^T + the
+// Hermite bending terms), which costs nothing at convergence: the answer is the root of r(u).
+//
+// Budget. newton_iterations full steps per tick from last tick's shape (the shape carried in the
+// handle frame: the collider runs on it at this tick's pose, DESIGN.md step 3). The tangent is
+// re-factored every refactor_every iterations, counted across ticks (modified Newton), and also
+// whenever the set of pressed contacts differs from the one in the factor: a stiff contact missing
+// from a reused factor would be an explicit penalty, the unstable staggered scheme again. Each
+// tick ends with one more evaluation (forces only) of the updated shape, so the reported forces,
+// residual and contact states belong to the shape that is output; the next tick starts from that
+// evaluation (internal forces in the handle frame do not depend on the pose) unless it re-factors.
+//
+// Between collisions (collide_every > 1) the contacts of the last collision are kept with their
+// world plane (point_on_mesh, normal) and element/segment_t, and the depth is that of the tangent
+// plane at the current shape (objects are static): the intermediate model. Exact for a flat patch.
+//
+// Friction (rod_contact.h's law): a tangential spring K_t = ratio K from a world anchor set where
+// the contact first appears; stick while |F_t| <= mu_s lambda_n, else slip at mu_d lambda_n with
+// the break-away latched for the rest of the tick (Newton cannot cycle between the two), and the
+// anchor moved at the end of the tick so that the spring carries the slip force.
+//
+// Rejected alternatives. The staggered scheme (forces from last tick's shape, then a rod solve):
+// unstable above K = k_rod. A compliance (Delassus) solve as for the linear rod: W = J K_t^-1 J^T
+// needs solves with the factor per contact and per iteration and is exact only for a linear rod;
+// with the tangent changing every iteration the stiffness form is simpler and as cheap.
+
+#include "pliant/core/corotational_contact_step.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "pliant/core/rotation.h"
+
+namespace pliant::core {
+namespace {
+
+using Matrix3d = Eigen::Matrix3d;
+using Vector3d = Eigen::Vector3d;
+using Matrix12d = Eigen::Matrix<double, 12, 12>;
+using Matrix12x3d = Eigen::Matrix<double, 12, 3>;
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+// Finite, and a rotation to 1e-6 (orthonormal columns, det > 0).
+bool PoseOk(const Pose& p) {
+  if (!p.rotation.allFinite() || !p.position_m.allFinite()) return false;
+  const double orth = (p.rotation.transpose() * p.rotation - Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  return orth <= 1e-6 && p.rotation.determinant() > 0.0;
+}
+
+// A contact remembered from last tick, by key.
+struct Record {
+  std::uint64_t key = 0;
+  Vector3d anchor_w = Vector3d::Zero();  // friction anchor, world (m)
+  double penetration = 0.0;              // at the end of the tick (m)
+  bool slipping = false;
+};
+
+// Per-contact data of a tick.
+struct Slot {
+  bool valid = false;
+  int element = 0;
+  double t = 0.0;
+  // World data (fixed for the tick): the plane pen(x) = plane_w - n_w . x, the anchor.
+  Vector3d n_w = Vector3d::UnitZ();
+  double plane_w = 0.0;
+  Vector3d anchor_w = Vector3d::Zero();
+  // Material and history.
+  double k_n = 0.0, b_hat = 0.0, k_t = 0.0, mu_s = 0.0, mu_d = 0.0;
+  double pen_prev = 0.0;  // max(0, last tick's penetration)
+  bool slipping_prev = false;
+  bool latched = false;  // broke away this tick
+  // Handle frame, this tick.
+  Vector3d n_h = Vector3d::UnitZ();
+  double plane_h = 0.0;
+  Vector3d anchor_h = Vector3d::Zero();
+  // Last evaluation.
+  Vector3d x_h = Vector3d::Zero();  // contact point (m)
+  double pen = 0.0;
+  double lambda_n = 0.0;
+  Vector3d force_h = Vector3d::Zero();       // total, on the rod (N)
+  Vector3d tangential_h = Vector3d::Zero();  // friction part (N)
+  bool on_cone = false;                      // slipping in the last evaluation
+  Matrix3d a = Matrix3d::Zero();             // -dF/dx (N/m)
+};
+
+}  // namespace
+
+struct CorotationalContactStep::Impl {
+  const CorotationalRod* rod = nullptr;
+  CorotationalContactStepDef def;
+  std::vector<CollisionObject> objects;
+  RodCollider collider;
+  RodCapsules capsules;
+  ForceFilter force_filter, moment_filter;
+  CorotationalState state;
+  std::vector<RodContact> contacts;  // of the last collision (world)
+  bool have_collision = false;
+  int since_collision = 0;  // ticks since the last collision
+  long tick = 0;
+  long factorizations = 0;
+  std::uint64_t factor_signature = 0;  // pressed contacts in the current factor
+  double residual = 0.0;
+  RodContactWarnings warnings;
+  // Contacts of this tick and the history by key (prev sorted through `order`).
+  std::vector<Slot> slots;
+  std::vector<Record> prev, next;
+  std::vector<int> order;
+  int num_prev = 0;
+  NodalLoads contact_loads;  // nodal equivalents of the contact forces, handle frame
+  const std::vector<LoadDef> no_loads;  // the step applies no loads but the contacts'
+  // The evaluation of the current shape (forces only, no contacts) kept for the next iteration.
+  bool cached = false;
+  Eigen::VectorXd cached_residual;
+  Eigen::Matrix<double, 6, 1> cached_clamp = Eigen::Matrix<double, 6, 1>::Zero();
+
+  int Find(std::uint64_t key) const {
+    if (key == 0) return -1;
+    int lo = 0, hi = num_prev;
+    while (lo < hi) {
+      const int mid = (lo + hi) / 2;
+      if (prev[order[mid]].key < key) {
+        lo = mid + 1;
+      } else {
+        hi = mid;
+      }
+    }
+    return (lo < num_prev && prev[order[lo]].key == key) ? order[lo] : -1;
+  }
+
+  void Forget() {
+    num_prev = 0;
+    have_collision = false;
+    since_collision = 0;
+    contacts.clear();
+  }
+
+  // Gap, normal force and friction of every contact at the current node positions. Returns a
+  // signature of the pressed set (for the factor reuse rule).
+  std::uint64_t EvaluateContacts();
+  // Adds the contact forces to the residual (and their stiffness to the tangent when `tangent`);
+  // the chords must be those of the current shape (after Evaluate()). Returns the force residual.
+  double AddContacts(bool tangent);
+  // Evaluate() of the current shape (or its cached copy) plus the contacts.
+  double EvaluateAll(bool tangent);
+  void BadTick(RodContactStepOutput* out);
+};
+
+Status ValidateCorotationalContactStepDef(const CorotationalContactStepDef& d) {
+  const std::string w = "co-rotational contact step: ";
+  if (d.max_contacts < 1) {
+    return Status::Error(w + "\"max_contacts\" must be >= 1 (got " + std::to_string(d.max_contacts) +
+                         ")");
+  }
+  if (d.newton_iterations < 1) {
+    return Status::Error(w + "\"newton_iterations\" must be >= 1 (got " +
+                         std::to_string(d.newton_iterations) + ")");
+  }
+  if (d.refactor_every < 1) {
+    return Status::Error(w + "\"refactor_every\" must be >= 1 (got " +
+                         std::to_string(d.refactor_every) + ")");
+  }
+  if (d.collide_every < 1) {
+    return Status::Error(w + "\"collide_every\" must be >= 1 (got " +
+                         std::to_string(d.collide_every) + ")");
+  }
+  if (!std::isfinite(d.tangential_stiffness_ratio) || !(d.tangential_stiffness_ratio > 0.0)) {
+    return Status::Error(w + "\"tangential_stiffness_ratio\" must be finite and > 0 (got " +
+                         Num(d.tangential_stiffness_ratio) + ")");
+  }
+  if (!std::isfinite(d.restick_speed_m_per_s) || d.restick_speed_m_per_s < 0.0) {
+    return Status::Error(w + "\"restick_speed_m_per_s\" must be finite and >= 0 (got " +
+                         Num(d.restick_speed_m_per_s) + ")");
+  }
+  if (!std::isfinite(d.tolerance) || !(d.tolerance > 0.0)) {
+    return Status::Error(w + "\"tolerance\" must be finite and > 0 (got " + Num(d.tolerance) + ")");
+  }
+  return Status::Ok();
+}
+
+CorotationalContactStep::CorotationalContactStep() = default;
+CorotationalContactStep::~CorotationalContactStep() = default;
+CorotationalContactStep::CorotationalContactStep(CorotationalContactStep&&) noexcept = default;
+CorotationalContactStep& CorotationalContactStep::operator=(CorotationalContactStep&&) noexcept =
+    default;
+
+Status CorotationalContactStep::Create(const CorotationalRod& rod,
+                                       std::vector<CollisionObject> objects,
+                                       const CorotationalContactStepDef& def,
+                                       CorotationalContactStep* out) {
+  if (Status st = ValidateCorotationalContactStepDef(def); !st.ok()) return st;
+  // 1. Objects: a body each and a valid material.
+  for (size_t i = 0; i < objects.size(); ++i) {
+    if (objects[i].body == nullptr) {
+      return Status::Error("co-rotational contact step: object " + std::to_string(i) +
+                           " has no body");
+    }
+    const Status st = ValidateContactMaterial(objects[i].material);
+    if (!st.ok()) {
+      return Status::Error("co-rotational contact step: object " + std::to_string(i) + ": " +
+                           st.message());
+    }
+  }
+  // 2. Collider (same capacity as the contact list), filters, rod state and scratch.
+  auto impl = std::make_unique<Impl>();
+  impl->rod = &rod;
+  impl->def = def;
+  impl->def.collision.max_contacts = def.max_contacts;
+  const RodModel& model = rod.model();
+  Status st = impl->collider.Reset(model.num_elements, static_cast<int>(objects.size()),
+                                   impl->def.collision);
+  if (!st.ok()) return st;
+  st = ForceFilter::Create(def.filter, &impl->force_filter);
+  if (!st.ok()) return st;
+  st = ForceFilter::Create(def.filter, &impl->moment_filter);
+  if (!st.ok()) return st;
+  impl->state = rod.MakeState();
+  impl->capsules = MakeRodCapsules(model);
+  impl->contacts.reserve(def.max_contacts);
+  impl->slots.assign(def.max_contacts, Slot());
+  impl->prev.assign(def.max_contacts, Record());
+  impl->next.assign(def.max_contacts, Record());
+  impl->order.assign(def.max_contacts, 0);
+  impl->contact_loads.Resize(model.num_nodes);
+  impl->cached_residual.setZero(6 * model.num_elements);
+  impl->objects = std::move(objects);
+  out->impl_ = std::move(impl);
+  return Status::Ok();
+}
+
+RodContactStepOutput CorotationalContactStep::MakeOutput() const {
+  RodContactStepOutput out;
+  const int nodes = impl_->rod->model().num_nodes;
+  out.contacts.reserve(impl_->def.max_contacts);
+  out.solve.contacts.reserve(impl_->def.max_contacts);
+  out.solve.rod.Resize(nodes);
+  out.predicted.Resize(nodes);
+  return out;
+}
+
+std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
+  const CorotationalState& s = state;
+  std::uint64_t signature = 0;
+  const int count = static_cast<int>(contacts.size());
+  for (int i = 0; i < count; ++i) {
+    Slot& c = slots[i];
+    if (!c.valid) continue;
+    // 1. Point on the chord, gap, normal force.
+    c.x_h = (1.0 - c.t) * s.position_m[c.element] + c.t * s.position_m[c.element + 1];
+    c.pen = c.plane_h - c.n_h.dot(c.x_h);
+    const double ln = c.k_n * c.pen - c.b_hat;
+    c.on_cone = false;
+    c.tangential_h.setZero();
+    if (!(ln > 0.0)) {
+      c.lambda_n = 0.0;
+      c.force_h.setZero();
+      c.a.setZero();
+      continue;
+    }
+    c.lambda_n = ln;
+    const Matrix3d nn = c.n_h * c.n_h.transpose();
+    c.a = c.k_n * nn;
+    // 2. Friction: stick trial from the anchor, radial return onto the disk when outside.
+    if (c.mu_s > 0.0) {
+      const Vector3d d = c.x_h - c.anchor_h;
+      const Vector3d trial = -c.k_t * (d - c.n_h.dot(d) * c.n_h);
+      const double tt = trial.norm();
+      const double limit = (c.latched || c.slipping_prev) ? c.mu_d : c.mu_s;
+      if (tt <= limit * ln) {
+        c.tangential_h = trial;
+        c.a += c.k_t * (Matrix3d::Identity() - nn);
+      } else {
+        c.latched = true;
+        c.on_cone = true;
+        const Vector3d dir = trial / tt;
+        c.tangential_h = c.mu_d * ln * dir;
+        // -d(mu_d lambda_n dir)/dx: the normal force's change along dir, and dir's turning.
+        c.a += c.mu_d * c.k_n * dir * c.n_h.transpose() +
+               (c.mu_d * ln * c.k_t / tt) * (Matrix3d::Identity() - nn - dir * dir.transpose());
+      }
+    }
+    c.force_h = ln * c.n_h + c.tangential_h;
+    // 3. The pressed set and each one's friction phase: keys mixed in order (the golden-ratio
+    //    constant of splitmix64).
+    signature = (signature ^ (2 * contacts[i].key + (c.on_cone ? 1 : 0))) * 0x9E3779B97F4A7C15ull + 1;
+  }
+  return signature;
+}
+
+double CorotationalContactStep::Impl::AddContacts(bool tangent) {
+  CorotationalState& s = state;
+  const RodModel& model = rod->model();
+  contact_loads.SetZero();
+  // 1. Nodal equivalents G^T F on the current chord, and the stiffness G^T A J.
+  const int count = static_cast<int>(contacts.size());
+  for (int i = 0; i < count; ++i) {
+    const Slot& c = slots[i];
+    if (!c.valid || !(c.lambda_n > 0.0)) continue;
+    const int e = c.element;
+    const Vector3d& e1 = s.chord[e];
+    const double l = s.chord_length[e], t = c.t;
+    const double x2 = t * t, x3 = x2 * t;
+    const double n1 = 1.0 - 3.0 * x2 + 2.0 * x3, n2 = l * (t - 2.0 * x2 + x3);
+    const double n3 = 3.0 * x2 - 2.0 * x3, n4 = l * (x3 - x2);
+    const Matrix3d axial = e1 * e1.transpose();
+    const Matrix3d transverse = Matrix3d::Identity() - axial;
+    const Matrix3d skew = (Matrix3d() << 0.0, -e1.z(), e1.y(), e1.z(), 0.0, -e1.x(), -e1.y(),
+                           e1.x(), 0.0)
+                              .finished();
+    // G (12 x 3): (f1, m1, f2, m2) per unit force, ConsistentPointLoad's map in matrix form.
+    Matrix12x3d g;
+    g.block<3, 3>(0, 0) = (1.0 - t) * axial + n1 * transverse;
+    g.block<3, 3>(3, 0) = n2 * skew;
+    g.block<3, 3>(6, 0) = t * axial + n3 * transverse;
+    g.block<3, 3>(9, 0) = n4 * skew;
+    const Eigen::Matrix<double, 12, 1> f = g * c.force_h;
+    contact_loads.force_n[e] += f.segment<3>(0);
+    contact_loads.moment_nm[e] += f.segment<3>(3);
+    contact_loads.force_n[e + 1] += f.segment<3>(6);
+    contact_loads.moment_nm[e + 1] += f.segment<3>(9);
+    if (tangent) {
+      // G A J with J = [(1-t) I, 0, t I, 0]: only the translation columns are non-zero.
+      const Matrix12x3d ga = g * c.a;
+      Matrix12d k = Matrix12d::Zero();
+      k.block<12, 3>(0, 0) = (1.0 - t) * ga;
+      k.block<12, 3>(0, 6) = t * ga;
+      s.tangent.AddChainElement(e, k);
+    }
+  }
+  // 2. Into the residual (nodes 1..n) and the clamp's loads (node 0, for the reaction); the
+  //    force residual as Evaluate() measures it.
+  s.external.force_n[0] = contact_loads.force_n[0];
+  s.external.moment_nm[0] = contact_loads.moment_nm[0];
+  double rn = 0.0, fn = 0.0, dn = 0.0;
+  const double len = model.length_m, inv_l = 1.0 / len;
+  for (int i = 1; i < model.num_nodes; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const double f = contact_loads.force_n[i][k], mo = contact_loads.moment_nm[i][k];
+      double& rf = s.residual[6 * (i - 1) + k];
+      double& rm = s.residual[6 * (i - 1) + 3 + k];
+      rf += f;
+      rm += mo;
+      rn = std::max({rn, std::abs(rf), inv_l * std::abs(rm)});
+      fn = std::max({fn, std::abs(f), inv_l * std::abs(mo)});
+    }
+    dn = std::max({dn, s.displacement_m[i].cwiseAbs().maxCoeff(),
+                   len * QuaternionAngle(s.rotation[i])});
+  }
+  const Vector3d rf0 = s.clamp_force.head<3>() - s.external.force_n[0];
+  const Vector3d rm0 = s.clamp_force.tail<3>() - s.external.moment_nm[0];
+  const double load = std::max({fn, rf0.cwiseAbs().maxCoeff(), inv_l * rm0.cwiseAbs().maxCoeff()});
+  const double den = rod->scaled_stiffness_norm() * dn + fn;
+  s.backward_error = den > 0.0 ? rn / den : rn;
+  if (!std::isfinite(rn) || !std::isfinite(load)) return std::numeric_limits<double>::infinity();
+  return load > 0.0 ? rn / load : rn;
+}
+
+double CorotationalContactStep::Impl::EvaluateAll(bool tangent) {
+  CorotationalState& s = state;
+  if (!tangent && cached) {
+    // The shape has not changed since its last evaluation (internal forces in the handle frame
+    // do not depend on the pose): reuse it.
+    s.residual = cached_residual;
+    s.clamp_force = cached_clamp;
+    s.external.SetZero();
+  } else {
+    rod->Evaluate(no_loads, 1.0, tangent, &s);
+    cached_residual = s.residual;
+    cached_clamp = s.clamp_force;
+    cached = true;
+  }
+  return AddContacts(tangent);
+}
+
+void CorotationalContactStep::Impl::BadTick(RodContactStepOutput* out) {
+  out->contacts.clear();
+  out->collision = RodCollisionStats();
+  out->collision.objects = static_cast<int>(objects.size());
+  out->collision.rejected_input = true;
+  out->solve.contacts.clear();
+  out->solve.handle_force_n.setZero();
+  out->solve.handle_moment_nm.setZero();
+  out->solve.sweeps = 0;
+  out->solve.converged = false;
+  out->solve.max_force_change_n = 0.0;
+  out->solve.residual_m = 0.0;
+  out->solve.flags = kContactFlagBadTick;
+  ++warnings.bad_ticks;
+  // Zero force at once (not through the filter ramp) and no history across the fault.
+  force_filter.Reset();
+  moment_filter.Reset();
+  out->handle_force_n.setZero();
+  out->handle_moment_nm.setZero();
+  Forget();
+}
+
+void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactStepOutput* out) {
+  Impl& m = *impl_;
+  const RodModel& model = m.rod->model();
+  CorotationalState& s = m.state;
+  out->solve.flags = 0;
+  if (!PoseOk(handle) || !std::isfinite(dt_s) || !(dt_s > 0.0)) {
+    m.BadTick(out);
+    return;
+  }
+  const Matrix3d& rot = handle.rotation;
+  const Vector3d& pos = handle.position_m;
+
+  // 1. The predicted shape: last tick's shape (handle frame) at this tick's pose.
+  for (int i = 0; i < model.num_nodes; ++i) {
+    m.capsules.node_position_m[i] = rot * s.position_m[i] + pos;
+  }
+  m.rod->Fill(s, handle, &out->predicted);
+
+  // 2. Collide it every collide_every ticks; between, keep the last collision's contacts.
+  const bool collide = !m.have_collision || m.since_collision >= m.def.collide_every;
+  m.since_collision = collide ? 1 : m.since_collision + 1;
+  out->full_update = collide;
+  if (collide) {
+    m.collider.Collide(m.objects, m.capsules, &m.contacts, &out->collision);
+    m.have_collision = !out->collision.rejected_input;
+    if (out->collision.dropped_contacts > 0) {
+      out->solve.flags |= kContactFlagOverflow;
+      m.warnings.overflowed += out->collision.dropped_contacts;
+    }
+  } else {
+    out->collision = RodCollisionStats();
+    out->collision.objects = static_cast<int>(m.objects.size());
+    out->collision.contacts = static_cast<int>(m.contacts.size());
+  }
+  out->contacts = m.contacts;  // capacity reserved: no allocation
+
+  // 3. Each contact: validity, its plane and material, its history by key, in the handle frame.
+  const int count = static_cast<int>(m.contacts.size());
+  for (int i = 0; i < count; ++i) {
+    const RodContact& c = m.contacts[i];
+    Slot& sl = m.slots[i];
+    sl.valid = false;
+    const double nn = c.normal.norm();
+    if (c.element < 0 || c.element >= model.num_elements || !std::isfinite(c.segment_t) ||
+        c.segment_t < -1e-9 || c.segment_t > 1.0 + 1e-9 || !c.normal.allFinite() ||
+        !(std::abs(nn - 1.0) <= 1e-6) || !std::isfinite(c.penetration_depth_m) ||
+        !c.point_on_rod_m.allFinite() || c.object < 0 ||
+        c.object >= static_cast<int>(m.objects.size())) {
+      out->solve.flags |= kContactFlagBadContact;
+      ++m.warnings.bad_contacts;
+      continue;
+    }
+    sl.valid = true;
+    sl.element = c.element;
+    sl.t = std::clamp(c.segment_t, 0.0, 1.0);
+    sl.n_w = c.normal / nn;
+    // pen(x) = pen* - n . (x - x*): the collider's depth at the point it measured.
+    sl.plane_w = c.penetration_depth_m + sl.n_w.dot(c.point_on_rod_m);
+    const ContactMaterial& mat = m.objects[c.object].material;
+    sl.k_n = mat.stiffness_n_per_m + mat.damping_n_s_per_m / dt_s;
+    sl.k_t = m.def.tangential_stiffness_ratio * mat.stiffness_n_per_m;
+    sl.mu_s = mat.mu_static;
+    sl.mu_d = mat.mu_dynamic;
+    sl.latched = false;
+    const int p = m.Find(c.key);
+    if (p >= 0) {
+      const Record& r = m.prev[p];
+      sl.anchor_w = r.anchor_w;
+      sl.pen_prev = std::max(0.0, r.penetration);
+      sl.slipping_prev = r.slipping;
+    } else {
+      sl.anchor_w = c.point_on_rod_m;
+      sl.pen_prev = 0.0;
+      sl.slipping_prev = false;
+    }
+    sl.b_hat = (mat.damping_n_s_per_m / dt_s) * sl.pen_prev;
+    sl.n_h = rot.transpose() * sl.n_w;
+    sl.plane_h = sl.plane_w - sl.n_w.dot(pos);
+    sl.anchor_h = rot.transpose() * (sl.anchor_w - pos);
+    if (!collide) {
+      // The kept contact as it stands at the predicted shape.
+      const Vector3d x = (1.0 - sl.t) * m.capsules.node_position_m[c.element] +
+                         sl.t * m.capsules.node_position_m[c.element + 1];
+      out->contacts[i].point_on_rod_m = x;
+      out->contacts[i].penetration_depth_m = sl.plane_w - sl.n_w.dot(x);
+    }
+  }
+
+  // 4. Newton on rod and contacts together: newton_iterations steps, then the evaluation of the
+  //    final shape. Re-factor every refactor_every iterations or when the pressed set changed.
+  const int budget = m.def.newton_iterations;
+  int iterations = 0, factorizations = 0;
+  double rho = 0.0;
+  for (int it = 0;; ++it) {
+    const std::uint64_t signature = m.EvaluateContacts();
+    const bool last = it == budget;
+    const bool refactor = !last && (!s.factor_valid ||
+                                    s.iterations_since_factor >= m.def.refactor_every ||
+                                    signature != m.factor_signature);
+    rho = m.EvaluateAll(refactor);
+    if (last || !std::isfinite(rho) || rho <= m.def.tolerance) break;
+    const IterationReport rep = m.rod->SolveAndUpdate(refactor, rho, &s);
+    if (rep.refactored) {
+      ++factorizations;
+      ++m.factorizations;
+      m.factor_signature = signature;
+    }
+    if (!rep.ok) {
+      // A singular tangent or a non-finite step: the shape is unchanged; try a fresh factor next
+      // tick.
+      s.factor_valid = false;
+      out->solve.flags |= kContactFlagNotConverged;
+      ++m.warnings.not_converged;
+      break;
+    }
+    m.cached = false;
+    ++iterations;
+  }
+  if (!std::isfinite(rho)) {
+    // Non-finite values in the shape: back to rest, zero force.
+    m.rod->Reset(&s);
+    m.cached = false;
+    m.BadTick(out);
+    return;
+  }
+  m.residual = rho;
+
+  // 5. The rod, the handle force and each contact at the final shape; remember them by key.
+  m.rod->Fill(s, handle, &out->solve.rod);
+  out->solve.rod.iterations = iterations;
+  out->solve.rod.load_steps = 1;
+  out->solve.rod.factorizations = factorizations;
+  out->solve.rod.residual = s.backward_error;
+  out->solve.rod.condition_estimate = 0.0;
+  out->solve.handle_force_n = -out->solve.rod.reaction_force_n;
+  out->solve.handle_moment_nm = -out->solve.rod.reaction_moment_nm;
+  out->solve.sweeps = iterations;
+  out->solve.converged = rho <= m.def.tolerance;
+  out->solve.max_force_change_n = 0.0;
+  out->solve.residual_m = 0.0;
+  out->solve.contacts.resize(count);
+  int kept = 0;
+  for (int i = 0; i < count; ++i) {
+    const Slot& sl = m.slots[i];
+    ContactForce& cf = out->solve.contacts[i];
+    cf = ContactForce();
+    cf.key = m.contacts[i].key;
+    if (!sl.valid) {
+      cf.phase = ContactPhase::kRejected;
+      continue;
+    }
+    cf.force_n = rot * sl.force_h;
+    cf.normal_force_n = sl.lambda_n;
+    cf.tangential_force_n = rot * sl.tangential_h;
+    cf.penetration_m = sl.pen;
+    cf.penetration_rate_m_per_s = (sl.pen - sl.pen_prev) / dt_s;
+    cf.point_m = rot * sl.x_h + pos;
+    Record& r = m.next[kept++];
+    r.key = cf.key;
+    r.penetration = sl.pen;
+    r.slipping = false;
+    if (!(sl.lambda_n > 0.0)) {
+      // Separated: the spring restarts where the contact next touches.
+      cf.phase = ContactPhase::kSeparated;
+      r.anchor_w = cf.point_m;
+    } else if (sl.on_cone) {
+      // Slipping: move the anchor so the spring carries exactly the friction force.
+      r.anchor_w = cf.point_m + cf.tangential_force_n / sl.k_t;
+      const Vector3d step = r.anchor_w - sl.anchor_w;
+      const double speed = (step - step.dot(sl.n_w) * sl.n_w).norm() / dt_s;
+      r.slipping = speed >= m.def.restick_speed_m_per_s;
+      cf.phase = ContactPhase::kSlipping;
+    } else {
+      cf.phase = ContactPhase::kSticking;
+      r.anchor_w = sl.anchor_w;
+    }
+  }
+  std::swap(m.prev, m.next);
+  m.num_prev = kept;
+  for (int k = 0; k < kept; ++k) m.order[k] = k;
+  const std::vector<Record>& recs = m.prev;
+  std::sort(m.order.begin(), m.order.begin() + kept,
+            [&recs](int a, int b) { return recs[a].key < recs[b].key; });
+
+  // 6. Smooth what the device renders.
+  out->handle_force_n = m.force_filter.Update(out->solve.handle_force_n);
+  out->handle_moment_nm = m.moment_filter.Update(out->solve.handle_moment_nm);
+  ++m.tick;
+}
+
+void CorotationalContactStep::Reset() {
+  Impl& m = *impl_;
+  m.rod->Reset(&m.state);
+  m.collider.Reset(m.rod->model().num_elements, static_cast<int>(m.objects.size()),
+                   m.def.collision);
+  m.force_filter.Reset();
+  m.moment_filter.Reset();
+  m.Forget();
+  m.tick = 0;
+  m.factorizations = 0;
+  m.factor_signature = 0;
+  m.residual = 0.0;
+  m.cached = false;
+}
+
+void CorotationalContactStep::set_collide_every(int k) { impl_->def.collide_every = k < 1 ? 1 : k; }
+
+long CorotationalContactStep::factorizations() const { return impl_->factorizations; }
+double CorotationalContactStep::residual() const { return impl_->residual; }
+const RodContactWarnings& CorotationalContactStep::warnings() const { return impl_->warnings; }
+const CorotationalState& CorotationalContactStep::rod_state() const { return impl_->state; }
+const CorotationalRod& CorotationalContactStep::rod() const { return *impl_->rod; }
+const std::vector<CollisionObject>& CorotationalContactStep::objects() const {
+  return impl_->objects;
+}
+
+}  // namespace pliant::core

@@ -324,6 +324,12 @@ IterationReport CorotationalRod::Iterate(const std::vector<LoadDef>& loads, doub
   return Step(loads, lambda, need, residual, s, line_search);
 }
 
+IterationReport CorotationalRod::SolveAndUpdate(bool refactor, double residual,
+                                                CorotationalState* s) const {
+  static const std::vector<LoadDef> kNoLoads;  // the line search, the only user of loads, is off
+  return Step(kNoLoads, 1.0, refactor || !s->factor_valid, residual, s, false);
+}
+
 IterationReport CorotationalRod::Step(const std::vector<LoadDef>& loads, double lambda,
                                       bool refactor, double residual, CorotationalState* s,
                                       bool line_search) const {

@@ -15,6 +15,10 @@ Status RodContactStep::Create(const LinearRod& rod, std::vector<CollisionObject>
     const Status st = ValidateContactMaterial(objects[i].material);
     if (!st.ok()) return Status::Error("contact step: object " + std::to_string(i) + ": " + st.message());
   }
+  if (def.collide_every < 1) {
+    return Status::Error("contact step: \"collide_every\" must be >= 1 (got " +
+                         std::to_string(def.collide_every) + ")");
+  }
   // 2. Contact model, collider (same capacity) and filters.
   RodContactStep s;
   s.rod_ = &rod;
@@ -49,9 +53,16 @@ void RodContactStep::Step(const Pose& handle, const NodalLoads& external_loads, 
                           RodContactStepOutput* out) {
   // 1. The predicted shape: this pose, last tick's contact forces.
   contact_.Predict(handle, external_loads, &state_, &out->predicted);
-  // 2. Collide its capsules with the objects.
+  // 2. Collide its capsules with the objects (every collide_every ticks; between, the last
+  //    collision's contacts are re-measured on their tangent planes).
   capsules_.node_position_m = out->predicted.node_position_m;  // same size: copies, no allocation
-  collider_.Collide(objects_, capsules_, &out->contacts, &out->collision);
+  out->full_update = since_collision_ == 0 || since_collision_ >= def_.collide_every;
+  since_collision_ = out->full_update ? 1 : since_collision_ + 1;
+  if (out->full_update) {
+    collider_.Collide(objects_, capsules_, &out->contacts, &out->collision);
+  } else {
+    UpdateContactsOnTangentPlanes(capsules_, &out->contacts);
+  }
   // 3. Contact forces and rod together (a bad pose or dt is a flagged tick with zero force).
   contact_.Solve(handle, external_loads, out->contacts, materials_, dt_s, &state_, &out->solve);
   // 4. Smooth what the device renders.
@@ -60,10 +71,24 @@ void RodContactStep::Step(const Pose& handle, const NodalLoads& external_loads, 
 }
 
 void RodContactStep::Reset() {
+  since_collision_ = 0;
   state_.Forget();
   collider_.Reset(rod_->model().num_elements, static_cast<int>(objects_.size()), def_.collision);
   force_filter_.Reset();
   moment_filter_.Reset();
+}
+
+void UpdateContactsOnTangentPlanes(const RodCapsules& rod, std::vector<RodContact>* contacts) {
+  const int num_elements = static_cast<int>(rod.radius_a_m.size());
+  for (RodContact& c : *contacts) {
+    if (c.element < 0 || c.element >= num_elements) continue;  // the solve rejects it
+    const double t = c.segment_t;
+    const Eigen::Vector3d& a = rod.node_position_m[c.element];
+    const Eigen::Vector3d& b = rod.node_position_m[c.element + 1];
+    c.point_on_rod_m = a + t * (b - a);
+    const double radius = (1.0 - t) * rod.radius_a_m[c.element] + t * rod.radius_b_m[c.element];
+    c.penetration_depth_m = radius - c.normal.dot(c.point_on_rod_m - c.point_on_mesh_m);
+  }
 }
 
 }  // namespace pliant::core

@@ -199,7 +199,7 @@ void ServoLoop::Tick(double time_s, std::int64_t period_ns, double lateness_s, b
   // A late start (real time) or an injected miss: this tick's write is zero.
   if (realtime_run_ && lateness_s > def_.safety.deadline_late_periods * period_s_)
     governor_.ReportDeadlineMiss(lateness_s);
-  if (inject_deadline_miss_) {
+  if (inject_deadline_miss_ || device_->deadline_miss_requested()) {
     governor_.ReportDeadlineMiss(0.0);
     inject_deadline_miss_ = false;
   }

@@ -3,6 +3,7 @@ add_executable(pliant_app_tests
   bake_command_test.cpp
   rod_config_test.cpp
   rod_command_test.cpp
+  run_command_test.cpp
 )
 target_link_libraries(pliant_app_tests PRIVATE pliant_core nlohmann_json::nlohmann_json
                                                GTest::gtest_main)
@@ -12,5 +13,8 @@ target_compile_definitions(pliant_app_tests PRIVATE
   PLIANT_VERSION="${PROJECT_VERSION}"
   PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}")
 add_dependencies(pliant_app_tests pliant)
+if(PLIANT_HAVE_OPENHAPTICS)
+  target_compile_definitions(pliant_app_tests PRIVATE PLIANT_HAVE_OPENHAPTICS=1)
+endif()
 pliant_target_defaults(pliant_app_tests)
 gtest_discover_tests(pliant_app_tests DISCOVERY_TIMEOUT 60)

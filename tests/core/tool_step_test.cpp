@@ -1,1 +1,217 @@
-// placeholder
+// The tool tick (ToolStep) for either rod model: it runs exactly the contact step it wraps, its
+// budget knob collide_every trades force error for collision calls (measured here on a slide over
+// a curved surface), and bad settings are rejected with the field named.
+
+#include "pliant/core/tool_step.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "allocation_count.h"
+#include "procedural_meshes.h"
+#include "test_tolerance.h"
+
+namespace pliant::core {
+namespace {
+
+constexpr double kDt = 1e-3;
+
+RodDef Probe() {
+  RodDef def;
+  def.shape.kind = RestShapeDef::Kind::kStraight;
+  def.shape.length_m = 20e-3;
+  def.shape.direction = -Eigen::Vector3d::UnitZ();
+  def.section.radius_base_m = def.section.radius_tip_m = 0.25e-3;
+  def.material = StainlessSteelMaterial();
+  def.elements = 10;
+  return def;
+}
+
+struct Ball {
+  CollisionBody body;
+  std::vector<CollisionObject> objects;
+  explicit Ball(double stiffness) {
+    EXPECT_TRUE(MakeCollisionBody(test::Icosphere(4, 5e-3), true, &body).ok());
+    CollisionObject o;
+    o.body = &body;
+    o.material.stiffness_n_per_m = stiffness;
+    o.material.damping_n_s_per_m = 0.0;
+    objects.push_back(o);
+  }
+};
+
+/// Handle pose at tick i of a slide: the probe tip 0.3 mm into the top of a 5 mm ball, moving
+/// sideways at 20 mm/s, so the contact normal turns as the tip slides down the curved surface.
+Pose SlidePose(int i) {
+  Pose p;
+  const double x = -1.5e-3 + 20e-3 * kDt * i;
+  p.position_m = Eigen::Vector3d(x, 0.0, 5e-3 + 20e-3 - 0.3e-3);
+  return p;
+}
+
+/// Handle pose at tick i of a press: the tip goes 0.6 mm into the top of the ball at 8 mm/s and
+/// back out, 1 mm to the side of the apex (normal 11 degrees off the motion).
+Pose PressPose(int i) {
+  Pose p;
+  const double depth = 8e-3 * kDt * (i < 75 ? i : 150 - i);
+  p.position_m = Eigen::Vector3d(1e-3, 0.0, 5e-3 + 20e-3 + 0.25e-3 - depth);
+  return p;
+}
+
+TEST(ToolStep, LinearModelRunsExactlyTheContactStepItWraps) {
+  Ball ball(1000.0);
+  ToolStepDef def;
+  ToolStep tool;
+  ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, def, kDt, &tool).ok());
+  // The same rod and step built by hand.
+  RodModel model;
+  ASSERT_TRUE(CompileRod(Probe(), &model).ok());
+  LinearRod rod;
+  ASSERT_TRUE(LinearRod::Create(model, LinearSolverKind::kBlockCholesky, &rod).ok());
+  RodContactStepDef step_def;
+  step_def.filter.dt_s = kDt;
+  RodContactStep step;
+  ASSERT_TRUE(RodContactStep::Create(rod, ball.objects, step_def, &step).ok());
+  NodalLoads none;
+  none.Resize(model.num_nodes);
+  none.SetZero();
+  RodContactStepOutput a = tool.MakeOutput(), b = step.MakeOutput();
+  int pressing = 0;
+  for (int i = 0; i < 150; ++i) {
+    tool.Step(SlidePose(i), &a);
+    step.Step(SlidePose(i), none, kDt, &b);
+    ASSERT_EQ(a.handle_force_n, b.handle_force_n) << "tick " << i;  // bit-identical
+    ASSERT_EQ(a.contacts.size(), b.contacts.size());
+    pressing += a.solve.handle_force_n.norm() > 0.0;
+  }
+  EXPECT_GT(pressing, 100);  // the slide really is in contact
+  EXPECT_EQ(tool.ticks(), 150);
+  EXPECT_EQ(tool.full_updates(), 150);
+}
+
+void CompareCollideEvery(Pose (*pose)(int), const char* name) {
+  // Reference: collide every tick. Approximation: collide every k ticks, contacts kept on their
+  // tangent planes between. The honest yardstick is what a loop without an intermediate model
+  // would render between full updates: the last full update's force held (zero-order hold). The
+  // tangent-plane model must do better than holding, in RMS over the slide, for every k; its
+  // remaining error comes from facet changes of the meshed sphere (the reference force jumps by
+  // up to ~30 mN when the closest triangle changes; the kept plane sees the change up to k - 1
+  // ticks late) and from the plane's departure from the sphere, (v k dt)^2 / (2 R) = 4 um at k = 10.
+  Ball ball(1000.0);
+  ToolStepDef def;
+  def.filter.kind = ForceFilterKind::kNone;  // compare raw forces
+  ToolStep reference;
+  ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, def, kDt, &reference).ok());
+  RodContactStepOutput ref_out = reference.MakeOutput();
+  std::vector<Eigen::Vector3d> ref_force;
+  constexpr int kTicks = 150;
+  for (int i = 0; i < kTicks; ++i) {
+    reference.Step(pose(i), &ref_out);
+    ref_force.push_back(ref_out.handle_force_n);
+  }
+  double peak = 0.0;
+  for (const Eigen::Vector3d& f : ref_force) peak = std::max(peak, f.norm());
+  if (test::PrintTables())
+    std::printf("%s\ncollide_every  max|dF| (mN)  rms|dF| (mN)  hold rms (mN)  peak|F| (mN)  full updates\n", name);
+  double previous_rms = -1.0;
+  for (int k : {1, 2, 5, 10}) {
+    def.collide_every = k;
+    ToolStep tool;
+    ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, def, kDt, &tool).ok());
+    RodContactStepOutput out = tool.MakeOutput();
+    double max_error = 0.0, sum_sq = 0.0, hold_sq = 0.0;
+    for (int i = 0; i < kTicks; ++i) {
+      tool.Step(pose(i), &out);
+      const double e = (out.handle_force_n - ref_force[i]).norm();
+      max_error = std::max(max_error, e);
+      sum_sq += e * e;
+      const double hold = (ref_force[i - i % k] - ref_force[i]).norm();
+      hold_sq += hold * hold;
+    }
+    const double rms = std::sqrt(sum_sq / kTicks), hold_rms = std::sqrt(hold_sq / kTicks);
+    if (test::PrintTables())
+      std::printf("%13d  %12.3f  %12.3f  %13.3f  %12.1f  %ld\n", k, 1e3 * max_error, 1e3 * rms,
+                  1e3 * hold_rms, 1e3 * peak, tool.full_updates());
+    EXPECT_EQ(tool.full_updates(), (kTicks + k - 1) / k);
+    if (k == 1) {
+      EXPECT_EQ(max_error, 0.0);  // the same computation
+    } else {
+      EXPECT_LT(rms, hold_rms) << name << ", k = " << k;  // better than holding the last full force
+    }
+    EXPECT_GE(rms, previous_rms);  // fewer collisions, no smaller error
+    previous_rms = rms;
+  }
+}
+
+TEST(ToolStep, CollideEveryTradesForceErrorForCollisionCalls) {
+  // Sliding over the ball: the error is dominated by facet changes (both models see them late).
+  CompareCollideEvery(SlidePose, "slide over a 5 mm ball at 20 mm/s");
+  // Pressing into it: holding the force errs by K v k dt; the plane follows the depth exactly.
+  CompareCollideEvery(PressPose, "press 0.6 mm into a 5 mm ball at 8 mm/s and back");
+}
+
+TEST(ToolStep, StepAllocatesNothing) {
+  Ball ball(1000.0);
+  for (int k : {1, 3}) {
+    ToolStepDef def;
+    def.collide_every = k;
+    ToolStep tool;
+    ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, def, kDt, &tool).ok());
+    RodContactStepOutput out = tool.MakeOutput();
+    tool.Step(SlidePose(0), &out);
+    const long n = pliant::test::CountAllocations([&] {
+      for (int i = 1; i < 100; ++i) tool.Step(SlidePose(i), &out);
+    });
+    EXPECT_EQ(n, 0) << "collide_every " << k;
+  }
+}
+
+TEST(ToolStep, ElementsOverrideRefinesTheInstrument) {
+  Ball ball(1000.0);
+  ToolStepDef def;
+  def.elements = 25;
+  ToolStep tool;
+  ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, def, kDt, &tool).ok());
+  EXPECT_EQ(tool.rod_model().num_elements, 25);
+  EXPECT_DOUBLE_EQ(tool.def().filter.dt_s, kDt);
+}
+
+TEST(ToolStep, BadSettingsAreRejectedNamingTheField) {
+  Ball ball(1000.0);
+  auto message = [&](ToolStepDef def, double dt = kDt) {
+    ToolStep tool;
+    return ToolStep::Create(Probe(), ball.objects, def, dt, &tool).message();
+  };
+  ToolStepDef d;
+  d.collide_every = 0;
+  EXPECT_NE(message(d).find("\"collide_every\" must be >= 1 (got 0)"), std::string::npos) << message(d);
+  d = ToolStepDef();
+  d.newton_iterations = 0;
+  EXPECT_NE(message(d).find("\"newton_iterations\""), std::string::npos);
+  d = ToolStepDef();
+  d.refactor_every = -1;
+  EXPECT_NE(message(d).find("\"refactor_every\""), std::string::npos);
+  d = ToolStepDef();
+  d.elements = 5000;
+  EXPECT_NE(message(d).find("\"elements\""), std::string::npos);
+  d = ToolStepDef();
+  d.margin_m = std::nan("");
+  EXPECT_NE(message(d).find("\"margin\""), std::string::npos);
+  d = ToolStepDef();
+  d.model = ToolModelKind::kCorotational;
+  d.scheme = ContactScheme::kStaggered;
+  EXPECT_NE(message(d).find("staggered"), std::string::npos);
+  EXPECT_NE(message(ToolStepDef(), 0.0).find("servo period"), std::string::npos);
+  // A bad instrument is named as such.
+  ToolStep tool;
+  RodDef rod = Probe();
+  rod.shape.length_m = -1.0;
+  EXPECT_EQ(ToolStep::Create(rod, ball.objects, ToolStepDef(), kDt, &tool).message().rfind("instrument: ", 0), 0u);
+}
+
+}  // namespace
+}  // namespace pliant::core

@@ -15,11 +15,13 @@
 /// Model and state: the rod is a borrowed model; everything else is state. Step() allocates
 /// nothing, locks nothing, throws nothing.
 
+#include <memory>
 #include <vector>
 
 #include "pliant/core/corotational_rod.h"
 #include "pliant/core/force_filter.h"
 #include "pliant/core/rod_collision.h"
+#include "pliant/core/rod_contact.h"
 #include "pliant/core/rod_contact_step.h"
 #include "pliant/core/status.h"
 
@@ -38,6 +40,12 @@ struct CorotationalContactStepDef {
   int refactor_every = 1;     ///< re-factor the tangent every k iterations, >= 1 (1 = full Newton).
   int collide_every = 1;      ///< collide every k ticks, >= 1; between, contacts on their planes.
   double tangential_stiffness_ratio = 1.0;  ///< K_t / K of the friction spring, > 0.
+  double restick_speed_m_per_s = 1e-3;  ///< slip slower than this re-sticks (m/s), >= 0.
+  /// A tick stops iterating early once the force residual (unit-scaled max norm, relative to the
+  /// largest contact load or clamp reaction) is at most this, > 0. Below the round-off floor of
+  /// the co-rotational residual (about 1e-12..1e-9, growing with the element count) it only means
+  /// that the whole budget is always spent.
+  double tolerance = 1e-11;
   ForceFilterDef filter;      ///< handle force and moment smoothing.
 };
 
@@ -60,17 +68,41 @@ class CorotationalContactStep {
   /// Output with every capacity reserved (the same struct as the linear step's). Allocates.
   RodContactStepOutput MakeOutput() const;
 
-  /// One tick at handle pose `handle` with time step `dt_s` (s, > 0). Fills out->contacts,
-  /// out->collision, out->solve (contacts' forces, rod solution, raw handle force, flags) and the
-  /// filtered handle force and moment. A non-finite pose or dt gives zero force and a flag.
+  /// One tick at handle pose `handle` with time step `dt_s` (s, > 0). Fills out->predicted (last
+  /// tick's shape at this pose, what the collider ran on), out->contacts (found there, or kept
+  /// from the last collision with their depth on the tangent plane), out->collision (zero counters
+  /// on ticks without collision), out->solve (one ContactForce per contact at the final shape, the
+  /// rod solution, the raw handle force = -reaction, flags) and the filtered handle force and
+  /// moment. In out->solve: sweeps = Newton iterations taken, converged = the force residual met
+  /// `tolerance`, rod.residual = normwise backward error of the final shape with its contact
+  /// loads, rod.factorizations = this tick's, residual_m = max_force_change_n = 0 (the penalty law
+  /// holds exactly at every evaluation), rod.condition_estimate = 0 (not estimated in the tick).
+  /// A non-finite pose, a rotation off orthonormal by more than 1e-6, or a dt that is not finite
+  /// and > 0 gives zero force at once (filters reset), kContactFlagBadTick and forgets the contact
+  /// history; a singular tangent keeps the shape and sets kContactFlagNotConverged.
   /// Allocation-free.
   void Step(const Pose& handle, double dt_s, RodContactStepOutput* out);
 
   /// Returns the rod to rest and forgets contacts and filter state.
   void Reset();
 
+  /// Changes the collision interval during a run (the budget governor), k >= 1 (smaller values
+  /// are taken as 1). Allocation-free.
+  void set_collide_every(int k);
+
   /// Tangent factorisations since Create() / Reset() (for the budget report).
   long factorizations() const;
+
+  /// Force residual of the last tick's final shape: unit-scaled max norm (moment rows over the
+  /// rod length) relative to the largest contact load or clamp reaction; 0 before the first tick.
+  double residual() const;
+  /// Counters of recovered errors since Create() (bad ticks, bad contacts, overflows, failed
+  /// factorisations as not_converged).
+  const RodContactWarnings& warnings() const;
+  /// The rod's configuration (handle frame) after the last tick.
+  const CorotationalState& rod_state() const;
+  const CorotationalRod& rod() const;
+  const std::vector<CollisionObject>& objects() const;
 
   struct Impl;
 

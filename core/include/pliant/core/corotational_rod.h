@@ -109,6 +109,19 @@ class CorotationalRod {
   /// Fills `out` (world frame of `handle`) from `state`.
   void Fill(const CorotationalState& state, const Pose& handle, RodSolution* out) const;
 
+  /// The second half of an iteration for callers that add their own terms: after Evaluate() (with
+  /// the tangent when `refactor`) and after adding, say, contact springs to state->residual (their
+  /// forces) and state->tangent (their stiffness), factors the tangent when `refactor` or when no
+  /// valid factor exists (the caller must then have assembled it), solves and takes the full
+  /// Newton step (no line search: Evaluate() does not know the caller's terms). `residual` is the caller's measure of the residual before the
+  /// step, reported back. Allocation-free.
+  IterationReport SolveAndUpdate(bool refactor, double residual, CorotationalState* state) const;
+
+  /// Infinity norm of the unit-scaled rest stiffness (moment rows over the rod length, rotation
+  /// columns times it; N/m): the ||K|| of the normwise backward error (RodSolution::residual), for
+  /// callers that measure their own residual.
+  double scaled_stiffness_norm() const { return norm_k_; }
+
   const RodModel& model() const { return model_; }
 
  private:

@@ -42,6 +42,11 @@ struct RodContactStepDef {
   }();
   RodContactOptions contact;  ///< contact solve.
   ForceFilterDef filter;      ///< handle force and moment smoothing (kNone for the raw reaction).
+  /// Run the collider every k ticks, >= 1 (1: every tick). On the ticks between, the contacts of
+  /// the last collision stay on their tangent planes (point on the mesh and normal fixed, the
+  /// objects are static) and only their depth is re-measured on the predicted shape: the local
+  /// intermediate model of the budget (docs/ACCURACY.md measures its force error).
+  int collide_every = 1;
 };
 
 /// What one tick produced.
@@ -50,6 +55,7 @@ struct RodContactStepOutput {
   RodCollisionStats collision;       ///< collider counters.
   RodContactResult solve;            ///< contact forces, rod solution, raw handle force.
   RodSolution predicted;             ///< the predicted shape the collider ran on.
+  bool full_update = true;           ///< the collider ran this tick (false: tangent-plane contacts).
   Eigen::Vector3d handle_force_n = Eigen::Vector3d::Zero();    ///< filtered, world (N).
   Eigen::Vector3d handle_moment_nm = Eigen::Vector3d::Zero();  ///< filtered, world (N m).
 };
@@ -73,6 +79,11 @@ class RodContactStep {
   /// Forgets contacts, anchors and filter state (a new run at the same scene).
   void Reset();
 
+  /// Changes the collision interval during a run (the budget governor), k >= 1 (smaller values
+  /// are taken as 1). The next collision comes at most k ticks after the last one.
+  void set_collide_every(int k) { def_.collide_every = k < 1 ? 1 : k; }
+  int collide_every() const { return def_.collide_every; }
+
   const std::vector<CollisionObject>& objects() const { return objects_; }
   const RodContactModel& contact_model() const { return contact_; }
   const RodContactState& contact_state() const { return state_; }
@@ -88,6 +99,13 @@ class RodContactStep {
   RodCollider collider_;
   RodCapsules capsules_;
   ForceFilter force_filter_, moment_filter_;
+  int since_collision_ = 0;  // ticks since the last collision (collide when it reaches collide_every)
 };
+
+/// Re-measures `contacts` (from an earlier collision) on the capsules `rod` against their tangent
+/// planes: the point on the rod moves to the capsule axis at the same element and segment_t, and
+/// the depth becomes radius(t) - normal . (point on rod - point on mesh). Keys, normals and mesh
+/// points are kept. Allocation-free; shared by the linear and co-rotational steps.
+void UpdateContactsOnTangentPlanes(const RodCapsules& rod, std::vector<RodContact>* contacts);
 
 }  // namespace pliant::core

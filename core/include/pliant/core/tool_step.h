@@ -66,6 +66,10 @@ class ToolStep {
   /// Forgets the state (rest shape, no contacts, filters at zero).
   void Reset();
 
+  /// Changes the collision interval during a run (the budget governor of the servo client),
+  /// k >= 1. Allocation-free.
+  void set_collide_every(int k);
+
   const RodModel& rod_model() const;
   const ToolStepDef& def() const;
   double dt_s() const;

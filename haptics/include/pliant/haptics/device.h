@@ -29,7 +29,9 @@ struct DeviceLimits {
   /// (HD_NOMINAL_MAX_STIFFNESS). Through the passivity condition b > K T / 2 + |B| (Colgate and
   /// Schenkel 1997) this fixes the device's physical damping b = K_max T_nominal / 2.
   double max_stiffness_n_per_m = 1480.0;
-  double max_damping_n_s_per_m = 0.0;  ///< largest virtual damping (N s/m), >= 0 (HD_NOMINAL_MAX_DAMPING).
+  /// Largest virtual damping (N s/m), >= 0 (HD_NOMINAL_MAX_DAMPING); 0 means "not stated" (no cap
+  /// beyond the passivity condition).
+  double max_damping_n_s_per_m = 0.0;
   double nominal_rate_hz = 1000.0;     ///< servo rate the stiffness limit is stated at (Hz), > 0.
   double position_resolution_m = 0.023e-3;  ///< position quantisation (m), >= 0.
   bool torque_output = false;          ///< true for 6-DOF output devices.
@@ -95,6 +97,10 @@ class HapticDevice {
   virtual bool finished() const noexcept { return false; }
   /// Time at which the device's script or recording ends (s); infinity when open-ended.
   virtual double duration_s() const noexcept;
+
+  /// True while a scripted fault asks the servo loop to treat the tick as a deadline miss (a
+  /// script's "fault": "deadline_miss"; the device itself cannot be late). Allocation-free.
+  virtual bool deadline_miss_requested() const noexcept { return false; }
 
   /// True when the device's vendor scheduler calls the servo tick (OpenHaptics): the servo loop
   /// then registers its tick with StartServo() instead of running its own thread.

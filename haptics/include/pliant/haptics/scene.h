@@ -5,31 +5,57 @@
 /// LoadedScene (meshes read and baked, bodies built). Only this file's code touches scene text and
 /// mesh files; the tick uses the loaded result.
 ///
-/// Format (see docs/SCENES.md for the full reference; every key is checked, unknown keys are
-/// errors, messages name the file, the line where the parser knows it, and the field):
+/// Format (docs/SCENES.md is the full reference). Every key is checked; unknown keys, wrong types,
+/// non-finite and out-of-range values are errors; a message names the file, the line of the value
+/// (json_source_map.h), the field and the rule: `molar.json:12: objects[0].contact.stiffness must
+/// be a finite number > 0 (got -5)`. Lengths in metres, forces in newtons, everything SI except a
+/// raw mesh file's own "units".
 ///
 ///   {
-///     "schema": 1,
-///     "name": "molar_cavity", "description": "...", "default": true,
-///     "instrument": {"preset": "dental_explorer"}            // or
-///                   {"rod": { ...rod config keys of `pliant rod`... }}  // or
-///                   {"config": "path/to/rod.json"},
-///                   + optional "elements": N, "mount": {"position": [..], "rotation": [w,x,y,z]},
-///     "objects": [{"name": "crown", "mesh": "anatomy/molar_crown.stl" | "x.pbk",
-///                  "units": "mm", "pose": {"position": [..], "rotation": [w,x,y,z]},
-///                  "contact": {"stiffness": 2000, "damping": 0.5, "mu_static": 0.3,
-///                              "mu_dynamic": 0.2},
-///                  "holes": "fill" | "open", "max_triangles": N}],
-///     "device": {"type": "simulated" | "scripted" | "phantom",
-///                "limits": {...DeviceLimits keys, SI...},
-///                "hand": {"stiffness": 300, "damping": 4}},
-///     "servo": {"rate_hz": 1000},
-///     "simulation": {"model": "linear" | "corotational", "solver": ..., "filter": ...,
-///                    "collide_every": 1, "refactor_every": 1, "newton_iterations": 2}
+///     "schema": 1,                                             // required
+///     "name": "cavity_molar", "description": "...", "default": true,
+///     "instrument": {"preset": "dental_explorer"}              // exactly one of preset,
+///                 | {"rod": {shape, section, material, elements, torsion}}  // rod (keys of
+///                 | {"config": "rods/x.json"},                 // `pliant rod`) or config (a
+///                   + "description", "elements": N,            // rod config file, only its rod
+///                     "mount": {"position": [m], "rotation": [w,x,y,z]}},   // is used)
+///     "objects": [{"name": "crown",                            // unique
+///                  "mesh": "@anatomy/molar_crown.stl" | "relative/or/absolute/path",
+///                  "units": "m"|"mm"|"cm"|"um"|"in",           // raw meshes only
+///                  "holes": "fill"|"open", "max_triangles": N, // raw meshes only
+///                  "pose": {"position": [m], "rotation": [w,x,y,z]},
+///                  "contact": {"stiffness": N/m (required), "damping": N s/m,
+///                              "mu_static": ., "mu_dynamic": .}}],   // required, non-empty
+///     "device": {"type": "simulated"|"scripted"|"phantom",
+///                "limits": {"workspace_min": [m], "workspace_max": [m], "peak_force": N,
+///                           "continuous_force": N, "max_stiffness": N/m, "max_damping": N s/m,
+///                           "nominal_rate_hz": Hz, "position_resolution": m,
+///                           "torque_output": bool, "peak_torque": N m},
+///                "hand": {"stiffness": N/m, "damping": N s/m},
+///                "tip_mass": kg, "backdrive_friction": N},
+///     "servo": {"rate_hz": 500..10000},
+///     "simulation": {"model": "linear"|"corotational",
+///                    "solver": "block_cholesky"|"band_lu"|"dense_lu", "elements": N,
+///                    "collide_every": k, "refactor_every": k, "newton_iterations": n,
+///                    "margin": m, "max_contacts": n, "scheme": "implicit"|"staggered",
+///                    "tangential_stiffness_ratio": r,
+///                    "filter": {"type": "none"|"linear"|"slew"|"critically_damped",
+///                               "interpolation_ticks": N | "max_change_per_tick": N |
+///                               "natural_frequency_hz": Hz}}
 ///   }
 ///
 /// Mesh paths are relative to the scene file's directory; "@anatomy/NAME" names the procedural
-/// anatomy generated at build time (build/assets/anatomy, found through SceneSearchPaths).
+/// anatomy generated at build time (found through SceneSearchPaths). A mesh file must exist when
+/// the scene is parsed; a file that starts with the baked-mesh magic (baked_mesh.h) is a baked
+/// file whatever its name, anything else must be .stl, .obj, .ply, .gltf or .glb (default units
+/// as `pliant bake`: mm, glTF m). Stiffnesses above the device's max_stiffness are accepted here:
+/// the servo loop clamps what it renders and reports it.
+///
+/// Design note. Parse and load are separate steps (author -> compile, STYLE.md): ParseScene*
+/// validates everything that text can get wrong, opens nothing but the mesh's first bytes, and
+/// is cheap enough for a file list in the GUI; LoadScene does the seconds of import and bake.
+/// The rejected alternative, loading meshes while parsing, would make a scene browser bake every
+/// mesh and would mix text errors with mesh errors.
 
 #include <memory>
 #include <string>
@@ -50,7 +76,7 @@ namespace pliant::haptics {
 /// The instrument: a rod and where it is clamped in the stylus.
 struct InstrumentSpec {
   std::string preset;       ///< preset name (instrument_preset.h) or empty for an explicit rod.
-  std::string description;  ///< one line for the UI.
+  std::string description;  ///< one line for the UI (the preset's or rod config's unless given).
   core::RodDef rod;         ///< the rod, handle frame (m, Pa).
   /// stylus <- handle: the clamp's pose in the stylus frame (m). Identity = clamped at the stylus origin.
   core::Pose mount;
@@ -60,7 +86,7 @@ struct InstrumentSpec {
 struct SceneObjectSpec {
   std::string name;            ///< unique within the scene.
   std::string mesh_path;       ///< resolved absolute path of the mesh (raw or baked).
-  bool baked = false;          ///< true: a baked file (LoadBakedMesh); false: import + bake.
+  bool baked = false;          ///< true: baked file (by its magic; LoadBakedMesh); false: import + bake.
   double unit_scale_m = 1.0;   ///< metres per file unit (raw meshes; "mm" = 1e-3).
   bool fill_holes = true;      ///< raw meshes: fill holes (closed) or keep them open (one-sided).
   int max_triangles = 0;       ///< raw meshes: simplify to this budget, 0 = keep.
@@ -71,7 +97,7 @@ struct SceneObjectSpec {
 /// Simulated device and the virtual hand driving it.
 struct DeviceSpec {
   DeviceKind kind = DeviceKind::kSimulated;
-  DeviceLimits limits;                       ///< defaults: PhantomDesktopLimits().
+  DeviceLimits limits;                       ///< a parsed scene starts from PhantomDesktopLimits().
   double hand_stiffness_n_per_m = 300.0;     ///< virtual hand spring toward the script (N/m), > 0.
   double hand_damping_n_s_per_m = 4.0;       ///< virtual hand damper (N s/m), >= 0.
   double tip_mass_kg = 0.045;                ///< apparent mass at the stylus tip (kg), > 0.
@@ -88,17 +114,24 @@ struct SceneSpec {
   std::vector<SceneObjectSpec> objects;
   DeviceSpec device;
   double servo_rate_hz = 1000.0;   ///< 500..10000 Hz.
-  core::ToolStepDef simulation;    ///< model, solver, filter, budget knobs.
+  /// Model, solver, filter, budget knobs. Parsed field by field here (ranges in docs/SCENES.md);
+  /// filter.dt_s = 1 / servo_rate_hz. ToolStep::Create validates it again.
+  core::ToolStepDef simulation;
 };
 
-/// Directories searched for "@anatomy/NAME" mesh references, in order (the build tree's
-/// assets/anatomy next to the executable, then PLIANT_ANATOMY_DIR when set).
+/// Directories searched for "@anatomy/NAME" mesh references, in order: those given to
+/// AddSceneSearchPath (last added first), then the environment variable PLIANT_ANATOMY_DIR when
+/// set, then <directory of /proc/self/exe>/../assets/anatomy (the build tree: build/bin ->
+/// build/assets/anatomy). Thread-safe.
 std::vector<std::string> SceneSearchPaths();
-/// Adds a directory searched first for "@anatomy/" references (tests, the app).
+/// Adds a directory searched first for "@anatomy/" references (tests, the app); adding one twice
+/// keeps one entry. Thread-safe.
 void AddSceneSearchPath(const std::string& dir);
 
-/// Parses the scene file at `path`. Errors name the file, the line where known, the field and the
-/// rule: `molar.json:12: objects[0].contact.stiffness must be > 0 (got -5)`.
+/// Parses the scene file at `path` (relative meshes resolve against its directory). Errors name
+/// the file, the line where known, the field and the rule:
+/// `molar.json:12: objects[0].contact.stiffness must be a finite number > 0 (got -5)`.
+/// `out` is written only on success. Never throws.
 core::Status ParseSceneFile(const std::string& path, SceneSpec* out);
 /// Parses scene text; `source` names it in messages and `base_dir` resolves relative mesh paths.
 core::Status ParseSceneText(const std::string& text, const std::string& source,
@@ -112,7 +145,12 @@ struct LoadedScene {
   std::vector<int> triangles;                  ///< per object, after baking.
 };
 
-/// Loads and bakes every object of `spec` (errors name the scene file, the object and the mesh).
+/// Loads every object of `spec`: a baked file through LoadBakedMesh (it must hold one body); a raw
+/// one through ImportMesh (merged into one mesh, spec units), BakeMesh (holes filled or left open,
+/// max_triangles) and MakeCollisionBody (closed as the bake found it). Errors name the scene file,
+/// the object and the mesh: `s.json: objects[1] ("gingiva"): mesh /x/g.stl: ...`. `out` is
+/// written only when every object loaded (nothing partial). Allocates; seconds for a raw mesh of
+/// 10^4 triangles (the bake). Never throws.
 core::Status LoadScene(const SceneSpec& spec, LoadedScene* out);
 
 }  // namespace pliant::haptics

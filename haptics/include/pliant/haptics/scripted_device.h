@@ -36,6 +36,7 @@ class ScriptedDevice final : public HapticDevice {
 
   /// Fault of the segment playing at the last Read.
   ScriptFault active_fault() const noexcept { return fault_; }
+  bool deadline_miss_requested() const noexcept override { return fault_ == ScriptFault::kDeadlineMiss; }
   const StylusScriptPlayer& player() const noexcept { return player_; }
   /// The force last written (N, world).
   const Eigen::Vector3d& last_force_n() const noexcept { return force_n_; }

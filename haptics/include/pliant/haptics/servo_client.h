@@ -49,7 +49,7 @@ struct ServoSample {
   int contacts = 0;
   double max_penetration_m = 0.0;
   bool full_update = true;
-  double force_scale = 1.0;          ///< safety ramp factor applied this tick, [0, 1].
+  double force_scale = 1.0;          ///< safety ramp times the user force scale this tick, [0, 1].
   std::uint32_t safety_events = 0;   ///< SafetyEvent bits raised this tick (safety.h).
   std::uint32_t device_error = 0;    ///< DeviceError bits read this tick.
   std::int64_t tick_cost_ns = 0;     ///< wall time of the tick's work (ns).

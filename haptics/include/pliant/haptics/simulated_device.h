@@ -91,6 +91,7 @@ class SimulatedDevice final : public HapticDevice {
   const Eigen::Vector3d& hand_target_m() const noexcept { return target_m_; }
   /// Fault of the script segment playing at the last Read.
   ScriptFault active_fault() const noexcept { return fault_; }
+  bool deadline_miss_requested() const noexcept override { return fault_ == ScriptFault::kDeadlineMiss; }
   const StylusScriptPlayer& player() const noexcept { return player_; }
   /// Writes whose force exceeded the peak force and were clipped.
   long force_clips() const noexcept { return force_clips_; }

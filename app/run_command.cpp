@@ -1,0 +1,357 @@
+#include "run_command.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "app_paths.h"
+#include "exit_codes.h"
+#include "pliant/core/tool_step.h"
+#include "pliant/haptics/replay_device.h"
+#include "pliant/haptics/scene.h"
+#include "pliant/haptics/scene_run.h"
+#include "pliant/haptics/stylus_script.h"
+
+namespace pliant::app {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace pliant::haptics;
+
+constexpr const char* kRunUsage =
+    "usage: pliant run SCENE [--stylus SCRIPT] [--device simulated|scripted|replay|phantom]\n"
+    "                  [--replay TRACE.csv] [--rate HZ] [--virtual-time | --realtime]\n"
+    "                  [--trace FILE.csv] [--model linear|corotational] [--elements N]\n"
+    "                  [--collide-every N] [--refactor-every N] [--newton-iterations N]\n"
+    "                  [--adaptive-budget | --fixed-budget] [--max-ticks N] [--json]\n"
+    "\n"
+    "Runs a scene headless: the stylus script drives the device, the servo loop steps the\n"
+    "instrument against the anatomy and renders the handle force through the safety layer.\n"
+    "SCENE is a scene file or the name of a shipped scene (assets/scenes/NAME.json); SCRIPT a\n"
+    "script file or the name of a shipped script (assets/scripts/NAME.json). Without --stylus\n"
+    "the scene's demo script of the same name is used.\n"
+    "\n"
+    "options:\n"
+    "  --stylus SCRIPT       the stylus script (docs/SCRIPTS.md)\n"
+    "  --device D            simulated (default: the PHANToM Desktop model pulled by a virtual\n"
+    "                        hand), scripted (the stylus follows the script exactly), replay\n"
+    "                        (the poses of --replay), phantom (OpenHaptics; real time only)\n"
+    "  --replay TRACE.csv    poses to replay (a trace written by --trace)\n"
+    "  --rate HZ             servo rate, 500..10000 (default: the scene's, usually 1000)\n"
+    "  --virtual-time        as fast as possible, deterministic (default)\n"
+    "  --realtime            on the monotonic clock, SCHED_FIFO when permitted\n"
+    "  --trace FILE.csv      per-tick trace: time, pose, force, tip, contacts, safety\n"
+    "  --model M, --elements N, --collide-every N, --refactor-every N, --newton-iterations N\n"
+    "                        override the scene's simulation settings (speed against accuracy)\n"
+    "  --adaptive-budget     collide less often when the tick runs over budget (real time:\n"
+    "                        on by default); --fixed-budget keeps the scene's interval\n"
+    "  --max-ticks N         stop after N ticks\n"
+    "  --json                print one JSON object instead of the report\n"
+    "  -h, --help            this help\n"
+    "\n"
+    "exit codes: 0 ok, 2 bad input (command line, scene, script, trace), 3 the run failed,\n"
+    "4 the device is not available\n";
+
+int Usage(const std::string& message) {
+  std::cerr << "pliant run: " << message << " (see pliant run --help)\n";
+  return kExitBadInput;
+}
+
+bool ParseInt(const std::string& s, long long* v) {
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(s.data(), end, *v);
+  return r.ec == std::errc() && r.ptr == end;
+}
+
+bool ParseDouble(const std::string& s, double* v) {
+  const char* end = s.data() + s.size();
+  const auto r = std::from_chars(s.data(), end, *v);
+  return r.ec == std::errc() && r.ptr == end && std::isfinite(*v);
+}
+
+struct RunArgs {
+  std::string scene, stylus, device, replay, trace, model;
+  double rate_hz = 0.0;
+  int realtime = -1;  // -1: default (virtual)
+  int budget = -1;    // -1: default (adaptive in real time), 0 fixed, 1 adaptive
+  long long elements = -1, collide_every = -1, refactor_every = -1, newton_iterations = -1;
+  long long max_ticks = -1;
+  bool json = false;
+};
+
+// A shipped asset by name, or the path as given.
+std::string Resolve(const std::string& arg, const char* folder) {
+  if (fs::exists(arg)) return arg;
+  if (arg.find('/') == std::string::npos) {
+    const fs::path shipped = AssetDir() / folder / (arg + ".json");
+    if (fs::exists(shipped)) return shipped.string();
+  }
+  return arg;  // the parser names the missing file
+}
+
+int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
+  std::vector<std::string> seen;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "-h" || arg == "--help") {
+      std::cout << kRunUsage;
+      return kExitOk;
+    }
+    if (arg == "--json") { a->json = true; continue; }
+    if (arg == "--virtual-time" || arg == "--realtime") {
+      const int want = arg == "--realtime";
+      if (a->realtime != -1 && a->realtime != want) return Usage("--virtual-time and --realtime exclude each other");
+      a->realtime = want;
+      continue;
+    }
+    if (arg == "--adaptive-budget" || arg == "--fixed-budget") {
+      const int want = arg == "--adaptive-budget";
+      if (a->budget != -1 && a->budget != want) return Usage("--adaptive-budget and --fixed-budget exclude each other");
+      a->budget = want;
+      continue;
+    }
+    if (arg.rfind("-", 0) != 0) {
+      if (!a->scene.empty()) return Usage("more than one SCENE (\"" + a->scene + "\" and \"" + arg + "\")");
+      a->scene = arg;
+      continue;
+    }
+    std::string name = arg, value;
+    bool has_value = false;
+    if (const size_t eq = arg.find('='); eq != std::string::npos) {
+      name = arg.substr(0, eq);
+      value = arg.substr(eq + 1);
+      has_value = true;
+    }
+    static const char* const kValued[] = {"--stylus", "--device", "--replay", "--rate", "--trace",
+                                          "--model", "--elements", "--collide-every",
+                                          "--refactor-every", "--newton-iterations", "--max-ticks"};
+    if (std::find(std::begin(kValued), std::end(kValued), name) == std::end(kValued))
+      return Usage("unknown argument \"" + arg + "\"");
+    if (!has_value) {
+      if (i + 1 >= args.size()) return Usage(name + " needs a value");
+      value = args[++i];
+    }
+    if (std::find(seen.begin(), seen.end(), name) != seen.end()) return Usage(name + " given twice");
+    seen.push_back(name);
+    auto positive = [&](long long* out, long long max) {
+      long long v = 0;
+      if (!ParseInt(value, &v) || v < 1 || v > max) {
+        Usage(name + " must be an integer in 1.." + std::to_string(max) + " (got \"" + value + "\")");
+        return false;
+      }
+      *out = v;
+      return true;
+    };
+    if (name == "--stylus") a->stylus = value;
+    else if (name == "--device") {
+      if (value != "simulated" && value != "scripted" && value != "replay" && value != "phantom")
+        return Usage("--device must be simulated, scripted, replay or phantom (got \"" + value + "\")");
+      a->device = value;
+    } else if (name == "--replay") a->replay = value;
+    else if (name == "--trace") {
+      if (value.empty()) return Usage("--trace needs a FILE");
+      a->trace = value;
+    } else if (name == "--rate") {
+      if (!ParseDouble(value, &a->rate_hz) || a->rate_hz < 500.0 || a->rate_hz > 10000.0)
+        return Usage("--rate must be a number in 500..10000 Hz (got \"" + value + "\")");
+    } else if (name == "--model") {
+      if (value != "linear" && value != "corotational")
+        return Usage("--model must be linear or corotational (got \"" + value + "\")");
+      a->model = value;
+    } else if (name == "--elements") {
+      if (!positive(&a->elements, core::kMaxRodElements)) return kExitBadInput;
+    } else if (name == "--collide-every") {
+      if (!positive(&a->collide_every, 1000)) return kExitBadInput;
+    } else if (name == "--refactor-every") {
+      if (!positive(&a->refactor_every, 1000000)) return kExitBadInput;
+    } else if (name == "--newton-iterations") {
+      if (!positive(&a->newton_iterations, 100)) return kExitBadInput;
+    } else if (name == "--max-ticks") {
+      if (!positive(&a->max_ticks, 1000000000)) return kExitBadInput;
+    }
+  }
+  if (a->scene.empty()) return Usage("missing SCENE");
+  if (a->device == "replay" && a->replay.empty()) return Usage("--device replay needs --replay TRACE.csv");
+  if (!a->replay.empty() && !a->device.empty() && a->device != "replay")
+    return Usage("--replay needs --device replay (or no --device)");
+  if (a->device == "phantom" && a->realtime == 0) return Usage("--device phantom runs in real time only");
+  return -1;
+}
+
+nlohmann::json Percentiles(const DurationPercentiles& p) {
+  return {{"p50_ns", p.p50_ns}, {"p99_ns", p.p99_ns}, {"max_ns", p.max_ns}};
+}
+
+}  // namespace
+
+int RunRunCommand(const std::vector<std::string>& argv) {
+  RunArgs a;
+  if (const int code = ParseArgs(argv, &a); code >= 0) return code;
+
+  // 1. Scene, script, replay poses: every input checked before anything runs or is written.
+  const std::string scene_path = Resolve(a.scene, "scenes");
+  SceneSpec spec;
+  core::Status st = ParseSceneFile(scene_path, &spec);
+  if (!st.ok()) {
+    std::cerr << "pliant run: " << st.message() << "\n";
+    return kExitBadInput;
+  }
+  if (!a.replay.empty() && a.device.empty()) a.device = "replay";
+  StylusScript script;
+  std::string script_path;
+  if (a.device != "replay") {
+    if (a.stylus.empty()) {
+      const fs::path demo = AssetDir() / "scripts" / (spec.name + ".json");
+      if (!fs::exists(demo)) return Usage("missing --stylus SCRIPT (scene \"" + spec.name + "\" has no demo script)");
+      script_path = demo.string();
+    } else {
+      script_path = Resolve(a.stylus, "scripts");
+    }
+    st = ParseStylusScriptFile(script_path, &script);
+    if (!st.ok()) {
+      std::cerr << "pliant run: " << st.message() << "\n";
+      return kExitBadInput;
+    }
+  }
+  SceneRunOptions options = DefaultRunOptions(spec);
+  if (!a.replay.empty()) {
+    st = ReadPoseTraceCsv(a.replay, &options.replay);
+    if (!st.ok()) {
+      std::cerr << "pliant run: " << st.message() << "\n";
+      return kExitBadInput;
+    }
+  }
+  if (a.device == "simulated") options.device = DeviceKind::kSimulated;
+  if (a.device == "scripted") options.device = DeviceKind::kScripted;
+  if (a.device == "replay") options.device = DeviceKind::kReplay;
+  if (a.device == "phantom") options.device = DeviceKind::kPhantom;
+  if (options.device == DeviceKind::kPhantom && a.realtime == 0)
+    return Usage("the scene's phantom device runs in real time only");
+  options.realtime = a.realtime == 1 || options.device == DeviceKind::kPhantom;
+  if (a.rate_hz > 0.0) options.rate_hz = a.rate_hz;
+  core::ToolStepDef& sim = options.client.simulation;
+  if (a.model == "linear") sim.model = core::ToolModelKind::kLinear;
+  if (a.model == "corotational") sim.model = core::ToolModelKind::kCorotational;
+  if (a.elements > 0) sim.elements = static_cast<int>(a.elements);
+  if (a.collide_every > 0) sim.collide_every = static_cast<int>(a.collide_every);
+  if (a.refactor_every > 0) sim.refactor_every = static_cast<int>(a.refactor_every);
+  if (a.newton_iterations > 0) sim.newton_iterations = static_cast<int>(a.newton_iterations);
+  options.client.adaptive_budget = a.budget == 1 || (a.budget == -1 && options.realtime);
+  if (options.client.adaptive_budget && !options.realtime && a.budget == 1) {
+    std::cerr << "pliant run: note: --adaptive-budget in virtual time makes the trace depend on "
+                 "this machine's speed\n";
+  }
+  options.max_ticks = a.max_ticks;
+  options.trace_path = a.trace;
+  if (!a.trace.empty()) {
+    const fs::path parent = fs::absolute(a.trace).parent_path();
+    if (!fs::is_directory(parent)) {
+      std::cerr << "pliant run: " << a.trace << ": cannot write the trace (no directory "
+                << parent.string() << ")\n";
+      return kExitBadInput;
+    }
+  }
+
+  // 2. Meshes.
+  LoadedScene scene;
+  st = LoadScene(spec, &scene);
+  if (!st.ok()) {
+    std::cerr << "pliant run: " << st.message() << "\n";
+    return kExitBadInput;
+  }
+
+  // 3. The run.
+  SceneRunResult r;
+  st = RunScene(scene, script, options, &r);
+  if (!st.ok()) {
+    std::cerr << "pliant run: " << st.message() << "\n";
+    return options.device == DeviceKind::kPhantom ? kExitDeviceUnavailable : kExitSolveFailed;
+  }
+
+  // 4. Report.
+  const RunSummary& s = r.summary;
+  const double period_ns = 1e9 / r.rate_hz;
+  const DurationPercentiles cost = s.tick_cost();
+  nlohmann::json safety = nlohmann::json::object();
+  std::int64_t total_events = 0;
+  for (int i = 0; i < kSafetyEventKinds; ++i) {
+    const auto kind = static_cast<SafetyEvent>(1u << i);
+    const std::int64_t episodes = r.safety.EpisodesOf(kind);
+    if (episodes == 0 && r.safety.TicksOf(kind) == 0) continue;
+    total_events += episodes;
+    safety[SafetyEventName(kind)] = {{"episodes", episodes},
+                                     {"ticks", r.safety.TicksOf(kind)},
+                                     {"first_time_s", r.safety.first_time_s[i]}};
+  }
+  nlohmann::json limits = nlohmann::json::array();
+  for (const MaterialLimit& m : r.material_limits) {
+    limits.push_back({{"object", m.object},
+                      {"stiffness_n_per_m", m.stiffness_n_per_m},
+                      {"used_stiffness_n_per_m", m.used_stiffness_n_per_m},
+                      {"damping_n_s_per_m", m.damping_n_s_per_m},
+                      {"used_damping_n_s_per_m", m.used_damping_n_s_per_m}});
+  }
+  nlohmann::json timing = {{"tick_cost", Percentiles(cost)},
+                           {"p99_fraction_of_period", static_cast<double>(cost.p99_ns) / period_ns},
+                           {"rate_hz", r.stats.total.rate_hz},
+                           {"overruns", r.stats.total.overruns}};
+  if (r.realtime) {
+    timing["period_jitter"] = Percentiles(s.period_jitter(r.rate_hz));
+    timing["sched_fifo"] = r.stats.fifo;
+  }
+  const nlohmann::json out = {
+      {"scene", spec.name},
+      {"scene_file", scene_path},
+      {"script", script_path},
+      {"device", DeviceKindName(r.device)},
+      {"mode", r.realtime ? "realtime" : "virtual"},
+      {"rate_hz", r.rate_hz},
+      {"model", core::ToolModelKindName(options.client.simulation.model)},
+      {"elements", scene.spec.instrument.rod.elements},
+      {"ticks", s.ticks()},
+      {"duration_s", static_cast<double>(s.ticks()) / r.rate_hz},
+      {"timing", timing},
+      {"force", {{"peak_n", s.peak_force_n()}, {"mean_in_contact_n", s.mean_force_in_contact_n()}}},
+      {"contacts", {{"ticks_in_contact", s.contact_ticks()}, {"max", s.max_contacts()},
+                    {"max_penetration_m", s.max_penetration_m()}}},
+      {"safety_events", safety},
+      {"safety_event_total", total_events},
+      {"zero_force_ticks", r.safety.zero_force_ticks},
+      {"material_limits", limits},
+      {"budget", {{"collide_every", options.client.simulation.collide_every},
+                  {"adaptive", options.client.adaptive_budget},
+                  {"max_collide_every_used", r.collide_every_max},
+                  {"changes", r.budget_changes},
+                  {"full_updates", s.full_updates()}}},
+      {"trace_hash", HashHex(s.trace_hash())},
+      {"trace", a.trace},
+      {"warnings", r.warnings}};
+  if (a.json) {
+    std::cout << out.dump(2) << "\n";
+    return kExitOk;
+  }
+  for (const std::string& w : r.warnings) std::cerr << "pliant run: warning: " << w << "\n";
+  std::cout << "scene " << spec.name << " (" << core::ToolModelKindName(options.client.simulation.model)
+            << "), script " << script_path << ", device " << DeviceKindName(r.device) << ", "
+            << (r.realtime ? "real time" : "virtual time") << " at " << r.rate_hz << " Hz\n"
+            << "  ticks " << s.ticks() << " (" << static_cast<double>(s.ticks()) / r.rate_hz << " s)\n"
+            << "  tick cost p50 " << cost.p50_ns / 1000.0 << " us, p99 " << cost.p99_ns / 1000.0
+            << " us (" << 100.0 * static_cast<double>(cost.p99_ns) / period_ns << " % of the period), max "
+            << cost.max_ns / 1000.0 << " us\n"
+            << "  in contact " << s.contact_ticks() << " ticks, up to " << s.max_contacts()
+            << " contacts; force peak " << s.peak_force_n() << " N, mean " << s.mean_force_in_contact_n()
+            << " N\n"
+            << "  safety events " << total_events << ", zero-force ticks " << r.safety.zero_force_ticks << "\n"
+            << "  trace hash " << HashHex(s.trace_hash()) << "\n";
+  for (const MaterialLimit& m : r.material_limits)
+    std::cout << "  " << m.object << ": contact stiffness " << m.stiffness_n_per_m << " -> "
+              << m.used_stiffness_n_per_m << " N/m, damping " << m.damping_n_s_per_m << " -> "
+              << m.used_damping_n_s_per_m << " N s/m (passive at " << r.rate_hz << " Hz)\n";
+  return kExitOk;
+}
+
+}  // namespace pliant::app

@@ -1,0 +1,331 @@
+#include "tick_bench.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "pliant/haptics/replay_device.h"
+#include "pliant/haptics/scene.h"
+#include "pliant/haptics/scene_run.h"
+#include "pliant/haptics/stylus_script.h"
+
+namespace pliant::bench {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace pliant::haptics;
+
+struct ShippedScene {
+  std::string name;
+  SceneSpec spec;
+  LoadedScene loaded;
+  StylusScript script;
+};
+
+std::int64_t Median(std::vector<std::int64_t> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+// Every scene in assets/scenes with its demo script; the default scene first.
+bool LoadShippedScenes(std::vector<ShippedScene>* scenes, std::string* error) {
+  const fs::path dir = fs::path(PLIANT_SOURCE_ASSET_DIR) / "scenes";
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  for (const fs::path& f : files) {
+    ShippedScene s;
+    core::Status st = ParseSceneFile(f.string(), &s.spec);
+    if (!st.ok()) { *error = st.message(); return false; }
+    s.name = s.spec.name;
+    const fs::path script = fs::path(PLIANT_SOURCE_ASSET_DIR) / "scripts" / (f.stem().string() + ".json");
+    st = ParseStylusScriptFile(script.string(), &s.script);
+    if (!st.ok()) { *error = st.message(); return false; }
+    scenes->push_back(std::move(s));
+  }
+  // The default scene (marked "default", else the first by name) leads.
+  std::stable_partition(scenes->begin(), scenes->end(), [](const ShippedScene& s) { return s.spec.is_default; });
+  for (ShippedScene& s : *scenes) {
+    const core::Status st = LoadScene(s.spec, &s.loaded);
+    if (!st.ok()) { *error = st.message(); return false; }
+  }
+  return !scenes->empty() || (*error = "no scenes in " + dir.string(), false);
+}
+
+struct TickCase {
+  std::string scene;
+  int elements = 0;
+  std::string model;
+  std::int64_t p50_ns = 0, p99_ns = 0, max_ns = 0;
+  std::int64_t ticks = 0, contact_ticks = 0;
+  double peak_force_n = 0.0;
+  std::string error;
+};
+
+// Runs `scene` with its script (scripted device, virtual time) `runs` times; medians of the
+// per-run percentiles.
+TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind model, int runs) {
+  TickCase c;
+  c.scene = s.name;
+  c.elements = elements;
+  c.model = core::ToolModelKindName(model);
+  std::vector<std::int64_t> p50, p99, mx;
+  for (int r = 0; r < runs; ++r) {
+    SceneRunOptions o = DefaultRunOptions(s.spec);
+    o.device = DeviceKind::kScripted;
+    o.realtime = false;
+    o.client.simulation.model = model;
+    o.client.simulation.elements = elements;
+    SceneRunResult result;
+    const core::Status st = RunScene(s.loaded, s.script, o, &result);
+    if (!st.ok()) { c.error = st.message(); return c; }
+    const DurationPercentiles d = result.summary.tick_cost();
+    p50.push_back(d.p50_ns);
+    p99.push_back(d.p99_ns);
+    mx.push_back(d.max_ns);
+    c.ticks = result.summary.ticks();
+    c.contact_ticks = result.summary.contact_ticks();
+    c.peak_force_n = result.summary.peak_force_n();
+  }
+  c.p50_ns = Median(p50);
+  c.p99_ns = Median(p99);
+  c.max_ns = Median(mx);
+  return c;
+}
+
+struct BudgetCase {
+  std::string scene, model, knob;
+  int value = 1;
+  double max_error_n = 0.0, rms_error_n = 0.0, peak_force_n = 0.0;
+  std::int64_t p50_ns = 0, p99_ns = 0;
+  std::string error;
+};
+
+// The reference run (full update every tick) records its poses and forces; each approximation
+// replays the same poses and is compared tick by tick.
+void MeasureBudget(const ShippedScene& s, std::vector<BudgetCase>* out) {
+  const core::ToolStepDef base = s.spec.simulation;
+  std::vector<TimedPose> poses;
+  std::vector<Eigen::Vector3d> forces;
+  SceneRunOptions ref = DefaultRunOptions(s.spec);
+  ref.device = DeviceKind::kScripted;
+  ref.client.simulation.collide_every = 1;
+  ref.client.simulation.refactor_every = 1;
+  ref.consumer = [&](const ServoSample& x) {
+    TimedPose p;
+    p.time_s = x.time_s;
+    p.pose = x.pose;
+    poses.push_back(p);
+    forces.push_back(x.client_force_n);
+  };
+  SceneRunResult ref_result;
+  core::Status st = RunScene(s.loaded, s.script, ref, &ref_result);
+  if (!st.ok()) {
+    BudgetCase c;
+    c.scene = s.name;
+    c.error = st.message();
+    out->push_back(c);
+    return;
+  }
+  double peak = 0.0;
+  for (const Eigen::Vector3d& f : forces) peak = std::max(peak, f.norm());
+  struct Knob { const char* name; int value; };
+  std::vector<Knob> knobs = {{"full", 1}, {"collide_every", 2}, {"collide_every", 4}, {"collide_every", 8}};
+  if (base.model == core::ToolModelKind::kCorotational) {
+    knobs.push_back({"refactor_every", 5});
+    knobs.push_back({"refactor_every", 20});
+    knobs.push_back({"newton_iterations", 1});
+  }
+  for (const Knob& k : knobs) {
+    BudgetCase c;
+    c.scene = s.name;
+    c.model = core::ToolModelKindName(base.model);
+    c.knob = k.name;
+    c.value = k.value;
+    c.peak_force_n = peak;
+    SceneRunOptions o = DefaultRunOptions(s.spec);
+    o.device = DeviceKind::kReplay;
+    o.replay = poses;
+    o.client.simulation.collide_every = std::string(k.name) == "collide_every" ? k.value : 1;
+    o.client.simulation.refactor_every = std::string(k.name) == "refactor_every" ? k.value : 1;
+    if (std::string(k.name) == "newton_iterations") o.client.simulation.newton_iterations = k.value;
+    size_t i = 0;
+    double max_e = 0.0, sum_sq = 0.0;
+    o.consumer = [&](const ServoSample& x) {
+      if (i < forces.size()) {
+        const double e = (x.client_force_n - forces[i]).norm();
+        max_e = std::max(max_e, e);
+        sum_sq += e * e;
+      }
+      ++i;
+    };
+    SceneRunResult r;
+    st = RunScene(s.loaded, s.script, o, &r);
+    if (!st.ok()) {
+      c.error = st.message();
+    } else {
+      c.max_error_n = max_e;
+      c.rms_error_n = i > 0 ? std::sqrt(sum_sq / static_cast<double>(i)) : 0.0;
+      const DurationPercentiles d = r.summary.tick_cost();
+      c.p50_ns = d.p50_ns;
+      c.p99_ns = d.p99_ns;
+    }
+    out->push_back(c);
+  }
+}
+
+struct JitterCase {
+  std::string load;
+  double seconds = 0.0;
+  DurationPercentiles jitter, cost;
+  std::int64_t overruns = 0, ticks = 0;
+  bool fifo = false;
+  std::vector<std::string> warnings;
+  std::string error;
+};
+
+// The default scene on the real-time servo thread for `seconds`, with `busy_threads` threads
+// spinning meanwhile (the competing load on the other core).
+JitterCase MeasureJitter(const ShippedScene& s, double seconds, int busy_threads) {
+  JitterCase c;
+  c.load = busy_threads == 0 ? "idle" : std::to_string(busy_threads) + " busy thread(s)";
+  c.seconds = seconds;
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> load;
+  for (int i = 0; i < busy_threads; ++i) {
+    load.emplace_back([&stop] {
+      volatile double x = 1.0;
+      while (!stop.load(std::memory_order_relaxed)) x = x * 1.0000001 + 1e-9;
+    });
+  }
+  SceneRunOptions o = DefaultRunOptions(s.spec);
+  o.device = DeviceKind::kSimulated;
+  o.realtime = true;
+  o.max_ticks = static_cast<std::int64_t>(seconds * o.rate_hz);
+  SceneRunResult r;
+  const core::Status st = RunScene(s.loaded, s.script, o, &r);
+  stop = true;
+  for (std::thread& t : load) t.join();
+  if (!st.ok()) { c.error = st.message(); return c; }
+  c.jitter = r.summary.period_jitter(o.rate_hz);
+  c.cost = r.summary.tick_cost();
+  c.overruns = r.stats.total.overruns;
+  c.ticks = r.summary.ticks();
+  c.fifo = r.stats.fifo;
+  c.warnings = r.warnings;
+  return c;
+}
+
+}  // namespace
+
+int RunTickBench(bool json, bool quick, std::ostream& out) {
+  std::vector<ShippedScene> scenes;
+  std::string error;
+  if (!LoadShippedScenes(&scenes, &error)) {
+    std::cerr << "pliant_bench tick: " << error << "\n";
+    return 2;
+  }
+  const int runs = quick ? 1 : 5;
+  const std::vector<int> elements = quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 50};
+  std::vector<TickCase> cases;
+  for (const ShippedScene& s : scenes)
+    for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
+      for (const int e : elements) cases.push_back(MeasureTick(s, e, m, runs));
+  std::vector<BudgetCase> budget;
+  for (const ShippedScene& s : scenes) MeasureBudget(s, &budget);
+  const double jitter_s = quick ? 1.0 : 5.0;
+  std::vector<JitterCase> jitter = {MeasureJitter(scenes[0], jitter_s, 0), MeasureJitter(scenes[0], jitter_s, 1)};
+
+  const TickCase* default_case = nullptr;
+  for (const TickCase& c : cases)
+    if (c.scene == scenes[0].name && c.model == core::ToolModelKindName(scenes[0].spec.simulation.model) &&
+        c.elements == scenes[0].spec.instrument.rod.elements)
+      default_case = &c;
+  if (default_case == nullptr)
+    for (const TickCase& c : cases)
+      if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear") default_case = &c;
+
+  if (json) {
+    nlohmann::json j;
+    j["cases"] = nlohmann::json::array();
+    for (const TickCase& c : cases) {
+      nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"model", c.model},
+                          {"p50_ns", c.p50_ns}, {"p99_ns", c.p99_ns}, {"max_ns", c.max_ns},
+                          {"p99_fraction_of_tick", c.p99_ns / 1e6}, {"ticks", c.ticks},
+                          {"contact_ticks", c.contact_ticks}, {"peak_force_n", c.peak_force_n}};
+      if (!c.error.empty()) e["error"] = c.error;
+      j["cases"].push_back(e);
+    }
+    j["budget"] = nlohmann::json::array();
+    for (const BudgetCase& b : budget) {
+      nlohmann::json e = {{"scene", b.scene}, {"model", b.model}, {"knob", b.knob}, {"value", b.value},
+                          {"max_force_error_n", b.max_error_n}, {"rms_force_error_n", b.rms_error_n},
+                          {"peak_force_n", b.peak_force_n}, {"p50_ns", b.p50_ns}, {"p99_ns", b.p99_ns}};
+      if (!b.error.empty()) e["error"] = b.error;
+      j["budget"].push_back(e);
+    }
+    nlohmann::json jit = nlohmann::json::object();
+    for (const JitterCase& c : jitter) {
+      nlohmann::json e = {{"seconds", c.seconds}, {"ticks", c.ticks}, {"sched_fifo", c.fifo},
+                          {"period_jitter_p50_ns", c.jitter.p50_ns}, {"period_jitter_p99_ns", c.jitter.p99_ns},
+                          {"period_jitter_max_ns", c.jitter.max_ns}, {"tick_cost_p99_ns", c.cost.p99_ns},
+                          {"overruns", c.overruns}, {"warnings", c.warnings}};
+      if (!c.error.empty()) e["error"] = c.error;
+      jit[c.load == "idle" ? "idle" : "loaded"] = e;
+    }
+    j["jitter"] = jit;
+    j["default_scene"] = scenes[0].name;
+    if (default_case != nullptr) {
+      j["target"] = {{"default_scene_p99_ns", default_case->p99_ns}, {"limit_ns", 50000},
+                     {"met", default_case->p99_ns <= 50000}};
+    }
+    out << j.dump(2) << "\n";
+    return 0;
+  }
+  out << "Full tick (scripted stylus, virtual time; medians of " << runs << " runs of each demo script)\n";
+  out << std::left << std::setw(16) << "scene" << std::setw(14) << "model" << std::right << std::setw(9)
+      << "elements" << std::setw(11) << "p50 (us)" << std::setw(11) << "p99 (us)" << std::setw(11)
+      << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << "\n";
+  for (const TickCase& c : cases) {
+    out << std::left << std::setw(16) << c.scene << std::setw(14) << c.model << std::right << std::setw(9)
+        << c.elements;
+    if (!c.error.empty()) { out << "  error: " << c.error << "\n"; continue; }
+    out << std::fixed << std::setprecision(1) << std::setw(11) << c.p50_ns / 1e3 << std::setw(11)
+        << c.p99_ns / 1e3 << std::setw(11) << c.max_ns / 1e3 << std::setw(11) << std::setprecision(2)
+        << 100.0 * c.p99_ns / 1e6 << "%" << std::setw(10) << c.contact_ticks << "\n";
+  }
+  if (default_case != nullptr)
+    out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3
+        << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";
+  out << "\nBudget approximations against a full update every tick, same poses (replayed)\n";
+  out << std::left << std::setw(16) << "scene" << std::setw(20) << "knob" << std::right << std::setw(14)
+      << "max |dF| (mN)" << std::setw(14) << "rms |dF| (mN)" << std::setw(12) << "peak (mN)" << std::setw(11)
+      << "p50 (us)" << std::setw(11) << "p99 (us)" << "\n";
+  for (const BudgetCase& b : budget) {
+    out << std::left << std::setw(16) << b.scene << std::setw(20) << (b.knob + " " + std::to_string(b.value));
+    if (!b.error.empty()) { out << "  error: " << b.error << "\n"; continue; }
+    out << std::right << std::fixed << std::setprecision(3) << std::setw(14) << 1e3 * b.max_error_n
+        << std::setw(14) << 1e3 * b.rms_error_n << std::setprecision(1) << std::setw(12) << 1e3 * b.peak_force_n
+        << std::setw(11) << b.p50_ns / 1e3 << std::setw(11) << b.p99_ns / 1e3 << "\n";
+  }
+  out << "\nReal-time servo thread, scene " << scenes[0].name << ", simulated device\n";
+  for (const JitterCase& c : jitter) {
+    out << "  " << std::left << std::setw(18) << c.load;
+    if (!c.error.empty()) { out << "error: " << c.error << "\n"; continue; }
+    out << std::right << std::fixed << std::setprecision(1) << c.ticks << " ticks, jitter p50 "
+        << c.jitter.p50_ns / 1e3 << " us, p99 " << c.jitter.p99_ns / 1e3 << " us, max " << c.jitter.max_ns / 1e3
+        << " us, overruns " << c.overruns << (c.fifo ? ", SCHED_FIFO" : ", no SCHED_FIFO") << "\n";
+  }
+  return 0;
+}
+
+}  // namespace pliant::bench

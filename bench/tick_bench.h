@@ -1,0 +1,18 @@
+#pragma once
+/// \file tick_bench.h
+/// `pliant_bench tick`: the full haptic tick (device pose -> collision -> contact -> rod -> force ->
+/// safety) of every shipped scene with its demo script, at 10, 20 and 50 elements, linear and
+/// co-rotational; the budget approximations' force error against a full update every tick on the
+/// same poses; and the real-time servo thread's period jitter with and without a competing load.
+/// Not Google Benchmark: a tick's cost depends on where the script is (free, touching, pressing),
+/// so the distribution over a whole script is what is reported (p50, p99, max; medians of runs).
+
+#include <iosfwd>
+
+namespace pliant::bench {
+
+/// Runs the tick benchmark and prints the table (or one JSON object with `json`) to `out`.
+/// `quick`: one run per case, 10 and 20 elements, 1 s jitter runs. Returns the exit code.
+int RunTickBench(bool json, bool quick, std::ostream& out);
+
+}  // namespace pliant::bench

@@ -1,0 +1,86 @@
+#pragma once
+/// \file scene_client.h
+/// The servo client of a loaded scene: the stylus pose from the device, the instrument's mount,
+/// the tool tick (core/tool_step.h) and the handle force back. Before the run it limits every
+/// object's contact stiffness and damping to what the device renders passively at the servo rate
+/// (safety.h, Colgate and Schenkel 1997) and reports each limit it applied.
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pliant/core/tool_step.h"
+#include "pliant/haptics/scene.h"
+#include "pliant/haptics/servo_client.h"
+
+namespace pliant::haptics {
+
+/// A contact material the passivity limit changed.
+struct MaterialLimit {
+  std::string object;                       ///< object name.
+  double stiffness_n_per_m = 0.0;           ///< as authored (N/m).
+  double damping_n_s_per_m = 0.0;           ///< as authored (N s/m).
+  double used_stiffness_n_per_m = 0.0;      ///< as rendered (N/m).
+  double used_damping_n_s_per_m = 0.0;      ///< as rendered (N s/m).
+};
+
+/// Options of a scene client beyond the scene file.
+struct SceneClientDef {
+  core::ToolStepDef simulation;  ///< usually the scene's; the bench and the budget study vary it.
+  double rate_hz = 1000.0;       ///< servo rate (Hz): the tick's dt and the passivity limit.
+  bool limit_to_passive = true;  ///< apply the passivity limit to the materials.
+  /// The budget governor (real-time runs): when the tool tick's cost over a window of
+  /// budget_window_ticks exceeds budget_fraction of the period, collide half as often (up to
+  /// max_collide_every), the tangent-plane contacts carrying the ticks between; when it falls below
+  /// a quarter of that, collide more often again. Off by default: a virtual-time run must not
+  /// depend on the machine's speed.
+  bool adaptive_budget = false;
+  double budget_fraction = 0.5;  ///< of the servo period, (0, 1].
+  int budget_window_ticks = 100;  ///< >= 1.
+  int max_collide_every = 8;     ///< >= 1.
+};
+
+/// The scene's tool stepped by the servo loop. Tick() allocates nothing and never throws.
+class SceneClient : public ServoClient {
+ public:
+  /// Builds the tool for `scene` (which must outlive the client). Errors name the scene file.
+  static core::Status Create(const LoadedScene& scene, const SceneClientDef& def,
+                             std::unique_ptr<SceneClient>* out);
+
+  void Tick(const DeviceSample& sample, double dt_s, ServoClientOutput* out) noexcept override;
+
+  /// Returns the tool to rest (a new run of the same scene).
+  void Reset();
+
+  /// Handle pose (world <- handle, the clamp) for a stylus pose: stylus * mount.
+  core::Pose HandlePose(const core::Pose& stylus) const;
+
+  const core::ToolStep& tool() const { return tool_; }
+  /// The last tick's full output (contacts, rod shape, forces).
+  const core::RodContactStepOutput& last() const { return out_; }
+  /// Materials the passivity limit changed (empty when none).
+  const std::vector<MaterialLimit>& material_limits() const { return limits_; }
+  /// Current collision interval (the governor's choice; the scene's without it).
+  int collide_every() const { return collide_every_.load(std::memory_order_relaxed); }
+  /// Largest collision interval the governor chose, and how often it changed it.
+  int max_collide_every_used() const { return max_used_.load(std::memory_order_relaxed); }
+  long budget_changes() const { return budget_changes_.load(std::memory_order_relaxed); }
+
+ private:
+  SceneClient() = default;
+  core::ToolStep tool_;
+  core::RodContactStepOutput out_;
+  core::Pose mount_;
+  bool torque_output_ = false;
+  std::vector<MaterialLimit> limits_;
+  SceneClientDef def_;
+  double period_ns_ = 1e6;
+  long window_ticks_ = 0;
+  double window_max_ns_ = 0.0;
+  std::atomic<int> collide_every_{1};
+  std::atomic<int> max_used_{1};
+  std::atomic<long> budget_changes_{0};
+};
+
+}  // namespace pliant::haptics

@@ -1,0 +1,153 @@
+#include "pliant/haptics/scene_run.h"
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "pliant/haptics/phantom_device.h"
+#include "pliant/haptics/scripted_device.h"
+#include "pliant/haptics/simulated_device.h"
+
+namespace pliant::haptics {
+
+SceneRunOptions DefaultRunOptions(const SceneSpec& spec) {
+  SceneRunOptions o;
+  o.device = spec.device.kind;
+  o.rate_hz = spec.servo_rate_hz;
+  o.client.simulation = spec.simulation;
+  o.client.rate_hz = spec.servo_rate_hz;
+  return o;
+}
+
+namespace {
+
+core::Status MakeDevice(const LoadedScene& scene, const StylusScript& script,
+                        const SceneRunOptions& options, std::unique_ptr<HapticDevice>* out) {
+  const DeviceSpec& d = scene.spec.device;
+  switch (options.device) {
+    case DeviceKind::kSimulated: {
+      SimulatedDeviceDef def;
+      def.limits = d.limits;
+      def.hand_stiffness_n_per_m = d.hand_stiffness_n_per_m;
+      def.hand_damping_n_s_per_m = d.hand_damping_n_s_per_m;
+      def.tip_mass_kg = d.tip_mass_kg;
+      def.backdrive_friction_n = d.backdrive_friction_n;
+      const core::Status st = ValidateSimulatedDeviceDef(def);
+      if (!st.ok()) return core::Status::Error(scene.spec.source + ": device: " + st.message());
+      *out = std::make_unique<SimulatedDevice>(def, script);
+      return core::Status::Ok();
+    }
+    case DeviceKind::kScripted:
+      *out = std::make_unique<ScriptedDevice>(script, d.limits);
+      return core::Status::Ok();
+    case DeviceKind::kReplay:
+      if (options.replay.empty()) return core::Status::Error("replay device: no recorded poses");
+      *out = std::make_unique<ReplayDevice>(options.replay, ReplayInterpolation::kLinear, d.limits);
+      return core::Status::Ok();
+    case DeviceKind::kPhantom: {
+      core::Status st;
+      *out = MakePhantomDevice(&st);
+      if (*out == nullptr) return st.ok() ? core::Status::Error("phantom device: not available") : st;
+      return core::Status::Ok();
+    }
+  }
+  return core::Status::Error("unknown device kind");
+}
+
+}  // namespace
+
+core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
+                      const SceneRunOptions& options, SceneRunResult* result) {
+  *result = SceneRunResult();
+  result->device = options.device;
+  result->rate_hz = options.rate_hz;
+  result->realtime = options.realtime;
+  // 1. Device, client and loop.
+  std::unique_ptr<HapticDevice> device;
+  core::Status st = MakeDevice(scene, script, options, &device);
+  if (!st.ok()) return st;
+  SceneClientDef client_def = options.client;
+  client_def.rate_hz = options.rate_hz;
+  std::unique_ptr<SceneClient> client;
+  st = SceneClient::Create(scene, client_def, &client);
+  if (!st.ok()) return st;
+  ServoLoopDef loop_def;
+  loop_def.rate_hz = options.rate_hz;
+  loop_def.realtime = options.realtime;
+  loop_def.safety = options.safety;
+  loop_def.try_fifo = options.try_fifo;
+  std::unique_ptr<ServoLoop> loop;
+  st = ServoLoop::Create(device.get(), client.get(), loop_def, &loop);
+  if (!st.ok()) return core::Status::Error(scene.spec.source + ": " + st.message());
+  result->material_limits = client->material_limits();
+  for (const MaterialLimit& m : result->material_limits) {
+    if (m.used_stiffness_n_per_m != m.stiffness_n_per_m)
+      loop->RecordSetupEvent(kSafetyStiffnessLimited, m.stiffness_n_per_m);
+    if (m.used_damping_n_s_per_m != m.damping_n_s_per_m)
+      loop->RecordSetupEvent(kSafetyDampingLimited, m.damping_n_s_per_m);
+  }
+  // 2. Where the samples go.
+  TraceCsvWriter trace;
+  if (!options.trace_path.empty()) {
+    st = trace.Open(options.trace_path);
+    if (!st.ok()) return st;
+  }
+  const double expected_s = std::isfinite(device->duration_s()) ? device->duration_s() : 10.0;
+  RunSummary summary(static_cast<std::int64_t>(expected_s * options.rate_hz) + 16);
+  auto consume = [&](const ServoSample& s) {
+    summary.Add(s);
+    if (!options.trace_path.empty()) trace.Write(s);
+    if (options.consumer) options.consumer(s);
+  };
+  // 3. Run: virtual time on this thread, or the real-time servo thread drained from here.
+  if (!options.realtime) {
+    st = loop->RunVirtual(options.max_ticks, [&](const ServoSample& s) {
+      consume(s);
+      return true;
+    });
+    if (!st.ok()) {
+      trace.Abandon();
+      return st;
+    }
+  } else {
+    st = loop->Start();
+    if (!st.ok()) {
+      trace.Abandon();
+      return st;
+    }
+    ServoSample s;
+    std::int64_t seen = 0;
+    while (loop->running()) {
+      bool any = false;
+      while (loop->samples().TryPop(&s)) {
+        consume(s);
+        any = true;
+        if (options.max_ticks >= 0 && ++seen >= options.max_ticks) {
+          ServoCommand stop;
+          stop.kind = ServoCommandKind::kStop;
+          loop->commands().TryPush(stop);
+        }
+      }
+      if (!any) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    loop->Stop();
+    while (loop->samples().TryPop(&s)) consume(s);
+  }
+  // 4. What the run measured.
+  result->stats = loop->stats();
+  result->safety = loop->safety_report();
+  result->warnings = loop->warnings();
+  if (result->stats.samples_dropped > 0)
+    result->warnings.push_back(std::to_string(result->stats.samples_dropped) +
+                               " samples dropped: the consumer fell behind the servo");
+  result->collide_every_max = client->max_collide_every_used();
+  result->budget_changes = client->budget_changes();
+  result->summary = std::move(summary);
+  if (!options.trace_path.empty()) {
+    st = trace.Close();
+    if (!st.ok()) return st;
+  }
+  return core::Status::Ok();
+}
+
+}  // namespace pliant::haptics

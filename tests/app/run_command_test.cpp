@@ -1,0 +1,169 @@
+// `pliant run` as a real process: every shipped scene's demo script touches its anatomy, virtual
+// time is deterministic (same trace hash run after run), the trace replays to the same forces,
+// real time reports jitter, and every bad input exits 2 naming the file and the rule.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli_test.h"
+
+namespace pliant::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RunCommand : public CliTest {
+ protected:
+  RunResult Pliant(const std::vector<std::string>& args) { return RunExe(PLIANT_EXE, args); }
+  /// `pliant run ARGS --json`, parsed (a failed run is a test failure and gives null).
+  nlohmann::json RunJson(std::vector<std::string> args) {
+    args.insert(args.begin(), "run");
+    args.push_back("--json");
+    const RunResult r = Pliant(args);
+    if (r.exit_code != 0) {
+      ADD_FAILURE() << "pliant run " << args[1] << " exited " << r.exit_code << ": " << r.err;
+      return nlohmann::json();
+    }
+    return nlohmann::json::parse(r.out);
+  }
+};
+
+std::vector<std::string> ShippedScenes() {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(fs::path(PLIANT_ASSET_DIR) / "scenes"))
+    if (e.path().extension() == ".json") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+TEST_F(RunCommand, EveryShippedSceneDemoScriptTouchesItsAnatomy) {
+  const std::vector<std::string> scenes = ShippedScenes();
+  ASSERT_GE(scenes.size(), 4u);
+  for (const std::string& name : scenes) {
+    const nlohmann::json j = RunJson({name});
+    if (j.is_null()) continue;
+    SCOPED_TRACE(name);
+    EXPECT_EQ(j["scene"], name);
+    EXPECT_GT(j["ticks"].get<long>(), 500);
+    EXPECT_GT(j["contacts"]["ticks_in_contact"].get<long>(), 100);
+    EXPECT_GT(j["force"]["peak_n"].get<double>(), 0.05);
+    // Within the device: peak force at most the PHANToM Desktop's 7.9 N.
+    EXPECT_LE(j["force"]["peak_n"].get<double>(), 7.9);
+    EXPECT_EQ(j["trace_hash"].get<std::string>().size(), 16u);
+    for (const char* key : {"timing", "safety_events", "budget"}) EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_TRUE(j["timing"]["tick_cost"].contains("p99_ns"));
+  }
+}
+
+TEST_F(RunCommand, VirtualTimeIsDeterministic) {
+  const std::string scene = ShippedScenes().front();
+  const nlohmann::json a = RunJson({scene});
+  const nlohmann::json b = RunJson({scene});
+  ASSERT_FALSE(a.is_null());
+  ASSERT_FALSE(b.is_null());
+  EXPECT_EQ(a["trace_hash"], b["trace_hash"]);
+  EXPECT_EQ(a["ticks"], b["ticks"]);
+  // Another device model gives another trace.
+  const nlohmann::json c = RunJson({scene, "--device", "scripted"});
+  ASSERT_FALSE(c.is_null());
+  EXPECT_NE(a["trace_hash"], c["trace_hash"]);
+}
+
+// Rows of a trace CSV as numbers (header skipped).
+std::vector<std::vector<double>> ReadCsv(const std::string& path, std::string* header) {
+  std::ifstream in(path);
+  std::vector<std::vector<double>> rows;
+  std::getline(in, *header);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST_F(RunCommand, TraceHasOneRowPerTickAndReplaysToTheSameForces) {
+  const std::string scene = ShippedScenes().front();
+  const std::string trace = (dir_ / "trace.csv").string();
+  const nlohmann::json j = RunJson({scene, "--device", "scripted", "--trace", trace});
+  ASSERT_FALSE(j.is_null());
+  std::string header;
+  const auto rows = ReadCsv(trace, &header);
+  EXPECT_EQ(header.rfind("t_s,px_m,py_m,pz_m,qw,qx,qy,qz,fx_n,fy_n,fz_n", 0), 0u);
+  ASSERT_EQ(static_cast<long>(rows.size()), j["ticks"].get<long>());
+  // Replaying the recorded poses gives the same forces: the poses read back exactly (shortest
+  // round-trip numbers), the rotation through a quaternion to 1e-16, so the forces agree to
+  // round-off of the solve (1e-9 N is 1e-8 of a 0.1 N contact force and far above round-off).
+  const std::string replay = (dir_ / "replay.csv").string();
+  const nlohmann::json r = RunJson({scene, "--replay", trace, "--trace", replay});
+  ASSERT_FALSE(r.is_null());
+  EXPECT_EQ(r["device"], "replay");
+  const auto rows2 = ReadCsv(replay, &header);
+  ASSERT_EQ(rows2.size(), rows.size());
+  double worst = 0.0;
+  for (size_t i = 0; i < rows.size(); ++i)
+    for (int c = 8; c < 11; ++c) worst = std::max(worst, std::abs(rows[i][c] - rows2[i][c]));
+  EXPECT_LT(worst, 1e-9);
+}
+
+TEST_F(RunCommand, RealTimeRunReportsJitter) {
+  const nlohmann::json j = RunJson({ShippedScenes().front(), "--realtime", "--max-ticks", "300"});
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j["mode"], "realtime");
+  EXPECT_EQ(j["ticks"].get<long>(), 300);
+  EXPECT_TRUE(j["timing"].contains("period_jitter"));
+  EXPECT_TRUE(j["budget"]["adaptive"].get<bool>());
+}
+
+TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {
+  const std::string scene = ShippedScenes().front();
+  auto expect_error = [&](std::vector<std::string> args, const std::string& text, int code = 2) {
+    args.insert(args.begin(), "run");
+    const RunResult r = Pliant(args);
+    EXPECT_EQ(r.exit_code, code) << args.back() << ": " << r.err;
+    EXPECT_NE(r.err.find(text), std::string::npos) << args.back() << ": " << r.err;
+    EXPECT_TRUE(Files().empty()) << "a failed run wrote a file";
+  };
+  expect_error({}, "missing SCENE");
+  expect_error({"no_such_scene.json"}, "no_such_scene.json");
+  expect_error({scene, "--rate", "20"}, "--rate must be");
+  expect_error({scene, "--device", "mouse"}, "--device must be");
+  expect_error({scene, "--elements", "0"}, "--elements must be");
+  expect_error({scene, "--stylus", "nope.json"}, "nope.json");
+  expect_error({scene, "--virtual-time", "--realtime"}, "exclude each other");
+  expect_error({scene, "--device", "replay"}, "--replay");
+  expect_error({scene, "--trace", "no/such/dir/t.csv"}, "no/such/dir/t.csv");
+  // A script with a bad value names the file, the line and the field.
+  Write("bad.json", "{\n  \"schema\": 1,\n  \"start\": {\"position\": [0, 0, 0.05]},\n"
+                    "  \"segments\": [\n    {\"type\": \"hold\", \"duration\": -1}\n  ]\n}\n");
+  const std::string bad = (dir_ / "bad.json").string();
+  Write("garbage.csv", "not,a,trace\n1,2\n");
+  const std::string garbage = (dir_ / "garbage.csv").string();
+  auto expect_file_error = [&](std::vector<std::string> args, const std::string& text) {
+    args.insert(args.begin(), "run");
+    const RunResult r = Pliant(args);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find(text), std::string::npos) << r.err;
+    EXPECT_EQ(Files().size(), 2u) << "a failed run wrote a file";
+  };
+  expect_file_error({scene, "--stylus", bad}, "bad.json:5");
+  expect_file_error({scene, "--replay", garbage}, "garbage.csv");
+#ifndef PLIANT_HAVE_OPENHAPTICS
+  const RunResult r = Pliant({"run", scene, "--device", "phantom"});
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  EXPECT_NE(r.err.find("OpenHaptics"), std::string::npos) << r.err;
+#endif
+}
+
+}  // namespace
+}  // namespace pliant::test
