@@ -1,5 +1,5 @@
-// pliant: dispatch to the subcommands. Without arguments it runs the demo rod solve until the
-// training app arrives (a later issue).
+// pliant: dispatch to the subcommands. Without arguments it runs the default scene headless until
+// the training app arrives (a later issue).
 
 #include <exception>
 #include <iostream>
@@ -19,7 +19,8 @@ constexpr const char* kUsage =
     "       pliant <command> [options]\n"
     "\n"
     "Pliant is a haptic training simulator for flexible instruments (a rod of 3D beam elements).\n"
-    "Without a command it runs a demo rod solve (the training app arrives with a later issue).\n"
+    "Without a command it runs the default scene headless with its demo stylus script (the\n"
+    "training app arrives with a later issue).\n"
     "\n"
     "commands:\n"
     "  rod      solve one static rod problem: pliant rod --config FILE.json [--json]\n"
@@ -35,7 +36,7 @@ constexpr const char* kUsage =
 
 int Run(const std::vector<std::string>& args) {
   using namespace pliant::app;
-  if (args.empty()) return RunDemo();
+  if (args.empty()) return RunDefaultScene();
   const std::string& command = args[0];
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (command == "-h" || command == "--help") {

@@ -216,20 +216,4 @@ int RunRodCommand(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-int RunDemo() {
-  const std::filesystem::path assets = AssetDir();
-  if (assets.empty()) {
-    std::cerr << "pliant: assets directory not found (looked in " << PLIANT_SOURCE_ASSET_DIR
-              << " and ../../assets next to the executable)\n";
-    return kExitBadInput;
-  }
-  const std::string path = (assets / "rods" / "demo_explorer.json").string();
-  std::cout << "pliant " << PLIANT_VERSION << " - demo rod solve (the training app arrives with a "
-            << "later issue; see pliant --help)\n\n";
-  RodRun run;
-  if (int code = SolveConfigFile(path, &run); code != kExitOk) return code;
-  PrintTable(path, run);
-  return kExitOk;
-}
-
 }  // namespace pliant::app

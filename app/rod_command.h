@@ -15,7 +15,4 @@ namespace pliant::app {
 /// Runs `pliant rod` with the arguments after "rod". Returns the exit code.
 int RunRodCommand(const std::vector<std::string>& args);
 
-/// Solves assets/rods/demo_explorer.json and prints a short summary. Returns the exit code.
-int RunDemo();
-
 }  // namespace pliant::app

@@ -311,7 +311,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
       {"mode", r.realtime ? "realtime" : "virtual"},
       {"rate_hz", r.rate_hz},
       {"model", core::ToolModelKindName(options.client.simulation.model)},
-      {"elements", scene.spec.instrument.rod.elements},
+      {"elements", r.elements},
       {"ticks", s.ticks()},
       {"duration_s", static_cast<double>(s.ticks()) / r.rate_hz},
       {"timing", timing},
@@ -336,7 +336,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   }
   for (const std::string& w : r.warnings) std::cerr << "pliant run: warning: " << w << "\n";
   std::cout << "scene " << spec.name << " (" << core::ToolModelKindName(options.client.simulation.model)
-            << "), script " << script_path << ", device " << DeviceKindName(r.device) << ", "
+            << ", " << r.elements << " elements), script " << script_path << ", device " << DeviceKindName(r.device) << ", "
             << (r.realtime ? "real time" : "virtual time") << " at " << r.rate_hz << " Hz\n"
             << "  ticks " << s.ticks() << " (" << static_cast<double>(s.ticks()) / r.rate_hz << " s)\n"
             << "  tick cost p50 " << cost.p50_ns / 1000.0 << " us, p99 " << cost.p99_ns / 1000.0
@@ -352,6 +352,31 @@ int RunRunCommand(const std::vector<std::string>& argv) {
               << m.used_stiffness_n_per_m << " N/m, damping " << m.damping_n_s_per_m << " -> "
               << m.used_damping_n_s_per_m << " N s/m (passive at " << r.rate_hz << " Hz)\n";
   return kExitOk;
+}
+
+int RunDefaultScene() {
+  // The default scene: the one marked "default", else the first by name.
+  const fs::path dir = AssetDir() / "scenes";
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  if (files.empty()) {
+    std::cerr << "pliant: no scenes in " << dir.string() << "\n";
+    return kExitBadInput;
+  }
+  fs::path chosen = files.front();
+  for (const fs::path& f : files) {
+    SceneSpec spec;
+    if (ParseSceneFile(f.string(), &spec).ok() && spec.is_default) {
+      chosen = f;
+      break;
+    }
+  }
+  std::cout << "pliant " << PLIANT_VERSION << " - headless run of the default scene with its demo "
+            << "stylus script (the training app arrives with a later issue; see pliant --help)\n\n";
+  return RunRunCommand({chosen.string()});
 }
 
 }  // namespace pliant::app

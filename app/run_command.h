@@ -11,4 +11,8 @@ namespace pliant::app {
 /// Runs the subcommand with the arguments after "run"; returns the exit code.
 int RunRunCommand(const std::vector<std::string>& args);
 
+/// `pliant` without arguments: runs the default shipped scene (marked "default", else the first
+/// by name) with its demo script in virtual time and prints the report.
+int RunDefaultScene();
+
 }  // namespace pliant::app

@@ -73,7 +73,8 @@ struct TickCase {
 
 // Runs `scene` with its script (scripted device, virtual time) `runs` times; medians of the
 // per-run percentiles.
-TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind model, int runs) {
+TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind model, int runs,
+                     std::int64_t max_ticks) {
   TickCase c;
   c.scene = s.name;
   c.elements = elements;
@@ -85,6 +86,7 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
     o.realtime = false;
     o.client.simulation.model = model;
     o.client.simulation.elements = elements;
+    o.max_ticks = max_ticks;
     SceneRunResult result;
     const core::Status st = RunScene(s.loaded, s.script, o, &result);
     if (!st.ok()) { c.error = st.message(); return c; }
@@ -112,7 +114,7 @@ struct BudgetCase {
 
 // The reference run (full update every tick) records its poses and forces; each approximation
 // replays the same poses and is compared tick by tick.
-void MeasureBudget(const ShippedScene& s, std::vector<BudgetCase>* out) {
+void MeasureBudget(const ShippedScene& s, std::int64_t max_ticks, std::vector<BudgetCase>* out) {
   const core::ToolStepDef base = s.spec.simulation;
   std::vector<TimedPose> poses;
   std::vector<Eigen::Vector3d> forces;
@@ -120,6 +122,7 @@ void MeasureBudget(const ShippedScene& s, std::vector<BudgetCase>* out) {
   ref.device = DeviceKind::kScripted;
   ref.client.simulation.collide_every = 1;
   ref.client.simulation.refactor_every = 1;
+  ref.max_ticks = max_ticks;
   ref.consumer = [&](const ServoSample& x) {
     TimedPose p;
     p.time_s = x.time_s;
@@ -234,15 +237,17 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
     std::cerr << "pliant_bench tick: " << error << "\n";
     return 2;
   }
+  // Quick (the CI smoke test): one run of the first 1.5 s of each script at 10 elements.
   const int runs = quick ? 1 : 5;
-  const std::vector<int> elements = quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 50};
+  const std::int64_t max_ticks = quick ? 1500 : -1;
+  const std::vector<int> elements = quick ? std::vector<int>{10} : std::vector<int>{10, 20, 50};
   std::vector<TickCase> cases;
   for (const ShippedScene& s : scenes)
     for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
-      for (const int e : elements) cases.push_back(MeasureTick(s, e, m, runs));
+      for (const int e : elements) cases.push_back(MeasureTick(s, e, m, runs, max_ticks));
   std::vector<BudgetCase> budget;
-  for (const ShippedScene& s : scenes) MeasureBudget(s, &budget);
-  const double jitter_s = quick ? 1.0 : 5.0;
+  for (const ShippedScene& s : scenes) MeasureBudget(s, max_ticks, &budget);
+  const double jitter_s = quick ? 0.5 : 5.0;
   std::vector<JitterCase> jitter = {MeasureJitter(scenes[0], jitter_s, 0), MeasureJitter(scenes[0], jitter_s, 1)};
 
   const TickCase* default_case = nullptr;

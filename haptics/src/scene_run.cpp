@@ -95,6 +95,8 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
   const double expected_s = std::isfinite(device->duration_s()) ? device->duration_s() : 10.0;
   RunSummary summary(static_cast<std::int64_t>(expected_s * options.rate_hz) + 16);
   auto consume = [&](const ServoSample& s) {
+    // A real-time run stops a few ticks after it was asked to: those ticks are not reported.
+    if (options.max_ticks >= 0 && summary.ticks() >= options.max_ticks) return;
     summary.Add(s);
     if (!options.trace_path.empty()) trace.Write(s);
     if (options.consumer) options.consumer(s);
@@ -140,6 +142,7 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
   if (result->stats.samples_dropped > 0)
     result->warnings.push_back(std::to_string(result->stats.samples_dropped) +
                                " samples dropped: the consumer fell behind the servo");
+  result->elements = client->tool().rod_model().num_elements;
   result->collide_every_max = client->max_collide_every_used();
   result->budget_changes = client->budget_changes();
   result->summary = std::move(summary);

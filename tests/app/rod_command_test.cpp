@@ -75,12 +75,12 @@ TEST_F(CliTest, VersionPrintsProjectVersion) {
   EXPECT_EQ(r.out, std::string("pliant ") + PLIANT_VERSION + "\n");
 }
 
-TEST_F(CliTest, NoArgumentsRunsDemoSolve) {
+TEST_F(CliTest, NoArgumentsRunsTheDefaultSceneHeadless) {
   const RunResult r = Run({});
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("tip displacement"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("handle force"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("residual"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("scene cavity_molar"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("trace hash"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("in contact"), std::string::npos) << r.out;
 }
 
 TEST_F(CliTest, UnknownCommandExitsTwo) {

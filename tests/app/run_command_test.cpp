@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -35,6 +36,9 @@ class RunCommand : public CliTest {
   }
 };
 
+/// The default scene (the quick one to run) and every shipped scene.
+constexpr const char* kDefaultScene = "cavity_molar";
+
 std::vector<std::string> ShippedScenes() {
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(fs::path(PLIANT_ASSET_DIR) / "scenes"))
@@ -63,7 +67,7 @@ TEST_F(RunCommand, EveryShippedSceneDemoScriptTouchesItsAnatomy) {
 }
 
 TEST_F(RunCommand, VirtualTimeIsDeterministic) {
-  const std::string scene = ShippedScenes().front();
+  const std::string scene = std::string(kDefaultScene);
   const nlohmann::json a = RunJson({scene});
   const nlohmann::json b = RunJson({scene});
   ASSERT_FALSE(a.is_null());
@@ -86,14 +90,14 @@ std::vector<std::vector<double>> ReadCsv(const std::string& path, std::string* h
     std::vector<double> row;
     std::stringstream ss(line);
     std::string cell;
-    while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
+    while (std::getline(ss, cell, ',')) row.push_back(std::strtod(cell.c_str(), nullptr));  // subnormals too
     rows.push_back(row);
   }
   return rows;
 }
 
 TEST_F(RunCommand, TraceHasOneRowPerTickAndReplaysToTheSameForces) {
-  const std::string scene = ShippedScenes().front();
+  const std::string scene = std::string(kDefaultScene);
   const std::string trace = (dir_ / "trace.csv").string();
   const nlohmann::json j = RunJson({scene, "--device", "scripted", "--trace", trace});
   ASSERT_FALSE(j.is_null());
@@ -117,7 +121,7 @@ TEST_F(RunCommand, TraceHasOneRowPerTickAndReplaysToTheSameForces) {
 }
 
 TEST_F(RunCommand, RealTimeRunReportsJitter) {
-  const nlohmann::json j = RunJson({ShippedScenes().front(), "--realtime", "--max-ticks", "300"});
+  const nlohmann::json j = RunJson({std::string(kDefaultScene), "--realtime", "--max-ticks", "300"});
   ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["mode"], "realtime");
   EXPECT_EQ(j["ticks"].get<long>(), 300);
@@ -126,7 +130,7 @@ TEST_F(RunCommand, RealTimeRunReportsJitter) {
 }
 
 TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {
-  const std::string scene = ShippedScenes().front();
+  const std::string scene = std::string(kDefaultScene);
   auto expect_error = [&](std::vector<std::string> args, const std::string& text, int code = 2) {
     args.insert(args.begin(), "run");
     const RunResult r = Pliant(args);

@@ -51,6 +51,7 @@ struct SceneRunResult {
   DeviceKind device = DeviceKind::kSimulated;
   double rate_hz = 1000.0;
   bool realtime = false;
+  int elements = 0;                       ///< rod elements the tool ran with.
   int collide_every_max = 1;              ///< largest collision interval the budget governor used.
   long budget_changes = 0;                ///< how often the governor changed it.
 };
