@@ -237,10 +237,11 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
     std::cerr << "pliant_bench tick: " << error << "\n";
     return 2;
   }
-  // Quick (the CI smoke test): one run of the first 1.5 s of each script at 10 elements.
+  // Quick (the CI smoke test): one run of the first 1.5 s of each script at 20 elements (the
+  // explorer's hooked rest shape has 16 segments, so it cannot run at 10).
   const int runs = quick ? 1 : 5;
   const std::int64_t max_ticks = quick ? 1500 : -1;
-  const std::vector<int> elements = quick ? std::vector<int>{10} : std::vector<int>{10, 20, 50};
+  const std::vector<int> elements = quick ? std::vector<int>{20} : std::vector<int>{10, 20, 50};
   std::vector<TickCase> cases;
   for (const ShippedScene& s : scenes)
     for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})

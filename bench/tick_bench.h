@@ -12,7 +12,7 @@
 namespace pliant::bench {
 
 /// Runs the tick benchmark and prints the table (or one JSON object with `json`) to `out`.
-/// `quick`: one run per case of the first 1.5 s of each script, 10 elements, 0.5 s jitter runs. Returns the exit code.
+/// `quick`: one run per case of the first 1.5 s of each script, 20 elements, 0.5 s jitter runs. Returns the exit code.
 int RunTickBench(bool json, bool quick, std::ostream& out);
 
 }  // namespace pliant::bench
