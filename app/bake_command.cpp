@@ -15,6 +15,7 @@
 #include <string>
 #include <utility>
 
+#include "cli_numbers.h"
 #include "exit_codes.h"
 #include "pliant/core/baked_mesh.h"
 #include "pliant/core/bounding_sphere.h"
@@ -92,17 +93,6 @@ double UnitScale(const std::string& unit) {
   return 0.0;
 }
 
-bool ParseInt(const std::string& s, int* v) {
-  const char* end = s.data() + s.size();
-  const auto res = std::from_chars(s.data(), end, *v);
-  return res.ec == std::errc() && res.ptr == end;
-}
-
-bool ParseDouble(const std::string& s, double* v) {
-  const char* end = s.data() + s.size();
-  const auto res = std::from_chars(s.data(), end, *v);
-  return res.ec == std::errc() && res.ptr == end;
-}
 
 // Parses `args`; returns -1 when the command should go on, else the exit code.
 int ParseArgs(const std::vector<std::string>& args, BakeArgs* a) {
@@ -168,13 +158,13 @@ int ParseArgs(const std::vector<std::string>& args, BakeArgs* a) {
       a->holes = value == "fill" ? core::HoleMode::kFill : core::HoleMode::kMarkOpen;
     } else if (name == "--max-triangles") {
       // A closed surface needs at least 4 triangles (a tetrahedron).
-      if (!ParseInt(value, &a->max_triangles) || a->max_triangles < 0 ||
+      if (!ParseInteger(value, &a->max_triangles) || a->max_triangles < 0 ||
           (a->max_triangles > 0 && a->max_triangles < 4)) {
         return Usage("--max-triangles must be 0 (no limit) or an integer >= 4 (got \"" + value +
                      "\")");
       }
     } else if (name == "--debris-fraction") {
-      if (!ParseDouble(value, &a->debris_fraction) || !(a->debris_fraction >= 0.0) ||
+      if (!ParseFiniteDouble(value, &a->debris_fraction) || !(a->debris_fraction >= 0.0) ||
           !(a->debris_fraction < 1.0)) {
         return Usage("--debris-fraction must be a number in [0, 1) (got \"" + value + "\")");
       }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "app_paths.h"
+#include "cli_numbers.h"
 #include "exit_codes.h"
 #include "pliant/core/tool_step.h"
 #include "pliant/haptics/replay_device.h"
@@ -61,17 +62,6 @@ int Usage(const std::string& message) {
   return kExitBadInput;
 }
 
-bool ParseInt(const std::string& s, long long* v) {
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(s.data(), end, *v);
-  return r.ec == std::errc() && r.ptr == end;
-}
-
-bool ParseDouble(const std::string& s, double* v) {
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(s.data(), end, *v);
-  return r.ec == std::errc() && r.ptr == end && std::isfinite(*v);
-}
 
 struct RunArgs {
   std::string scene, stylus, device, replay, trace, model;
@@ -139,7 +129,7 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
     seen.push_back(name);
     auto positive = [&](long long* out, long long max) {
       long long v = 0;
-      if (!ParseInt(value, &v) || v < 1 || v > max) {
+      if (!ParseInteger(value, &v) || v < 1 || v > max) {
         Usage(name + " must be an integer in 1.." + std::to_string(max) + " (got \"" + value + "\")");
         return false;
       }
@@ -156,7 +146,7 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
       if (value.empty()) return Usage("--trace needs a FILE");
       a->trace = value;
     } else if (name == "--rate") {
-      if (!ParseDouble(value, &a->rate_hz) || a->rate_hz < 500.0 || a->rate_hz > 10000.0)
+      if (!ParseFiniteDouble(value, &a->rate_hz) || a->rate_hz < 500.0 || a->rate_hz > 10000.0)
         return Usage("--rate must be a number in 500..10000 Hz (got \"" + value + "\")");
     } else if (name == "--model") {
       if (value != "linear" && value != "corotational")

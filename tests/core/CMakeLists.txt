@@ -1,5 +1,6 @@
 # pliant_core_tests: one executable for the core module (STYLE.md), explicit file list.
 add_executable(pliant_core_tests
+  ../common/allocation_counter.cpp
   baked_mesh_test.cpp
   band_lu_test.cpp
   block_tridiagonal_test.cpp
@@ -26,6 +27,7 @@ add_executable(pliant_core_tests
   triangle_bvh_test.cpp
 )
 target_link_libraries(pliant_core_tests PRIVATE pliant_core GTest::gtest_main)
+target_include_directories(pliant_core_tests PRIVATE ../common)
 pliant_target_defaults(pliant_core_tests)
 # The shared real meshes sit beside the checkout (../shared/meshes); a CI clone one level deeper
 # finds them at ../../shared/meshes. The first that exists is the default.

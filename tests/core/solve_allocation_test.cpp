@@ -1,12 +1,9 @@
 // The solves that run inside the 1 kHz tick allocate nothing: LinearRod::Solve (factor once, new
 // pose and loads every call), SeedProcedure::Solve (kept for comparison) and one co-rotational
-// Newton iteration. Counted by replacing the global operator new for this test executable.
+// Newton iteration. Counted by the global operator new replacement of tests/common.
 
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <vector>
 
 #include "pliant/core/capsule_mesh_query.h"
@@ -17,61 +14,6 @@
 #include "pliant/core/triangle_bvh.h"
 #include "allocation_count.h"
 #include "procedural_meshes.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// Every replaceable form goes through malloc/free here, so that allocation and release always
-// match (a sanitizer's own operator new paired with this delete would be reported as a mismatch).
-namespace {
-void* CountedAlloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* CountedAlignedAlloc(std::size_t size, std::align_val_t align) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(align);
-  return std::aligned_alloc(a, (size + a - 1) / a * a);
-}
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (void* p = CountedAlloc(size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  if (void* p = CountedAlloc(size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return CountedAlloc(size); }
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return CountedAlloc(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  if (void* p = CountedAlignedAlloc(size, align)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t align) {
-  if (void* p = CountedAlignedAlloc(size, align)) return p;
-  throw std::bad_alloc();
-}
-// GCC flags free() inside a replacement operator delete as a new/free mismatch; here it is the pair.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
-
-namespace pliant::test {
-long AllocationCount() { return g_allocations.load(); }
-}  // namespace pliant::test
 
 namespace pliant::core {
 namespace {

@@ -1,6 +1,6 @@
 # pliant_haptics_tests: devices, stylus scripts, scene files, safety and the servo loop.
 add_executable(pliant_haptics_tests
-  allocation_counter.cpp
+  ../common/allocation_counter.cpp
   json_source_map_test.cpp
   replay_device_test.cpp
   safety_test.cpp
@@ -19,5 +19,6 @@ target_compile_definitions(pliant_haptics_tests PRIVATE
   PLIANT_ANATOMY_DIR="${PROJECT_BINARY_DIR}/assets/anatomy"
   PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}")
 add_dependencies(pliant_haptics_tests pliant_anatomy_assets)
+target_include_directories(pliant_haptics_tests PRIVATE ../common)
 pliant_target_defaults(pliant_haptics_tests)
 gtest_discover_tests(pliant_haptics_tests DISCOVERY_TIMEOUT 60)

@@ -1,4 +1,4 @@
-// Replaces the global operator new of pliant_haptics_tests to count allocations (allocation_count.h):
+// Replaces the global operator new of a test executable to count allocations (allocation_count.h):
 // a process-wide atomic counter and a thread_local one for the servo-thread tests.
 
 #include <atomic>

@@ -1,6 +1,6 @@
 #pragma once
-// Allocation counting for the haptics tests. allocation_counter.cpp replaces every form of the global
-// operator new of pliant_haptics_tests and counts each call twice: in a process-wide counter and in a
+// Allocation counting for tick-path tests (core and haptics). allocation_counter.cpp, linked into
+// each test executable, replaces every form of the global operator new and counts each call twice: in a process-wide counter and in a
 // per-thread counter, so that a test can count what the servo thread allocates while the test thread
 // (gtest, a consumer) goes on allocating.
 
