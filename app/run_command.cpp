@@ -292,6 +292,13 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   if (r.realtime) {
     timing["period_jitter"] = Percentiles(s.period_jitter(r.rate_hz));
     timing["sched_fifo"] = r.stats.fifo;
+    // The servo loop's own per-second window (the last complete second of the run).
+    const ServoTimingStats& w = r.stats.last_second;
+    timing["last_second"] = {{"rate_hz", w.rate_hz},
+                             {"period_jitter_p50_ns", std::llround(w.period_jitter_p50_s * 1e9)},
+                             {"period_jitter_p99_ns", std::llround(w.period_jitter_p99_s * 1e9)},
+                             {"period_jitter_max_ns", std::llround(w.period_jitter_max_s * 1e9)},
+                             {"overruns", w.overruns}};
   }
   const nlohmann::json out = {
       {"scene", spec.name},
