@@ -4,6 +4,7 @@ add_executable(pliant_haptics_tests
   json_source_map_test.cpp
   replay_device_test.cpp
   safety_test.cpp
+  scene_run_test.cpp
   scene_client_test.cpp
   scene_test.cpp
   scripted_device_test.cpp
