@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
+#include <vector>
 
 #include "pliant/core/triangle_bvh.h"
 
@@ -305,10 +307,12 @@ bool SameFeature(const ContactPoint& a, const ContactPoint& b) {
 
 }  // namespace
 
-int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
-                             const Capsule& capsule, const CapsuleQueryOptions& options,
-                             CapsuleQueryScratch* scratch, int max_contacts, ContactPoint* out,
-                             int* count, int* overflow) {
+namespace internal {
+
+int QueryCapsuleMeshFeaturesReference(const TriangleMesh& mesh, const TriangleBvh& bvh,
+                                      const Capsule& capsule, const CapsuleQueryOptions& options,
+                                      CapsuleQueryScratch* scratch, int max_contacts,
+                                      ContactPoint* out, int* count, int* overflow) {
   *count = 0;
   if (overflow != nullptr) *overflow = 0;
   const int capacity = static_cast<int>(scratch->triangles.size());
@@ -364,6 +368,305 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
     // 3. Depth, side and distinctness.
     reject = reject || !(ci.penetration_depth_m > -options.margin_m) ||
              (options.one_sided && ci.signed_distance_m < 0.0);
+    for (int k = 0; k < written && !reject; ++k) reject = SameFeature(out[k], ci);
+    if (reject) {
+      rejected[num_rejected++] = tri;
+      continue;
+    }
+    if (written < max_contacts) out[written++] = ci;
+    ++kept;
+    kept_normals[num_kept_normals++] = ci.normal;
+    if (written >= max_contacts) break;
+  }
+  *count = written;
+  return kept;
+}
+
+}  // namespace internal
+
+void CapsuleQueryScratch::Reserve(int max_triangles, int max_recorded) {
+  triangles.assign(std::max(max_triangles, 0), 0);
+  const int n = std::max(max_recorded, 0);
+  steps.assign(2 * static_cast<std::size_t>(n) + 128, CapsuleQueryStep());
+  candidate_triangles.assign(n, -1);
+  candidate_closest.assign(n, SegmentTriangleClosest());
+  candidate_known.assign(n, 0);
+}
+
+namespace {
+
+// CapsuleQueryStep::exact2 of a triangle whose plane bound is not computed yet.
+constexpr double kPlaneBoundUnknown = -2.0;
+
+// The plane bound of FindClosestTriangleIf for triangle t (m^2): the squared distance of the nearer
+// segment end to the triangle's plane when both ends lie on one side of it, else -1 (no bound).
+double PlaneBound2(const TriangleMesh& mesh, int t, const Eigen::Vector3d& a,
+                   const Eigen::Vector3d& b) {
+  if (mesh.face_normals.empty()) return -1.0;
+  const Eigen::Vector3d& n = mesh.face_normals[t];
+  const Eigen::Vector3d& p0 = mesh.vertices_m[mesh.triangles[t][0]];
+  const double sa = n.dot(a - p0), sb = n.dot(b - p0);
+  if (!(sa * sb > 0.0)) return -1.0;
+  const double plane = std::min(std::abs(sa), std::abs(sb));
+  return plane * plane;
+}
+
+// Records the traversal of TriangleBvh::FindClosestTriangleIf (triangle_bvh.h) for one segment with
+// a fixed bound limit2: every node and triangle that a search with a bound <= limit2 can visit, in
+// the order it visits them (nearer child first, left on a tie, triangles in leaf order). A search
+// with a smaller, shrinking bound visits a subsequence of these steps in the same order, and the
+// values it prunes on (the box-box bound, the exact box distance, the plane bound) are stored, so
+// the replay below reproduces it exactly.
+class TraversalRecorder {
+ public:
+  TraversalRecorder(const TriangleMesh& mesh, const TriangleBvh& bvh, const Eigen::Vector3d& a,
+                    const Eigen::Vector3d& b, double limit2, CapsuleQueryScratch* scratch)
+      : mesh_(mesh),
+        nodes_(bvh.nodes()),
+        order_(bvh.triangle_order()),
+        tri_lower_(bvh.triangle_lower_m()),
+        tri_upper_(bvh.triangle_upper_m()),
+        a_(a),
+        b_(b),
+        seg_lower_(a.cwiseMin(b)),
+        seg_upper_(a.cwiseMax(b)),
+        limit2_(limit2),
+        steps_(scratch->steps.data()),
+        step_capacity_(static_cast<int>(scratch->steps.size())),
+        candidates_(scratch->candidate_triangles.data()),
+        known_(scratch->candidate_known.data()),
+        candidate_capacity_(static_cast<int>(scratch->candidate_triangles.size())) {}
+
+  // Records the whole tree; false when the steps or candidates overflow the scratch.
+  bool Run() {
+    if (nodes_.empty()) return true;
+    double box2 = 0.0, exact2 = 0.0;
+    if (!Within(0, &box2, &exact2)) return true;
+    return Node(0, -1, box2, exact2);
+  }
+
+  int num_steps() const { return num_steps_; }
+  int num_candidates() const { return num_candidates_; }
+
+ private:
+  // The box-box bound and exact distance of node `index`'s box; false when it lies beyond limit2
+  // (then no search within limit2 reaches it: its value there is one of the two, > limit2).
+  bool Within(int index, double* box2, double* exact2) const {
+    const TriangleBvhNode& node = nodes_[index];
+    *box2 = internal::BoxBoxDistanceSquared(seg_lower_, seg_upper_, node.lower_m, node.upper_m);
+    if (*box2 > limit2_) return false;
+    *exact2 = internal::SegmentCrossesBox(a_, b_, node.lower_m, node.upper_m)
+                  ? 0.0
+                  : SegmentBoxDistanceSquared(a_, b_, node.lower_m, node.upper_m);
+    return *exact2 <= limit2_;
+  }
+
+  // Records node `index` (values box2, exact2) and its subtree; depth <= TriangleBvh::kMaxDepth.
+  bool Node(int index, int parent, double box2, double exact2) {
+    if (num_steps_ >= step_capacity_) return false;
+    const int step = num_steps_++;
+    const int first_candidate = num_candidates_;
+    steps_[step] = CapsuleQueryStep{box2, exact2, 0.0, parent, 0, -1, 0};
+    const TriangleBvhNode& node = nodes_[index];
+    if (node.count != 0) {
+      // Leaf: its triangles whose own box is within the bound, in leaf order.
+      for (int i = node.first; i < node.first + node.count; ++i) {
+        const double tri_box2 = internal::BoxBoxDistanceSquared(seg_lower_, seg_upper_,
+                                                                tri_lower_[i], tri_upper_[i]);
+        if (tri_box2 > limit2_) continue;
+        if (num_steps_ >= step_capacity_ || num_candidates_ >= candidate_capacity_) return false;
+        // The plane bound is computed when a replay first needs it.
+        const int slot = num_candidates_++;
+        candidates_[slot] = order_[i];
+        known_[slot] = 0;
+        steps_[num_steps_++] =
+            CapsuleQueryStep{tri_box2, kPlaneBoundUnknown, 0.0, step, 0, slot, 1};
+      }
+    } else {
+      // Inner: the nearer child first (the left one on a tie), as the search pops them; a child
+      // beyond the bound is left out.
+      const int left = index + 1, right = node.first;
+      double lb = 0.0, le = 0.0, rb = 0.0, re = 0.0;
+      const bool use_left = Within(left, &lb, &le);
+      const bool use_right = Within(right, &rb, &re);
+      const bool left_first = !use_right || (use_left && le <= re);
+      if (left_first) {
+        if (use_left && !Node(left, step, lb, le)) return false;
+        if (use_right && !Node(right, step, rb, re)) return false;
+      } else {
+        if (!Node(right, step, rb, re)) return false;
+        if (use_left && !Node(left, step, lb, le)) return false;
+      }
+    }
+    steps_[step].end = num_steps_;
+    steps_[step].alive = num_candidates_ - first_candidate;
+    return true;
+  }
+
+  const TriangleMesh& mesh_;
+  const std::vector<TriangleBvhNode>& nodes_;
+  const std::vector<int>& order_;
+  const std::vector<Eigen::Vector3d>& tri_lower_;
+  const std::vector<Eigen::Vector3d>& tri_upper_;
+  const Eigen::Vector3d a_, b_, seg_lower_, seg_upper_;
+  const double limit2_;
+  CapsuleQueryStep* steps_;
+  const int step_capacity_;
+  int* candidates_;
+  unsigned char* known_;
+  const int candidate_capacity_;
+  int num_steps_ = 0;
+  int num_candidates_ = 0;
+};
+
+// Closest points of the axis and candidate `slot`, computed once per query call.
+const SegmentTriangleClosest& CandidateClosest(const TriangleMesh& mesh, const Capsule& capsule,
+                                               int slot, CapsuleQueryScratch* scratch) {
+  SegmentTriangleClosest& c = scratch->candidate_closest[slot];
+  if (!scratch->candidate_known[slot]) {
+    c = ClosestSegmentMeshTriangle(mesh, scratch->candidate_triangles[slot], capsule.a_m,
+                                   capsule.b_m);
+    scratch->candidate_known[slot] = 1;
+  }
+  return c;
+}
+
+// Marks triangle step `i` as never acceptable again and takes it off its ancestors' counts, so that
+// a subtree with no live triangle is skipped whole.
+void KillTriangleStep(CapsuleQueryStep* steps, int i) {
+  steps[i].alive = 0;
+  for (int p = steps[i].parent; p >= 0; p = steps[p].parent) --steps[p].alive;
+}
+
+// FindClosestTriangleIf(mesh, a, b, sqrt(reach2), allowed) replayed on the recorded steps: the same
+// pruning tests on the same values in the same order and the same acceptance rule (strictly closer,
+// or the first within the bound), so the same triangle. Returns its slot, or -1. The set of allowed
+// triangles only shrinks from one search of a query to the next (rejected triangles and excluded
+// cones only grow), so a triangle that fails the predicate, or lies beyond reach, is dropped for the
+// rest of the query; skipping it, or a subtree holding no other, changes nothing a search accepts.
+template <typename Allowed>
+int ReplaySearch(const TriangleMesh& mesh, const Capsule& capsule, double reach2, int num_steps,
+                 Allowed&& allowed, CapsuleQueryScratch* scratch) {
+  CapsuleQueryStep* steps = scratch->steps.data();
+  double best2 = reach2;
+  int best = -1;
+  int i = 0;
+  while (i < num_steps) {
+    CapsuleQueryStep& step = steps[i];
+    if (step.slot < 0) {
+      // Node: its value is the one the search computed when it pushed the node (the box-box bound
+      // when that exceeded the bound then, else the exact distance); pruned when above the bound
+      // now, or when no live triangle is left below it.
+      const double pushed_with = step.parent < 0 ? reach2 : steps[step.parent].entry_best2;
+      const double value = step.box2 > pushed_with ? step.box2 : step.exact2;
+      if (step.alive == 0 || value > best2) {
+        i = step.end;
+        continue;
+      }
+      step.entry_best2 = best2;
+      ++i;
+      continue;
+    }
+    // Triangle: the box bound, the predicate, the plane bound, then the exact distance.
+    const int here = i++;
+    if (step.alive == 0 || step.box2 > best2) continue;
+    const int slot = step.slot;
+    const int t = scratch->candidate_triangles[slot];
+    if (!allowed(t) || step.box2 > reach2) {
+      KillTriangleStep(steps, here);
+      continue;
+    }
+    if (step.exact2 == kPlaneBoundUnknown) {
+      step.exact2 = PlaneBound2(mesh, t, capsule.a_m, capsule.b_m);
+      if (step.exact2 > reach2) {
+        KillTriangleStep(steps, here);
+        continue;
+      }
+    }
+    if (step.exact2 > best2) continue;
+    const SegmentTriangleClosest& c = CandidateClosest(mesh, capsule, slot, scratch);
+    const double d2 = c.distance_m * c.distance_m;
+    if (d2 > reach2) {
+      KillTriangleStep(steps, here);
+      continue;
+    }
+    if (d2 < best2 || (best < 0 && d2 <= best2)) {
+      best2 = d2;
+      best = slot;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
+                             const Capsule& capsule, const CapsuleQueryOptions& options,
+                             CapsuleQueryScratch* scratch, int max_contacts, ContactPoint* out,
+                             int* count, int* overflow) {
+  *count = 0;
+  if (overflow != nullptr) *overflow = 0;
+  if (scratch->triangles.empty()) return 0;
+  const double reach = std::max(capsule.radius_a_m, capsule.radius_b_m) + options.margin_m;
+  const double reach2 = reach * reach;
+
+  // Record the traversal once, with the bound widened by far more than round-off (relative 1e-9,
+  // absolute 1e-12 m): the searches prune at reach themselves, and the widening guarantees that
+  // every triangle through a candidate's closest point (distance <= reach) is recorded for the
+  // local-minimum test. Too many triangles in reach: the separate searches (same results).
+  const double limit = reach * (1.0 + 1e-9) + 1e-12;
+  TraversalRecorder recorder(mesh, bvh, capsule.a_m, capsule.b_m, limit * limit, scratch);
+  const std::size_t recorded = scratch->candidate_triangles.size();
+  if (scratch->steps.size() < 2 * recorded || scratch->candidate_closest.size() != recorded ||
+      scratch->candidate_known.size() != recorded || !recorder.Run()) {
+    return internal::QueryCapsuleMeshFeaturesReference(mesh, bvh, capsule, options, scratch,
+                                                       max_contacts, out, count, overflow);
+  }
+  const int num_steps = recorder.num_steps();
+  const int num_candidates = recorder.num_candidates();
+
+  // Contacts kept so far (their normals define the excluded cones) and triangles rejected, as in
+  // the reference.
+  Eigen::Vector3d kept_normals[kMaxFeatureQueries];
+  int rejected[kMaxFeatureQueries];
+  int num_kept_normals = 0, num_rejected = 0;
+  auto allowed = [&](int t) {
+    for (int r = 0; r < num_rejected; ++r) {
+      if (rejected[r] == t) return false;
+    }
+    const Eigen::Vector3d& n = mesh.face_normals[t];
+    for (int k = 0; k < num_kept_normals; ++k) {
+      if (n.dot(kept_normals[k]) > kSeparateNormalCos) return false;
+    }
+    return true;
+  };
+
+  int kept = 0, written = 0;
+  for (int query = 0; query < kMaxFeatureQueries; ++query) {
+    // 1. The closest allowed triangle within reach (the replayed search).
+    const int slot = ReplaySearch(mesh, capsule, reach2, num_steps, allowed, scratch);
+    if (slot < 0) break;
+    const int tri = scratch->candidate_triangles[slot];
+    const SegmentTriangleClosest closest = scratch->candidate_closest[slot];
+    const ContactPoint ci = ContactFromClosest(mesh, tri, capsule, closest);
+    // 3 (first, since it is cheap; the order of the tests does not change which candidates are
+    //    rejected). Depth and side.
+    bool reject = !(ci.penetration_depth_m > -options.margin_m) ||
+                  (options.one_sided && ci.signed_distance_m < 0.0);
+    // 2. A local minimum: no triangle through its edge or vertex is closer. Those triangles
+    //    contain the closest point, at distance <= reach, so they are among the recorded ones.
+    if (!reject && ci.feature != TriangleFeature::kFace) {
+      const Eigen::Vector3i& ti = mesh.triangles[tri];
+      for (int j = 0; j < num_candidates && !reject; ++j) {
+        const int other = scratch->candidate_triangles[j];
+        if (other == tri || !SharesFeature(ti, ci.feature, ci.feature_index, mesh.triangles[other])) {
+          continue;
+        }
+        const SegmentTriangleClosest& co = CandidateClosest(mesh, capsule, j, scratch);
+        reject = co.distance_m < ci.distance_m - kDominanceToleranceM;
+      }
+    }
+    // 3. Distinctness.
     for (int k = 0; k < written && !reject; ++k) reject = SameFeature(out[k], ci);
     if (reject) {
       rejected[num_rejected++] = tri;

@@ -105,6 +105,14 @@ bool Repeats(const ContactPoint& a, const ContactPoint& f) {
          std::abs((f.point_on_mesh_m - a.point_on_mesh_m).dot(a.normal)) <= kDuplicatePlaneM;
 }
 
+// Step 4b of the design note: feature `f` lies on the plane through `point` with normal `normal`
+// (normals within kDuplicateAngleRad, mesh point within kDuplicatePlaneM of the plane).
+bool OnPlaneOf(const Eigen::Vector3d& point, const Eigen::Vector3d& normal, const ContactPoint& f) {
+  constexpr double kCosDuplicate = 1.0 - 0.5 * kDuplicateAngleRad * kDuplicateAngleRad;
+  return f.normal.dot(normal) >= kCosDuplicate &&
+         std::abs((f.point_on_mesh_m - point).dot(normal)) <= kDuplicatePlaneM;
+}
+
 }  // namespace
 
 Status RodCollider::Reset(int num_elements, int num_objects, const RodCollisionOptions& options) {
@@ -195,6 +203,7 @@ void RodCollider::Collide(const std::vector<CollisionObject>& objects, const Rod
       sweep ? Enclose(rod_sphere, previous_rod_sphere_) : rod_sphere;
 
   current_.clear();
+  first_new_key_ = next_key_;
   std::size_t cursor = 0;  // into previous_, sorted by (object, element)
   for (int o = 0; o < num_objects_; ++o) {
     const CollisionObject& object = objects[o];
@@ -385,9 +394,101 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
     return true;
   };
 
+  // 7. Node contacts: the contacts of element e - 1 with this object written so far (the tail of
+  //    `contacts`, mirrored one to one by current_), against which element e's are checked at
+  //    their shared node e.
+  int neighbour_begin = static_cast<int>(contacts->size());
+  while (e > 0 && neighbour_begin > 0 && (*contacts)[neighbour_begin - 1].object == object_index &&
+         (*contacts)[neighbour_begin - 1].element == e - 1) {
+    --neighbour_begin;
+  }
+  int num_neighbours = static_cast<int>(contacts->size()) - neighbour_begin;
+  const double merge_distance =
+      std::max(kNodeMergeRelTolerance * cap.radius_a_m, kNodeMergeMinDistanceM);
+  const double depth_tolerance =
+      std::max(kNodeDepthRelTolerance * cap.radius_a_m, kNodeMergeMinDistanceM);
+  constexpr double kCosMerge = 1.0 - 0.5 * kNodeMergeAngleRad * kNodeMergeAngleRad;
+  const double cos_redundant = std::cos(kNodeRedundantAngleRad);
+  const Eigen::Vector3d neighbour_a =
+      num_neighbours > 0 ? ToObject(object.pose, rod.node_position_m[e - 1]) : cap.a_m;
+  // Axis point (object frame) of neighbour contact i.
+  auto neighbour_x = [&](int i) {
+    return Eigen::Vector3d(neighbour_a + current_[i].segment_t * (cap.a_m - neighbour_a));
+  };
+  // 7b. An end contact (axis point x_end at node e, depth d_end, normal n_end, not swept or
+  //     persisted) is redundant given a contact of the other element with its axis point x
+  //     inside that element (farther than merge_distance from both of its nodes), normal within
+  //     kNodeRedundantAngleRad of n_end and depth d > d_end + |x - x_end|^2 / (2 R_flat) - tol.
+  auto redundant_given = [&](double d_end, const Eigen::Vector3d& n_end, const Eigen::Vector3d& x,
+                             bool inside, const Eigen::Vector3d& n, double d) {
+    if (!inside || n.dot(n_end) < cos_redundant) return false;
+    const double s2 = (x - cap.a_m).squaredNorm();
+    return d - d_end > s2 / (2.0 * kNodeFlatRadiusM) - depth_tolerance;
+  };
+  auto at_node = [&](const Eigen::Vector3d& x) { return (x - cap.a_m).norm() <= merge_distance; };
+  // Index in `contacts` of the neighbour contact that `cp` (at node e) repeats, or -1 (7a).
+  auto node_duplicate = [&](const ContactPoint& cp) {
+    for (int i = neighbour_begin; i < neighbour_begin + num_neighbours; ++i) {
+      const Memory& w = current_[i];
+      if (at_node(neighbour_x(i)) &&
+          (w.point_on_mesh_m - cp.point_on_mesh_m).norm() <= merge_distance &&
+          w.normal.dot(cp.normal) >= kCosMerge) {
+        return i;
+      }
+    }
+    return -1;
+  };
+  // Removes neighbour contact w from the tick's list (7a, 7b).
+  auto remove_neighbour = [&](int w) {
+    const RodContact& dropped = (*contacts)[w];
+    stats->swept_contacts -= dropped.swept;
+    stats->persisted_contacts -= dropped.persisted;
+    contacts->erase(contacts->begin() + w);
+    current_.erase(current_.begin() + w);
+    --num_neighbours;
+  };
+  // The persisting key of two, for a contact that replaces another: `mine` unless it is new
+  // (0 or >= first_new_key_) and `other` persists.
+  auto keep_key = [&](std::uint64_t mine, std::uint64_t other) {
+    const bool mine_persists = mine != 0 && mine < first_new_key_;
+    return !mine_persists && other != 0 && other < first_new_key_ ? other : mine;
+  };
+
   pending_.clear();
   const int max_pending = options_.max_contacts_per_element;
   auto accept = [&](const ContactPoint& cp, std::uint64_t key, bool swept, bool persisted) {
+    bool merged = false;
+    if (num_neighbours > 0 && at_node(cp.point_on_segment_m)) {
+      // 7a. Coincident with a contact of e - 1 at node e: one is kept, a persisting key, the
+      //     older of two, else e - 1's.
+      const int w = node_duplicate(cp);
+      if (w >= 0) {
+        ++stats->merged_node_contacts;
+        const std::uint64_t w_key = current_[w].key;
+        const bool w_persists = w_key < first_new_key_;
+        if (!(key != 0 && (!w_persists || key < w_key))) {  // element e - 1's is kept
+          current_[w].node_merged = true;
+          return;
+        }
+        remove_neighbour(w);
+        merged = true;
+      } else if (!swept && !persisted) {
+        // 7b. An end contact of e at node e against an interior contact of e - 1.
+        for (int i = neighbour_begin; i < neighbour_begin + num_neighbours; ++i) {
+          const Eigen::Vector3d x = neighbour_x(i);
+          const bool inside = !at_node(x) && (x - neighbour_a).norm() > merge_distance;
+          const RodContact& c = (*contacts)[i];
+          if (redundant_given(cp.penetration_depth_m, cp.normal, x, inside, current_[i].normal,
+                              c.penetration_depth_m)) {
+            ++stats->redundant_node_contacts;
+            const std::uint64_t k = keep_key(current_[i].key, key);
+            (*contacts)[i].key = k;
+            current_[i].key = k;
+            return;
+          }
+        }
+      }
+    }
     if (static_cast<int>(pending_.size()) >= max_pending) {
       ++stats->dropped_element_contacts;
       return;
@@ -397,6 +498,7 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
     p.key = key;
     p.swept = swept;
     p.persisted = persisted;
+    p.node_merged = merged;
     pending_.push_back(p);
   };
   // 6. A feature repeats or contradicts an accepted contact.
@@ -421,7 +523,19 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
     }
     const std::uint64_t key = is_entry ? 0 : src.key;
     if (matched >= 0) {
-      if (!rejected(features_[matched])) accept(features_[matched], key, is_entry, false);
+      // 4b. A feature behind the source's own plane (same face, axis point inside) measures its
+      //     depth at the axis point nearest the face, which underestimates the half-space depth
+      //     once the element is wholly behind the face: the entry-side plane at last tick's
+      //     segment_t continues it when deeper.
+      const ContactPoint& f = features_[matched];
+      ContactPoint pc;
+      if (!is_entry && src.penetration_depth_m > 0.0 && f.signed_distance_m <= 0.0 &&
+          OnPlaneOf(src.point_on_mesh_m, src.normal, f) && plane_contact(src, &pc) &&
+          pc.penetration_depth_m > f.penetration_depth_m) {
+        if (!rejected(pc)) accept(pc, key, false, true);
+        continue;
+      }
+      if (!rejected(f)) accept(f, key, is_entry, false);
       continue;
     }
     if (!is_entry && !(src.penetration_depth_m > 0.0)) continue;  // a near contact just ends
@@ -436,7 +550,33 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
     accept(features_[f], s >= 0 ? sources_[s].key : 0, false, false);
   }
 
-  // 7. Write to the world, remember in the object frame.
+  // 7b. End contacts of e - 1 at node e (not merged in 7a, not swept or persisted) against the
+  //     interior contacts of e; a persisting key passes to a new contact that replaces it.
+  for (int i = neighbour_begin; i < neighbour_begin + num_neighbours;) {
+    const RodContact& a = (*contacts)[i];
+    const Memory& m = current_[i];
+    bool redundant = false;
+    if (!m.node_merged && !a.swept && !a.persisted && at_node(neighbour_x(i))) {
+      for (Pending& p : pending_) {
+        const Eigen::Vector3d& x = p.cp.point_on_segment_m;
+        const bool inside = !at_node(x) && (x - cap.b_m).norm() > merge_distance;
+        if (redundant_given(a.penetration_depth_m, m.normal, x, inside, p.cp.normal,
+                            p.cp.penetration_depth_m)) {
+          p.key = keep_key(p.key, m.key);
+          redundant = true;
+          break;
+        }
+      }
+    }
+    if (!redundant) {
+      ++i;
+      continue;
+    }
+    ++stats->redundant_node_contacts;
+    remove_neighbour(i);
+  }
+
+  // 8. Write to the world, remember in the object frame.
   const Eigen::Matrix3d& rot = object.pose.rotation;
   const Eigen::Vector3d& pos = object.pose.position_m;
   const Eigen::Vector3d& wa = rod.node_position_m[e];
@@ -473,6 +613,7 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
     m.normal = p.cp.normal;
     m.segment_t = p.cp.segment_t;
     m.penetration_depth_m = p.cp.penetration_depth_m;
+    m.node_merged = p.node_merged;
     current_.push_back(m);
   }
 }

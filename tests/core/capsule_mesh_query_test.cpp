@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "allocation_count.h"
 #include "pliant/core/capsule_mesh_query.h"
 #include "pliant/core/triangle_bvh.h"
 #include "pliant/core/triangle_mesh.h"
@@ -215,12 +216,14 @@ TEST(CapsuleMesh, QueryReportsNothingOutOfReachAndCountsPastCapacity) {
   EXPECT_EQ(count, 0);
 }
 
-// QueryCapsuleMeshFeatures with a scratch of `capacity` triangles; returns the features.
+// QueryCapsuleMeshFeatures with a scratch of `capacity` triangles through a point and `recorded`
+// within reach; returns the features.
 std::vector<ContactPoint> Features(const TriangleMesh& mesh, const TriangleBvh& bvh,
                                    const Capsule& cap, const CapsuleQueryOptions& options = {},
-                                   int capacity = 256, int* overflow = nullptr) {
+                                   int capacity = 256, int* overflow = nullptr,
+                                   int recorded = kDefaultRecordedTriangles) {
   CapsuleQueryScratch scratch;
-  scratch.Reserve(capacity);
+  scratch.Reserve(capacity, recorded);
   std::vector<ContactPoint> out(64);
   int count = 0;
   const int found = QueryCapsuleMeshFeatures(mesh, bvh, cap, options, &scratch,
@@ -298,13 +301,168 @@ TEST(CapsuleMesh, FeaturesHonourMarginOneSidednessAndCountOverflow) {
   CapsuleQueryOptions one_sided;
   one_sided.one_sided = true;
   EXPECT_TRUE(Features(grid, bvh, below, one_sided).empty());
-  // A scratch of 4 triangles: the overflow is counted and the deepest contact still exact.
+  // A scratch of 4 triangles (through a point and within reach, so the query falls back to the
+  // separate searches, which use the point query): the overflow is counted and the deepest
+  // contact still exact. With room for the triangles in reach nothing is left unexamined.
   int overflow = 0;
   const Capsule tilted{{0.002, 0.003, 0.0001}, {0.004, 0.0041, 0.0002}, 0.0003, 0.0003};
-  const std::vector<ContactPoint> few = Features(grid, bvh, tilted, {}, 4, &overflow);
+  const std::vector<ContactPoint> few = Features(grid, bvh, tilted, {}, 4, &overflow, 4);
   EXPECT_GT(overflow, 0);
+  Features(grid, bvh, tilted, {}, 4, &overflow);
+  EXPECT_EQ(overflow, 0);
   ASSERT_GE(few.size(), 1u);
   EXPECT_NEAR(few[0].penetration_depth_m, 0.0002, 1e-16);
+}
+
+
+// A curved open tube (a canal): `rings` circles of `around` vertices of radius r about an arc of
+// radius R and angle `angle` in the x-z plane, faces wound so that their normals point to the axis.
+TriangleMesh CurvedTube(int rings, int around, double r, double R, double angle) {
+  std::vector<Eigen::Vector3d> v;
+  std::vector<Eigen::Vector3i> f;
+  for (int j = 0; j < rings; ++j) {
+    const double th = angle * j / (rings - 1);
+    const Eigen::Vector3d c(R * (1.0 - std::cos(th)), 0.0, R * std::sin(th));
+    const Eigen::Vector3d n(std::cos(th), 0.0, -std::sin(th));  // towards the arc's centre
+    for (int i = 0; i < around; ++i) {
+      const double ph = 2.0 * 3.141592653589793 * i / around;
+      v.push_back(c + r * (std::cos(ph) * n + std::sin(ph) * Eigen::Vector3d::UnitY()));
+    }
+  }
+  auto id = [around](int i, int j) { return j * around + (i % around); };
+  for (int j = 0; j + 1 < rings; ++j)
+    for (int i = 0; i < around; ++i) {
+      f.emplace_back(id(i, j), id(i + 1, j + 1), id(i + 1, j));
+      f.emplace_back(id(i, j), id(i, j + 1), id(i + 1, j + 1));
+    }
+  TriangleMesh mesh;
+  EXPECT_TRUE(MakeTriangleMesh(v, f, &mesh).ok());
+  return mesh;
+}
+
+// True when two contacts are the same to the bit (every field).
+bool SameBits(const ContactPoint& x, const ContactPoint& y) {
+  return x.point_on_mesh_m == y.point_on_mesh_m && x.point_on_segment_m == y.point_on_segment_m &&
+         x.segment_t == y.segment_t && x.distance_m == y.distance_m &&
+         x.signed_distance_m == y.signed_distance_m &&
+         x.penetration_depth_m == y.penetration_depth_m && x.normal == y.normal &&
+         x.triangle == y.triangle && x.feature == y.feature && x.feature_index == y.feature_index;
+}
+
+// The query (one recorded traversal replayed per search) against the reference (separate BVH
+// searches) on `capsules`: the same return, count and contacts to the bit, and no allocation.
+// Returns the number of capsules that had at least one contact.
+int ExpectQueryMatchesReference(const TriangleMesh& mesh, const std::vector<Capsule>& capsules,
+                                const std::vector<CapsuleQueryOptions>& options, int* multi) {
+  TriangleBvh bvh;
+  bvh.Build(mesh);
+  CapsuleQueryScratch scratch, reference_scratch;
+  scratch.Reserve(512);
+  reference_scratch.Reserve(512);
+  ContactPoint out[kMaxFeatureQueries], ref[kMaxFeatureQueries];
+  int with_contact = 0;
+  for (std::size_t i = 0; i < capsules.size(); ++i) {
+    const CapsuleQueryOptions& o = options[i % options.size()];
+    for (int max_contacts : {kMaxFeatureQueries, 1}) {
+      int count = -1, ref_count = -2, overflow = -1, ref_overflow = -2, found = -1;
+      const long allocations = pliant::test::CountAllocations([&] {
+        found = QueryCapsuleMeshFeatures(mesh, bvh, capsules[i], o, &scratch, max_contacts, out,
+                                         &count, &overflow);
+      });
+      const int ref_found = internal::QueryCapsuleMeshFeaturesReference(
+          mesh, bvh, capsules[i], o, &reference_scratch, max_contacts, ref, &ref_count,
+          &ref_overflow);
+      EXPECT_EQ(allocations, 0) << "capsule " << i;
+      if (found != ref_found || count != ref_count) {
+        ADD_FAILURE() << "capsule " << i << ": found " << found << " (reference " << ref_found
+                      << "), count " << count << " (reference " << ref_count << ")";
+        continue;
+      }
+      EXPECT_EQ(overflow, 0) << "capsule " << i;
+      EXPECT_EQ(ref_overflow, 0) << "capsule " << i;
+      for (int k = 0; k < count; ++k) {
+        EXPECT_TRUE(SameBits(out[k], ref[k])) << "capsule " << i << " contact " << k;
+      }
+      if (max_contacts > 1) {
+        with_contact += count > 0;
+        *multi += count > 1;
+      }
+    }
+  }
+  return with_contact;
+}
+
+TEST(CapsuleMesh, FeaturesMatchSeparateSearchesBitForBitInATubeASphereAndOnAGrid) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<CapsuleQueryOptions> options(4);
+  options[1].margin_m = 5e-5;
+  options[2].one_sided = true;
+  options[3].margin_m = 2e-5;
+  options[3].one_sided = true;
+
+  // A canal: 0.3 mm radius, 6 mm arc radius, 0.6 rad, 200 x 40 vertices (15,600 triangles, edges
+  // of 18 and 47 um, so a 1 mm element has hundreds within reach). Elements near the axis, across
+  // it and through the wall.
+  const double R = 0.006, angle = 0.6, r = 0.0003;
+  const TriangleMesh tube = CurvedTube(200, 40, r, R, angle);
+  std::vector<Capsule> in_tube;
+  for (int i = 0; i < 1500; ++i) {
+    const double th = angle * (0.05 + 0.9 * u(rng));
+    const Eigen::Vector3d c(R * (1.0 - std::cos(th)), 0.0, R * std::sin(th));
+    const Eigen::Vector3d t(std::sin(th), 0.0, std::cos(th));
+    const Eigen::Vector3d off = RandomPoint(&rng, -1.2 * r, 1.2 * r);
+    const Eigen::Vector3d dir = (t + 0.3 * RandomPoint(&rng, -1, 1)).normalized();
+    const double half = 0.0002 + 0.0006 * u(rng);
+    const double ra = r * (0.3 + 0.8 * u(rng)), rb = i % 3 == 0 ? ra : r * (0.3 + 0.8 * u(rng));
+    in_tube.push_back({c + off - half * dir, c + off + half * dir, ra, rb});
+  }
+  int multi = 0;
+  // Coverage, not accuracy (974 of 1500 touch, 142 with several contacts, at seed 11): the walls
+  // give several contacts, so the greedy selection beyond the first search is exercised.
+  EXPECT_GT(ExpectQueryMatchesReference(tube, in_tube, options, &multi), 800);
+  EXPECT_GT(multi, 100);
+
+  // A sphere from inside and outside (distinct minima only inside).
+  const TriangleMesh sphere = Icosphere(3, 0.002);
+  std::vector<Capsule> at_sphere;
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::Vector3d a = RandomPoint(&rng, -0.0024, 0.0024);
+    at_sphere.push_back({a, a + RandomPoint(&rng, -0.001, 0.001), 0.0002 + 0.0008 * u(rng),
+                         0.0002 + 0.0008 * u(rng)});
+  }
+  multi = 0;
+  EXPECT_GT(ExpectQueryMatchesReference(sphere, at_sphere, options, &multi), 300);
+
+  // A grid with capsule ends on grid points and axes along grid lines and diagonals: many
+  // triangles at exactly the same distance, so the tie-breaking of the searches is exercised.
+  const double h = 0.0005;
+  const TriangleMesh grid = FlatGrid(20, h);
+  std::vector<Capsule> on_grid;
+  std::uniform_int_distribution<int> cell(2, 18), step(-2, 2), height(-2, 3);
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::Vector3d a(h * cell(rng), h * cell(rng), 0.25 * h * height(rng));
+    const Eigen::Vector3d b = a + Eigen::Vector3d(h * step(rng), h * step(rng),
+                                                  i % 2 == 0 ? 0.0 : 0.25 * h * height(rng));
+    const double radius = 0.25 * h * (1 + i % 4);
+    on_grid.push_back({a, b, radius, i % 5 == 0 ? 0.5 * radius : radius});
+  }
+  multi = 0;
+  EXPECT_GT(ExpectQueryMatchesReference(grid, on_grid, options, &multi), 500);
+}
+
+TEST(CapsuleMesh, FeaturesFallBackToSeparateSearchesWhenTheTrianglesInReachOverflow) {
+  // Room for 8 recorded triangles: an element among hundreds takes the separate searches, with
+  // the same contacts as a scratch with room for all.
+  const TriangleMesh tube = CurvedTube(200, 40, 0.0003, 0.006, 0.6);
+  TriangleBvh bvh;
+  bvh.Build(tube);
+  const Capsule cap{{0.0004, 0.0001, 0.0025}, {0.0008, -0.0001, 0.0031}, 0.00025, 0.00025};
+  const std::vector<ContactPoint> small = Features(tube, bvh, cap, {}, 256, nullptr, 8);
+  const std::vector<ContactPoint> large = Features(tube, bvh, cap, {}, 256, nullptr);
+  ASSERT_GE(large.size(), 2u);
+  ASSERT_EQ(small.size(), large.size());
+  for (std::size_t k = 0; k < large.size(); ++k) EXPECT_TRUE(SameBits(small[k], large[k]));
 }
 
 }  // namespace

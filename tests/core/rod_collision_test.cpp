@@ -606,17 +606,23 @@ TEST(RodCollision, PosedObjectGivesTheContactsOfThePreTransformedMesh) {
   Scene posed, pre;
   posed.Add(sphere, true, pose);
   pre.Add(world_mesh, true);
-  // A tilted 3-element rod grazing the sphere (object frame), penetrating up to ~0.15 mm.
+  // A tilted 3-element rod grazing the sphere (object frame), penetrating up to ~0.15 mm: one
+  // local closest point along the rod, so the end contacts of its neighbours at the nodes are
+  // redundant (design note, 7b) and must be found so in both frames.
   const double r = 0.4 * kMm;
   Eigen::Vector3d a(-3 * kMm, 1 * kMm, 5.1 * kMm), b(3 * kMm, -0.5 * kMm, 5.3 * kMm);
   const RodCapsules rod =
       StraightRod(pose.rotation * a + pose.position_m, pose.rotation * b + pose.position_m, 3, r);
   RodCollider c1 = MakeCollider(3, 1), c2 = MakeCollider(3, 1);
   std::vector<RodContact> k1, k2;
-  c1.Collide(posed.objects, rod, &k1, nullptr);
-  c2.Collide(pre.objects, rod, &k2, nullptr);
-  ASSERT_GE(k1.size(), 2u);
+  RodCollisionStats st1, st2;
+  c1.Collide(posed.objects, rod, &k1, &st1);
+  c2.Collide(pre.objects, rod, &k2, &st2);
+  ASSERT_GE(k1.size(), 1u);
   ASSERT_EQ(k1.size(), k2.size());
+  EXPECT_GE(k1.size() + st1.redundant_node_contacts + st1.merged_node_contacts, 2u);
+  EXPECT_EQ(st1.redundant_node_contacts, st2.redundant_node_contacts);
+  EXPECT_EQ(st1.merged_node_contacts, st2.merged_node_contacts);
   const double scale = pose.position_m.norm();  // coordinate magnitude: relative to it
   for (std::size_t i = 0; i < k1.size(); ++i) {
     EXPECT_EQ(k1[i].element, k2[i].element);
@@ -856,6 +862,87 @@ TEST(RodCollision, RodTouchingMolarCuspGetsNormalsAgreeingWithTheSurface) {
     }
   }
   EXPECT_GE(checked, 6);
+}
+
+// A V-shaped rod (4 elements, node 2 lowest, at height z over the plane z = 0) lies on a flat
+// grid: elements 1 and 2 both find node 2 (t = 1 and t = 0, same mesh point and normal), which
+// the solver would take for two springs. The collider keeps one (design note, 7): one contact,
+// depth r - z (exact up to kDepthTol), one merge counted, and the same key and element while the
+// rod slides 10 um per tick along x and y for 20 ticks (the node stays the lowest point).
+TEST(RodCollision, NodeOfKinkedRodOnFlatGridGivesOneContactWithAStableKey) {
+  Scene scene;
+  scene.Add(FlatGrid(20, kMm), true);
+  const double r = 0.3 * kMm, z = 0.2 * kMm;
+  RodCapsules rod = StraightRod({4.1 * kMm, 5.3 * kMm, 0.0}, {12.1 * kMm, 5.3 * kMm, 0.0}, 4, r);
+  // Nodes 1 and 3 at z + 0.5 mm (out of reach r), node 2 at z, the ends higher still.
+  const double heights[5] = {z + 1.0 * kMm, z + 0.5 * kMm, z, z + 0.5 * kMm, z + 1.0 * kMm};
+  for (int i = 0; i < 5; ++i) rod.node_position_m[i].z() = heights[i];
+  RodCollider c = MakeCollider(4, 1);
+  std::vector<RodContact> contacts;
+  RodCollisionStats st;
+  std::uint64_t key = 0;
+  int element = -1;
+  for (int tick = 0; tick < 20; ++tick) {
+    SCOPED_TRACE(tick);
+    c.Collide(scene.objects, rod, &contacts, &st);
+    ASSERT_EQ(contacts.size(), 1u);
+    EXPECT_EQ(st.merged_node_contacts, 1);
+    const RodContact& k = contacts[0];
+    EXPECT_TRUE(k.element == 1 || k.element == 2);
+    EXPECT_NEAR(k.segment_t, k.element == 1 ? 1.0 : 0.0, 1e-12);
+    EXPECT_NEAR(k.penetration_depth_m, r - z, kDepthTol);
+    EXPECT_LE((k.normal - Eigen::Vector3d::UnitZ()).norm(), kNormalTol);
+    EXPECT_LE((k.point_on_rod_m - rod.node_position_m[2]).norm(), kDepthTol);
+    if (tick == 0) {
+      key = k.key;
+      element = k.element;
+    }
+    EXPECT_EQ(k.key, key);
+    EXPECT_EQ(k.element, element);
+    Translate(&rod, {0.01 * kMm, 0.007 * kMm, 0.0});
+  }
+  // Without the kink (the rod straight and tilted), each node belongs to one element's contact
+  // only: nothing merges, and no end contact is redundant (each element's is at its lower end,
+  // the neighbour's at the node below: an end contact at its other node, design note 7b).
+  rod = StraightRod({3.3 * kMm, 4.1 * kMm, 0.05 * kMm}, {15.2 * kMm, 9.7 * kMm, 0.25 * kMm}, 4, r);
+  c.Collide(scene.objects, rod, &contacts, &st);
+  EXPECT_EQ(st.merged_node_contacts, 0);
+  EXPECT_EQ(st.redundant_node_contacts, 0);
+  EXPECT_EQ(contacts.size(), 4u);
+}
+
+// A straight 3-element rod (2 mm elements, r = 0.25 mm) slid along its axis over the top of an
+// icosphere (radius 5 mm), 0.1 mm deep at the top, 20 um per tick for 250 ticks: the closest
+// point runs through nodes 1 and 2. Along a straight rod the distance to a convex surface has one
+// local minimum, so there is one contact at every tick (design note, 7b: the end contact of the
+// element on the far side of a node is redundant, 7a at the node), it keeps one key throughout
+// (the interior contact takes the dropped end contact's key). The flat-grid test above keeps one
+// contact per element of a rod lying parallel to the grid (equal depths: not redundant).
+TEST(RodCollision, StraightRodSlidingOverSphereKeepsOneContactAndOneKeyThroughItsNodes) {
+  Scene scene;
+  const double radius = 5 * kMm, r = 0.25 * kMm;
+  scene.Add(Icosphere(3, radius), true);
+  const double z = radius + r - 0.1 * kMm;
+  RodCapsules rod = StraightRod({-1.0 * kMm, 0.3 * kMm, z}, {5.0 * kMm, 0.3 * kMm, z}, 3, r);
+  RodCollider c = MakeCollider(3, 1);
+  std::vector<RodContact> contacts;
+  RodCollisionStats st;
+  std::uint64_t key = 0;
+  int elements_seen = 0, redundant = 0;
+  for (int tick = 0; tick < 250; ++tick) {
+    SCOPED_TRACE(tick);
+    c.Collide(scene.objects, rod, &contacts, &st);
+    ASSERT_EQ(contacts.size(), 1u);
+    const RodContact& k = contacts[0];
+    if (tick == 0) key = k.key;
+    EXPECT_EQ(k.key, key);
+    elements_seen |= 1 << k.element;
+    redundant += st.redundant_node_contacts;
+    EXPECT_GT(k.penetration_depth_m, 0.0);
+    Translate(&rod, {-0.02 * kMm, 0.0, 0.0});
+  }
+  EXPECT_EQ(elements_seen, 7);  // the contact crossed both nodes
+  EXPECT_GT(redundant, 0);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The whole contact tick (RodContactStep: predict, collide, solve, filter) on meshes: the thin wall
 // at 0.5 m/s, the stiffness-ratio sweep against the series-spring closed form, sliding over an edge
-// and a vertex, zero allocations, bit-identical repeats.
+// and a vertex, zero allocations, bit-identical repeats, a kinked rod's node pressed on a plane
+// (one spring) and slid over a sphere (one contact, continuous force).
 
 #include "pliant/core/rod_contact_step.h"
 
@@ -362,6 +363,149 @@ TEST(RodContactStep, TriangleBudgetForceErrorIsBoundedByStiffnessTimesHausdorff)
     table.Row("%9d  %14.1f  %13.3f  %19.3f  %14.3f", report.triangles,
               report.hausdorff_error_m * 1e6, worst * 1e3, bound * 1e3, mean * 1e3);
   }
+}
+
+
+/// A V-shaped cantilever of stainless wire: from the clamp down to the kink node at
+/// (half_length, 0, -sag), then back up to (2 half_length, 0, 0); `elements` split evenly, so the
+/// kink is node elements / 2.
+RodModel KinkedRod(int elements, double half_length, double sag) {
+  RodDef def;
+  def.shape.kind = RestShapeDef::Kind::kPolyline;
+  def.shape.points_m = {Eigen::Vector3d::Zero(), Eigen::Vector3d(half_length, 0.0, -sag),
+                        Eigen::Vector3d(2.0 * half_length, 0.0, 0.0)};
+  def.section.radius_base_m = def.section.radius_tip_m = kRadius;
+  def.material = StainlessSteelMaterial();
+  def.elements = elements;
+  def.torsion = TorsionMode::kOn;
+  RodModel m;
+  EXPECT_TRUE(CompileRod(def, &m).ok());
+  return m;
+}
+
+/// MakeScene for a given rod model.
+void MakeSceneOf(const RodModel& model, TriangleMesh mesh, const Pose& object_pose,
+                 const ContactMaterial& material, const RodContactStepDef& def, Scene* s) {
+  s->model = model;
+  ASSERT_TRUE(LinearRod::Create(s->model, LinearSolverKind::kBlockCholesky, &s->rod).ok());
+  ASSERT_TRUE(MakeCollisionBody(std::move(mesh), true, &s->body).ok());
+  CollisionObject object;
+  object.body = &s->body;
+  object.pose = object_pose;
+  object.material = material;
+  const Status st = RodContactStep::Create(s->rod, {object}, def, &s->step);
+  ASSERT_TRUE(st.ok()) << st.message();
+  s->out = s->step.MakeOutput();
+  s->no_loads.Resize(s->model.num_nodes);
+  s->no_loads.SetZero();
+}
+
+/// Compliance (m/N) of `model` at node `node` along +z: an independent solve with a unit load.
+double NodeComplianceZ(const RodModel& model, int node, const Pose& handle) {
+  LinearRod rod;
+  EXPECT_TRUE(LinearRod::Create(model, LinearSolverKind::kBlockCholesky, &rod).ok());
+  LinearRodWorkspace ws = rod.MakeWorkspace();
+  RodSolution sol;
+  sol.Resize(model.num_nodes);
+  NodalLoads unit;
+  unit.Resize(model.num_nodes);
+  unit.SetZero();
+  unit.force_n[node] = Eigen::Vector3d::UnitZ();
+  rod.Solve(handle, unit, &ws, &sol, LinearSolveOptions{});
+  return sol.node_position_m[node].z() - (handle.rotation * model.rest_position_m[node]).z() -
+         handle.position_m.z();
+}
+
+// The kink node of a V-shaped rod (10 elements, 10 mm arms sagging 1 mm: an 11.4 degree kink)
+// pressed 0.1 mm (unloaded) into a flat mesh. Both elements at the kink find the node as their
+// closest point; the collider keeps one contact (rod_collision.h, design note 7a), so the force is
+// the series spring of ONE penalty spring, F = delta / (c + 1/K) with c the FEM compliance at the
+// node, at K/k = 0.1, 1 and 10 (two coincident springs would give delta / (c + 1/(2K)): 9 %, 33 %
+// and 48 % more). Tolerance as in the stiffness sweep (1e-9 relative: solve round-off times
+// condition, PGS stopping at 1e-13).
+TEST(RodContactStep, KinkNodePressedOnPlaneGivesTheSeriesSpringOfOneContact) {
+  const double half = 10e-3, sag = 1e-3, delta = 0.1e-3;
+  const RodModel model = KinkedRod(10, half, sag);
+  const int kink = 5;
+  ASSERT_NEAR(model.rest_position_m[kink].z(), -sag, 1e-15);
+  const Pose handle = HandleAt(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity());
+  const double c = NodeComplianceZ(model, kink, handle);
+  ASSERT_GT(c, 0.0);
+  // The plane z = -sag - r + delta, the kink over a face interior (a quarter cell off the grid).
+  Pose grid;
+  grid.position_m =
+      Eigen::Vector3d(half - 5e-3 + 0.125e-3, -5e-3 + 0.125e-3, -sag - kRadius + delta);
+  for (const double ratio : {0.1, 1.0, 10.0}) {
+    SCOPED_TRACE(ratio);
+    ContactMaterial material;
+    material.stiffness_n_per_m = ratio / c;
+    Scene s;
+    MakeSceneOf(model, test::FlatGrid(20, 0.5e-3), grid, material, RawDef(), &s);
+    for (int tick = 0; tick < 30; ++tick) s.step.Step(handle, s.no_loads, kDt, &s.out);
+    ASSERT_TRUE(s.out.solve.converged);
+    ASSERT_EQ(s.out.contacts.size(), 1u);
+    EXPECT_EQ(s.out.collision.merged_node_contacts, 1);
+    EXPECT_LE((s.out.contacts[0].point_on_rod_m - s.out.solve.rod.node_position_m[kink]).norm(),
+              1e-6);  // at the (deflected) kink node: within the predictor's step
+    const double expected = delta / (c + 1.0 / material.stiffness_n_per_m);
+    EXPECT_NEAR(s.out.handle_force_n.z(), expected, 1e-9 * expected);
+  }
+}
+
+// The V-shaped rod (kink 1 mm below its ends) slid lengthwise over the top of a sphere (an
+// icosphere of radius 5 mm, 1,280 faces) at 10 mm/s, 0.1 mm (unloaded) into it at the top: the
+// contact runs along arm 1, over the kink node (where both elements' closest point is the node)
+// and along arm 2. There is one local closest point along the rod at every tick, so one contact
+// (design note 7 of rod_collision.h: the neighbour's end contact at the node is redundant), and the
+// force is continuous: with F = k_s delta (k_s = K k/(K + k) <= K the series stiffness at the
+// contact, delta the unloaded penetration, 1-Lipschitz in the handle's position) a handle step dx
+// changes |F| by at most K dx + delta |dk_s| <= K dx + 3 |F| dx / s (k_s = 1/(c + 1/K), the
+// cantilever compliance c ~ s^3 / 3EI at arc length s changes by dc = 3 c ds / s, with ds <= dx
+// along the rod). Measured: max |dF| = 0.056 of the bound; with only coincident node contacts
+// merged (design note 7a without 7b) the exits of the kink's stretch jumped by 1.4 times it
+// (0.0285 N at K dx = 0.02 N), and with no merge two contacts pressed near the kink throughout.
+TEST(RodContactStep, KinkedRodSlidingOverSphereGivesOneContactAndAContinuousForce) {
+  const double half = 10e-3, sag = 1e-3, radius = 5e-3;
+  const RodModel model = KinkedRod(10, half, sag);
+  ContactMaterial material;
+  material.stiffness_n_per_m = 2000.0;
+  Scene s;
+  MakeSceneOf(model, test::Icosphere(3, radius), Pose{}, material, RawDef(), &s);
+  const double step = 1e-5;  // 10 um per tick
+  // The kink 0.1 mm into the sphere's top (z = radius) when the handle is at x = -half.
+  const double z = radius - 0.1e-3 + kRadius + sag;
+  double last = -1.0, max_change = 0.0, max_ratio = 0.0;
+  int touching = 0;
+  bool on_arm1 = false, on_arm2 = false;  // the contact on element 4, on element 5
+  for (int tick = 0; tick <= 300; ++tick) {  // the kink from 1.5 mm before the top to 1.5 mm past
+    const double x = -half - 1.5e-3 + step * tick;
+    s.step.Step(HandleAt(Eigen::Vector3d(x, 0.0, z), Eigen::Matrix3d::Identity()), s.no_loads,
+                kDt, &s.out);
+    ASSERT_TRUE(s.out.solve.converged) << "tick " << tick;
+    int pressing = 0;
+    double s_min = 2.0 * half;
+    for (std::size_t i = 0; i < s.out.contacts.size(); ++i) {
+      if (s.out.solve.contacts[i].normal_force_n <= 0.0) continue;
+      ++pressing;
+      s_min = std::min(s_min, s.out.contacts[i].arc_length_m);
+      on_arm1 = on_arm1 || s.out.contacts[i].element == 4;
+      on_arm2 = on_arm2 || s.out.contacts[i].element == 5;
+    }
+    EXPECT_LE(pressing, 1) << "tick " << tick;
+    const double f = s.out.handle_force_n.norm();
+    if (pressing > 0) ++touching;
+    if (last >= 0.0 && pressing > 0) {
+      const double bound = material.stiffness_n_per_m * step + 3.0 * f * step / s_min;
+      max_change = std::max(max_change, std::abs(f - last));
+      max_ratio = std::max(max_ratio, std::abs(f - last) / bound);
+      EXPECT_LE(std::abs(f - last), bound) << "tick " << tick;
+    }
+    last = f;
+  }
+  EXPECT_GT(touching, 200);
+  EXPECT_TRUE(on_arm1 && on_arm2);  // the contact did pass the kink node
+  TablePrinter table("ticks touching  max |dF| (N)  max |dF| / bound");
+  table.Row("%14d  %12.4e  %16.3f", touching, max_change, max_ratio);
 }
 
 }  // namespace

@@ -30,7 +30,14 @@
 ///     It lasts while depth > -margin and the projection of x on the plane stays within reach of
 ///     the mesh (the rod has not slid off the wall sideways). The rejected alternative, letting the
 ///     nearest face win as the seed does, pops a rod through a 1 mm wall once its axis passes the
-///     mid-plane.
+///     mid-plane. A feature that a penetrating contact of last tick matches on its own plane
+///     (normals within kDuplicateAngleRad, mesh point within kDuplicatePlaneM of that plane) but
+///     with its axis point behind it (signed distance <= 0) measures its depth at the axis point
+///     nearest the face, which underestimates the half-space depth once the element is wholly
+///     behind the face (crossing it, capsule_mesh_query.h measures the deeper end): the plane
+///     contact above replaces it when deeper (flag `persisted`, same key). Without it a rod driven
+///     through a wall at 30 degrees lost two thirds of its tip contact's depth (1.5 mm to 0.33 mm)
+///     the tick its last element passed wholly behind the near face.
 ///  5. Swept test (anti-tunnelling): for an (object, element) without a penetrating contact last
 ///     tick, the paths of points spaced <= 2 r along the axis (the nodes included; at most
 ///     kMaxSweptSamples) from last tick's to this tick's position are tested against the
@@ -44,7 +51,44 @@
 ///     capsule_mesh_query.h) or contradict one: a normal opposing (dot < 0) a persisted or swept
 ///     contact, or a feature with its axis point inside (signed distance <= 0) opposing an accepted
 ///     contact that is also inside (the far face of a wall the axis is in).
-///  7. Capacities: max_contacts_per_element per (object, element), max_contacts per tick; what does
+///  7. Node contacts: a rod node belongs to two elements, and both capsules' queries can find it
+///     as their closest point (a kinked rod's lowest node on a flat patch, a node over an edge),
+///     while just off such a stretch one element finds the node (its end, t = 0 or 1) and the
+///     other an interior point a little past it, slightly deeper: two penalty springs where the
+///     surface has one local closest point, so the stiffness jumps from K to 2K on and off a node.
+///     The rule is one spring per local minimum of the distance along the rod (as within one
+///     element), applied to the end contacts at node e of elements e - 1 and e:
+///     a. Coincident: an end contact of e whose axis point and mesh point lie within
+///        kNodeMergeRelTolerance r (r the capsule radius at the node) of those of an end contact of
+///        e - 1 at node e, normals within kNodeMergeAngleRad, is the same contact: one is kept
+///        (stats merged_node_contacts), the one whose key persists from last tick; of two
+///        persisting keys the older (smaller); of two new ones e - 1's. The node is then a local
+///        minimum from both sides, so the kept contact is exempt from (b).
+///     b. Redundant: an end contact at node e, not swept or persisted, is dropped (stats
+///        redundant_node_contacts) when the other element has a contact with the same object
+///        whose axis point is interior (farther than the merge distance from both its nodes),
+///        whose normal is within kNodeRedundantAngleRad (45 degrees) and whose depth exceeds the
+///        end contact's by more than s^2 / (2 kNodeFlatRadiusM) - kNodeDepthRelTolerance r, s the
+///        axis distance from the node: the distance then keeps falling from the node into the
+///        other element, so the node is not a local minimum along the rod. A new interior contact
+///        takes the dropped one's persisting key.
+///     Continuity: as the interior contact slides onto the node its depth tends to the node's
+///     from above (by s^2 / 2R on a surface of curvature radius R < kNodeFlatRadiusM) and its
+///     point and normal to the end contact's, and at the node the two coincide (a): the count
+///     stays one through the node, and the contact keeps one key. Not dropped: an end contact
+///     against the neighbour's end contact at that element's other node (a tilted rod lying on a
+///     surface keeps one spring per touching node); one against an interior contact of equal
+///     depth (an element parallel to a flat face: excess 0 against s^2 / 2 m, so both node
+///     springs stay); swept and persisted contacts (they carry the entry side of a thin wall:
+///     dropping one forgets it). The tolerance below round-off level is what separates a flat
+///     face from a curved one; a surface flatter than kNodeFlatRadiusM keeps both springs (the
+///     old 2K near a node). The merge and (b) for e's own end contacts are decided when the
+///     contact is accepted, so a dropped contact takes no place among max_contacts_per_element;
+///     (b) for e - 1's end contacts is decided once e's contacts are known and frees that one's
+///     place in the tick's list (e - 1's own per-element count was already spent). The
+///     consistent load mapping gives the same nodal load for t = 1 of e - 1 and t = 0 of e, so
+///     which of two coincident contacts is kept does not change the force.
+///  8. Capacities: max_contacts_per_element per (object, element), max_contacts per tick; what does
 ///     not fit is counted (dropped_element_contacts, dropped_contacts).
 /// Continuity: a contact of (2) appears at depth -margin (0 with no margin) and its normal obeys
 /// the bound of capsule_mesh_query.h; a persisted plane continues the depth of the flat face it
@@ -136,6 +180,40 @@ struct RodContact {
 /// Most points along an element whose paths the swept test follows.
 constexpr int kMaxSweptSamples = 16;
 
+/// Distance, relative to the capsule radius at the node, within which two contacts of adjacent
+/// elements at their shared node (axis points and mesh points) are one contact (design note, 7).
+/// Both are computed from the same node, so a true duplicate differs by round-off (~1e-16 of the
+/// coordinates, ~1e-18 m for millimetre scenes); 1e-6 r (0.25 nm for the 0.25 mm explorer) is a
+/// hundred million times above that, and merging two contacts that far apart moves the contact
+/// point by at most 1e-6 r, a force change of at most K 1e-6 r (0.5 nN at K = 2000 N/m).
+constexpr double kNodeMergeRelTolerance = 1e-6;
+/// Least merge distance (m), for a capsule of radius 0: above round-off of metre-scale coordinates.
+constexpr double kNodeMergeMinDistanceM = 1e-15;
+/// Two node contacts whose normals differ by less than this angle (rad) may merge (design note,
+/// 7): the same closest pair gives the same normal to round-off (at worst ~1e-18 m / 1e-12 m =
+/// 1e-6 rad at the touch distance of capsule_mesh_query.h), while two walls of a groove or the
+/// facets meeting at an edge differ by far more (> 1e-2 rad on anatomy meshes); 1e-4 rad turns a
+/// force by 0.01 %.
+constexpr double kNodeMergeAngleRad = 1e-4;
+/// Largest angle (rad) between an end contact's normal and that of the interior contact of the
+/// neighbouring element that makes it redundant (design note, 7b): 45 degrees. The interior
+/// contact that slides onto the node turns toward the end contact's normal continuously (to
+/// 1e-4 rad when they coincide); two faces of a wedge of 90 degrees or more (a groove's walls, the
+/// far face of a wall) are distinct contacts and both stay.
+constexpr double kNodeRedundantAngleRad = 0.78539816339744831;  // pi / 4
+/// Radius of curvature (m) above which a surface counts as flat for the node rule (design note,
+/// 7b): an interior contact at axis distance s from the node must be deeper than the node's end
+/// contact by more than s^2 / (2 kNodeFlatRadiusM). A surface curving with radius R (or an edge
+/// crossed at angle theta at axis distance g: R = g / sin^2 theta) has that excess s^2 / (2 R) at
+/// every s, so it passes whenever R < 1 m (every anatomy feature; an edge crossed at more than
+/// ~1 degree); an element lying parallel to a flat face has excess 0 (round-off) at s up to the
+/// element length, and keeps its node springs.
+constexpr double kNodeFlatRadiusM = 1.0;
+/// Depth round-off allowance, relative to the capsule radius at the node, of the node rule
+/// (design note, 7b): depths of millimetre scenes carry ~1e-17 m of round-off; 1e-9 r (0.25 pm
+/// for the explorer) is ten thousand times that, and changes a force by K 1e-9 r (0.5 pN).
+constexpr double kNodeDepthRelTolerance = 1e-9;
+
 /// Options of RodCollider.
 struct RodCollisionOptions {
   int max_contacts_per_element = 4;  ///< contacts kept per (element, object), >= 1.
@@ -159,6 +237,12 @@ struct RodCollisionStats {
   int contacts = 0;          ///< contacts returned.
   int swept_contacts = 0;    ///< of them, from the swept test.
   int persisted_contacts = 0;  ///< of them, with a normal kept by coherence.
+  /// Duplicate contacts of two adjacent elements at their shared node merged into one (design
+  /// note, 7): not in `contacts`.
+  int merged_node_contacts = 0;
+  /// End contacts at a node dropped as redundant given a deeper interior contact of the element
+  /// on the node's other side (design note, 7b): not in `contacts`.
+  int redundant_node_contacts = 0;
   int dropped_contacts = 0;  ///< found but beyond max_contacts (raise the capacity).
   /// Found but beyond max_contacts_per_element for their (object, element).
   int dropped_element_contacts = 0;
@@ -200,6 +284,7 @@ class RodCollider {
     Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();          ///< object frame.
     double segment_t = 0.0;
     double penetration_depth_m = 0.0;
+    bool node_merged = false;  ///< kept in a node merge (design note, 7a): not dropped by 7b.
   };
   /// A contact accepted for the current (object, element), object frame, before it is written.
   struct Pending {
@@ -207,6 +292,7 @@ class RodCollider {
     std::uint64_t key = 0;  ///< 0: new contact.
     bool swept = false;
     bool persisted = false;
+    bool node_merged = false;  ///< kept in a node merge (design note, 7a).
   };
 
   void CollideElement(const CollisionObject& object, int object_index, int element,
@@ -229,6 +315,7 @@ class RodCollider {
   std::vector<Memory> sources_;      ///< last tick's contacts of one element + the swept entry.
   std::vector<Pending> pending_;
   std::uint64_t next_key_ = 1;
+  std::uint64_t first_new_key_ = 1;  ///< next_key_ when this Collide began: keys >= it are new.
 };
 
 }  // namespace pliant::core
