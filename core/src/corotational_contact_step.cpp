@@ -524,19 +524,34 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
 
   // 4. Newton on rod and contacts together: newton_iterations steps, then the evaluation of the
   //    final shape. Re-factor every refactor_every iterations or when the pressed set changed.
+  //    Modified Newton can diverge with a stale factor once the tangent has moved far (stiff
+  //    contacts sliding, large rotations): an iteration that would step from a residual larger
+  //    than the previous one with a stale factor re-factors first, and a tick that ends with a
+  //    larger residual than it started with drops the factor for the next tick.
   const int budget = m.def.newton_iterations;
   int iterations = 0, factorizations = 0;
-  double rho = 0.0;
+  double rho = 0.0, previous_rho = std::numeric_limits<double>::infinity(), first_rho = 0.0;
+  bool factored_this_tick = false;
   for (int it = 0;; ++it) {
     const std::uint64_t signature = m.EvaluateContacts();
     const bool last = it == budget;
-    const bool refactor = !last && (!s.factor_valid ||
-                                    s.iterations_since_factor >= m.def.refactor_every ||
-                                    signature != m.factor_signature);
+    bool refactor = !last && (!s.factor_valid ||
+                              s.iterations_since_factor >= m.def.refactor_every ||
+                              signature != m.factor_signature);
     rho = m.EvaluateAll(refactor);
+    if (it == 0) first_rho = rho;
+    if (!last && !refactor && std::isfinite(rho) && rho > m.def.tolerance && rho >= previous_rho) {
+      refactor = true;
+      rho = m.EvaluateAll(true);
+    }
+    previous_rho = rho;
+    if (last && !factored_this_tick && std::isfinite(rho) && rho > first_rho && rho > m.def.tolerance) {
+      s.factor_valid = false;
+    }
     if (last || !std::isfinite(rho) || rho <= m.def.tolerance) break;
     const IterationReport rep = m.rod->SolveAndUpdate(refactor, rho, &s);
     if (rep.refactored) {
+      factored_this_tick = true;
       ++factorizations;
       ++m.factorizations;
       m.factor_signature = signature;

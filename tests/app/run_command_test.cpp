@@ -120,6 +120,22 @@ TEST_F(RunCommand, TraceHasOneRowPerTickAndReplaysToTheSameForces) {
   EXPECT_LT(worst, 1e-9);
 }
 
+TEST_F(RunCommand, StaleTangentDoesNotDivergeInTheVessel) {
+  // The demo script's poses replayed with the tangent re-factored every 5 iterations (bent vessel,
+  // guidewire against a 300 N/m wall, co-rotational). Before the divergence guard this blew up
+  // (the force hit the peak and continuous clamps of the safety layer, 1.75 N rendered against
+  // 0.32 N); with it, the peak stays within 5 % of the full update's.
+  const std::string trace = (dir_ / "vessel.csv").string();
+  const nlohmann::json full = RunJson({"vessel_probe", "--device", "scripted", "--trace", trace});
+  const nlohmann::json stale = RunJson({"vessel_probe", "--replay", trace, "--refactor-every", "5"});
+  ASSERT_FALSE(full.is_null());
+  ASSERT_FALSE(stale.is_null());
+  const double peak = full["force"]["peak_n"].get<double>();
+  EXPECT_NEAR(stale["force"]["peak_n"].get<double>(), peak, 0.05 * peak);
+  EXPECT_FALSE(stale["safety_events"].contains("peak_clamped"));
+  EXPECT_FALSE(stale["safety_events"].contains("continuous_clamped"));
+}
+
 TEST_F(RunCommand, RealTimeRunReportsJitter) {
   const nlohmann::json j = RunJson({std::string(kDefaultScene), "--realtime", "--max-ticks", "300"});
   ASSERT_FALSE(j.is_null());

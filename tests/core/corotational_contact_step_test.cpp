@@ -369,8 +369,11 @@ TEST(CorotationalContactStep, NewtonBudgetErrorFallsWithIterations) {
     table.Row("%4.1f  %10d  %14d  %22s  %14ld", mu, 30, 1, "(reference)", ref.factorizations);
     EXPECT_GE(err[0], err[1]);
     EXPECT_GE(err[1], err[2]);
+    // A stale factor is re-factored when it stops contracting (the divergence guard), so a longer
+    // interval saves factorisations only while the old tangent still works: never more than
+    // re-factoring every iteration, and no more for 20 than for 5.
     EXPECT_LT(facts[3], facts[0]);
-    EXPECT_LT(facts[4], facts[3]);
+    EXPECT_LE(facts[4], facts[3]);
   }
 }
 
