@@ -344,9 +344,11 @@ bool RodContactModel::Impl::Predict(const Pose& handle, const NodalLoads& extern
     const Record& r = s->prev[k];
     if (r.force.squaredNorm() > 0.0) AddPointForce(m, handle, r.element, r.t, r.force, &s->loads);
   }
-  // 2. Solve with the cached factor; keep the unknowns d*.
+  // 2. Solve with the cached factor; keep the unknowns d*. The collider needs node positions
+  //    only: no node frames (an exponential map per node) and no residual.
   LinearSolveOptions opt;
   opt.residual = false;
+  opt.node_frames = false;
   rod->Solve(handle, s->loads, &s->ws, predicted, opt);
   s->d_pred = s->ws.d;
   s->predicted_pose = handle;
