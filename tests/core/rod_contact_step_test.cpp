@@ -27,19 +27,7 @@ constexpr double kRadius = 0.25e-3;  // dental explorer wire (m)
 constexpr double kLength = 20e-3;    // free length (m)
 constexpr double kDt = 1e-3;         // 1 kHz
 
-/// Prints a table to stdout when PLIANT_PRINT_TABLES=1 (docs/ACCURACY.md quotes them).
-class TablePrinter {
- public:
-  explicit TablePrinter(const char* header) {
-    if (test::PrintTables()) std::printf("%s\n", header);
-  }
-  template <typename... Args>
-  void Row(const char* format, Args... args) {
-    if (!test::PrintTables()) return;
-    std::printf(format, args...);
-    std::printf("\n");
-  }
-};
+using test::TablePrinter;
 
 RodModel StraightRod(int elements) {
   RodDef def;

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 #include <string>
@@ -104,6 +105,20 @@ inline bool PrintTables() {
   const char* v = std::getenv("PLIANT_PRINT_TABLES");
   return v != nullptr && std::string(v) == "1";
 }
+
+/// Prints a table to stdout when PLIANT_PRINT_TABLES=1 (docs/ACCURACY.md quotes them).
+class TablePrinter {
+ public:
+  explicit TablePrinter(const char* header) {
+    if (PrintTables()) std::printf("%s\n", header);
+  }
+  template <typename... Args>
+  void Row(const char* format, Args... args) {
+    if (!PrintTables()) return;
+    std::printf(format, args...);
+    std::printf("\n");
+  }
+};
 
 /// Observed order of convergence from errors at h and h/2.
 inline double ObservedOrder(double error_coarse, double error_fine) {
