@@ -322,6 +322,8 @@ int RunRunCommand(const std::vector<std::string>& argv) {
       {"budget", {{"collide_every", options.client.simulation.collide_every},
                   {"adaptive", options.client.adaptive_budget},
                   {"max_collide_every_used", r.collide_every_max},
+                  {"refactor_every", options.client.simulation.refactor_every},
+                  {"max_refactor_every_used", r.refactor_every_max},
                   {"changes", r.budget_changes},
                   {"full_updates", s.full_updates()}}},
       {"trace_hash", HashHex(s.trace_hash())},

@@ -656,6 +656,8 @@ void CorotationalContactStep::Reset() {
 
 void CorotationalContactStep::set_collide_every(int k) { impl_->def.collide_every = k < 1 ? 1 : k; }
 
+void CorotationalContactStep::set_refactor_every(int k) { impl_->def.refactor_every = k < 1 ? 1 : k; }
+
 long CorotationalContactStep::factorizations() const { return impl_->factorizations; }
 double CorotationalContactStep::residual() const { return impl_->residual; }
 const RodContactWarnings& CorotationalContactStep::warnings() const { return impl_->warnings; }

@@ -158,6 +158,12 @@ void ToolStep::set_collide_every(int k) {
   }
 }
 
+void ToolStep::set_refactor_every(int k) {
+  Impl& m = *impl_;
+  m.def.refactor_every = k < 1 ? 1 : k;
+  if (m.def.model == ToolModelKind::kCorotational) m.corotational_step.set_refactor_every(m.def.refactor_every);
+}
+
 const RodModel& ToolStep::rod_model() const { return impl_->model; }
 const ToolStepDef& ToolStep::def() const { return impl_->def; }
 double ToolStep::dt_s() const { return impl_->dt_s; }

@@ -25,6 +25,29 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
   client->period_ns_ = 1e9 / def.rate_hz;
   client->collide_every_ = def.simulation.collide_every;
   client->max_used_ = def.simulation.collide_every;
+  client->refactor_every_ = def.simulation.refactor_every;
+  client->max_refactor_used_ = def.simulation.refactor_every;
+  // The governor's ladder, from the scene's own settings up.
+  {
+    const int c0 = def.simulation.collide_every, r0 = def.simulation.refactor_every;
+    auto add = [&](int c, int r) {
+      Level l{std::max(c0, std::min(c, std::max(c0, def.max_collide_every))), std::max(r0, r)};
+      const Level& last = client->levels_[client->num_levels_ - 1];
+      if (client->num_levels_ == 0 || l.collide_every != last.collide_every ||
+          l.refactor_every != last.refactor_every) {
+        if (client->num_levels_ < kMaxLevels) client->levels_[client->num_levels_++] = l;
+      }
+    };
+    client->levels_[0] = Level{c0, r0};
+    client->num_levels_ = 1;
+    int r = r0;
+    if (def.simulation.model == core::ToolModelKind::kCorotational) {
+      add(c0, r = 5);
+      add(c0, r = 20);
+    }
+    for (int c = 2 * c0; c <= def.max_collide_every; c *= 2) add(c, r);
+    add(def.max_collide_every, r);
+  }
   // 1. Materials within what the device renders passively at this rate (safety.h).
   const DeviceLimits& device = scene.spec.device.limits;
   std::vector<core::CollisionObject> objects = scene.objects;
@@ -73,14 +96,23 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
     window_max_ns_ = std::max(window_max_ns_, cost_ns);
     if (++window_ticks_ >= def_.budget_window_ticks) {
       const double budget_ns = def_.budget_fraction * period_ns_;
-      int k = collide_every_.load(std::memory_order_relaxed);
-      const int before = k;
-      if (window_max_ns_ > budget_ns) k = std::min(2 * k, def_.max_collide_every);
-      else if (window_max_ns_ < 0.25 * budget_ns && k > def_.simulation.collide_every) k -= 1;
-      if (k != before) {
-        tool_.set_collide_every(k);
-        collide_every_.store(k, std::memory_order_relaxed);
-        if (k > max_used_.load(std::memory_order_relaxed)) max_used_.store(k, std::memory_order_relaxed);
+      // One rung up the ladder when over budget, one down when well under (the ladder: for the
+      // co-rotational model re-factor every 5, then 20 iterations, which costs little accuracy
+      // (docs/PERFORMANCE.md), before colliding every 2, 4, 8 ticks; for the linear model, whose
+      // factor never changes, only the collision interval).
+      const int before = level_;
+      if (window_max_ns_ > budget_ns && level_ + 1 < num_levels_) ++level_;
+      else if (window_max_ns_ < 0.25 * budget_ns && level_ > 0) --level_;
+      if (level_ != before) {
+        const Level& l = levels_[level_];
+        tool_.set_collide_every(l.collide_every);
+        tool_.set_refactor_every(l.refactor_every);
+        collide_every_.store(l.collide_every, std::memory_order_relaxed);
+        refactor_every_.store(l.refactor_every, std::memory_order_relaxed);
+        if (l.collide_every > max_used_.load(std::memory_order_relaxed))
+          max_used_.store(l.collide_every, std::memory_order_relaxed);
+        if (l.refactor_every > max_refactor_used_.load(std::memory_order_relaxed))
+          max_refactor_used_.store(l.refactor_every, std::memory_order_relaxed);
         budget_changes_.fetch_add(1, std::memory_order_relaxed);
       }
       window_ticks_ = 0;
@@ -111,7 +143,10 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
 void SceneClient::Reset() {
   tool_.Reset();
   tool_.set_collide_every(def_.simulation.collide_every);
+  tool_.set_refactor_every(def_.simulation.refactor_every);
   collide_every_ = def_.simulation.collide_every;
+  refactor_every_ = def_.simulation.refactor_every;
+  level_ = 0;
   window_ticks_ = 0;
   window_max_ns_ = 0.0;
 }

@@ -144,6 +144,7 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
                                " samples dropped: the consumer fell behind the servo");
   result->elements = client->tool().rod_model().num_elements;
   result->collide_every_max = client->max_collide_every_used();
+  result->refactor_every_max = client->max_refactor_every_used();
   result->budget_changes = client->budget_changes();
   result->summary = std::move(summary);
   if (!options.trace_path.empty()) {

@@ -87,7 +87,7 @@ TEST(SceneClient, TickAllocatesNothingAndSurvivesANonFinitePose) {
   EXPECT_NE(out.flags, 0u);
 }
 
-TEST(SceneClient, BudgetGovernorCollidesLessOftenOnlyWhenOverBudget) {
+TEST(SceneClient, BudgetGovernorClimbsItsLadderOnlyWhenOverBudget) {
   // A budget of 1e-9 of the period (1 ps) is always exceeded: the interval doubles every window
   // up to the cap. A budget of the whole period is not exceeded by a 2-triangle scene's tick
   // (microseconds): the interval stays the scene's.
@@ -110,6 +110,22 @@ TEST(SceneClient, BudgetGovernorCollidesLessOftenOnlyWhenOverBudget) {
   for (int i = 0; i < 100; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
   EXPECT_EQ(client->collide_every(), 1);
   EXPECT_EQ(client->budget_changes(), 0);
+  // The co-rotational model climbs the re-factoring interval first (5, then 20), then collides
+  // less often: six rungs from (collide 1, refactor 1) to (8, 20).
+  def.budget_fraction = 1e-9;
+  def.simulation.model = core::ToolModelKind::kCorotational;
+  ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
+  for (int i = 0; i < 10; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+  EXPECT_EQ(client->refactor_every(), 5);
+  EXPECT_EQ(client->collide_every(), 1);
+  for (int i = 0; i < 10; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+  EXPECT_EQ(client->refactor_every(), 20);
+  EXPECT_EQ(client->collide_every(), 1);
+  for (int i = 0; i < 100; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+  EXPECT_EQ(client->refactor_every(), 20);
+  EXPECT_EQ(client->collide_every(), 8);
+  EXPECT_EQ(client->budget_changes(), 5);
+  EXPECT_TRUE(out.force_n.allFinite());
   // Bad governor settings are named.
   def.budget_fraction = 0.0;
   EXPECT_NE(SceneClient::Create(scene, def, &client).message().find("budget"), std::string::npos);

@@ -89,6 +89,8 @@ class CorotationalContactStep {
   /// Changes the collision interval during a run (the budget governor), k >= 1 (smaller values
   /// are taken as 1). Allocation-free.
   void set_collide_every(int k);
+  /// Changes the tangent's re-factoring interval during a run, k >= 1. Allocation-free.
+  void set_refactor_every(int k);
 
   /// Tangent factorisations since Create() / Reset() (for the budget report).
   long factorizations() const;

@@ -69,6 +69,9 @@ class ToolStep {
   /// Changes the collision interval during a run (the budget governor of the servo client),
   /// k >= 1. Allocation-free.
   void set_collide_every(int k);
+  /// Changes the co-rotational tangent's re-factoring interval during a run, k >= 1 (no effect on
+  /// the linear model, whose factor never changes). Allocation-free.
+  void set_refactor_every(int k);
 
   const RodModel& rod_model() const;
   const ToolStepDef& def() const;

@@ -30,10 +30,12 @@ struct SceneClientDef {
   core::ToolStepDef simulation;  ///< usually the scene's; the bench and the budget study vary it.
   double rate_hz = 1000.0;       ///< servo rate (Hz): the tick's dt and the passivity limit.
   bool limit_to_passive = true;  ///< apply the passivity limit to the materials.
-  /// The budget governor (real-time runs): when the tool tick's cost over a window of
-  /// budget_window_ticks exceeds budget_fraction of the period, collide half as often (up to
-  /// max_collide_every), the tangent-plane contacts carrying the ticks between; when it falls below
-  /// a quarter of that, collide more often again. Off by default: a virtual-time run must not
+  /// The budget governor (real-time runs): when the tool tick's worst cost over a window of
+  /// budget_window_ticks exceeds budget_fraction of the period it climbs one rung of a ladder of
+  /// cheaper settings, and when it falls below a quarter of that it steps down one. The ladder
+  /// starts at the scene's settings; for the co-rotational model it first re-factors the tangent
+  /// every 5, then 20 iterations, then (both models) collides every 2, 4, ... max_collide_every
+  /// ticks with the tangent-plane contacts between (their force errors: docs/PERFORMANCE.md). Off by default: a virtual-time run must not
   /// depend on the machine's speed.
   bool adaptive_budget = false;
   double budget_fraction = 0.5;  ///< of the servo period, (0, 1].
@@ -63,6 +65,9 @@ class SceneClient : public ServoClient {
   const std::vector<MaterialLimit>& material_limits() const { return limits_; }
   /// Current collision interval (the governor's choice; the scene's without it).
   int collide_every() const { return collide_every_.load(std::memory_order_relaxed); }
+  /// Current tangent re-factoring interval (co-rotational) and the largest the governor chose.
+  int refactor_every() const { return refactor_every_.load(std::memory_order_relaxed); }
+  int max_refactor_every_used() const { return max_refactor_used_.load(std::memory_order_relaxed); }
   /// Largest collision interval the governor chose, and how often it changed it.
   int max_collide_every_used() const { return max_used_.load(std::memory_order_relaxed); }
   long budget_changes() const { return budget_changes_.load(std::memory_order_relaxed); }
@@ -78,7 +83,17 @@ class SceneClient : public ServoClient {
   double period_ns_ = 1e6;
   long window_ticks_ = 0;
   double window_max_ns_ = 0.0;
+  struct Level {
+    int collide_every = 1;
+    int refactor_every = 1;
+  };
+  static constexpr int kMaxLevels = 16;
+  Level levels_[kMaxLevels];
+  int num_levels_ = 1;
+  int level_ = 0;
   std::atomic<int> collide_every_{1};
+  std::atomic<int> refactor_every_{1};
+  std::atomic<int> max_refactor_used_{1};
   std::atomic<int> max_used_{1};
   std::atomic<long> budget_changes_{0};
 };

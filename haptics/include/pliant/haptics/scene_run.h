@@ -53,6 +53,7 @@ struct SceneRunResult {
   bool realtime = false;
   int elements = 0;                       ///< rod elements the tool ran with.
   int collide_every_max = 1;              ///< largest collision interval the budget governor used.
+  int refactor_every_max = 1;             ///< largest re-factoring interval it used (co-rotational).
   long budget_changes = 0;                ///< how often the governor changed it.
 };
 
