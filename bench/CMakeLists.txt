@@ -45,4 +45,8 @@ if(PLIANT_BUILD_TESTS)
   set_tests_properties(BenchRodSmoke BenchRodSmokeJson PROPERTIES TIMEOUT 60)
   add_test(NAME BenchTickSmoke COMMAND pliant_bench tick --quick --json)
   set_tests_properties(BenchContactSmoke BenchTickSmoke PROPERTIES TIMEOUT 120)
+  if(PLIANT_SANITIZE)
+    # Under ASan + UBSan the quick tick benchmark (every scene, both models) runs about 5x slower.
+    set_tests_properties(BenchTickSmoke PROPERTIES TIMEOUT 900)
+  endif()
 endif()
