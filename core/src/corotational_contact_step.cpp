@@ -55,6 +55,7 @@
 // needs solves with the factor per contact and per iteration and is exact only for a linear rod;
 // with the tangent changing every iteration the stiffness form is simpler and as cheap.
 
+#include "contact_history.h"
 #include "pliant/core/corotational_contact_step.h"
 
 #include <algorithm>
@@ -155,17 +156,7 @@ struct CorotationalContactStep::Impl {
   Eigen::Matrix<double, 6, 1> cached_clamp = Eigen::Matrix<double, 6, 1>::Zero();
 
   int Find(std::uint64_t key) const {
-    if (key == 0) return -1;
-    int lo = 0, hi = num_prev;
-    while (lo < hi) {
-      const int mid = (lo + hi) / 2;
-      if (prev[order[mid]].key < key) {
-        lo = mid + 1;
-      } else {
-        hi = mid;
-      }
-    }
-    return (lo < num_prev && prev[order[lo]].key == key) ? order[lo] : -1;
+    return internal::FindRecordByKey(prev, order, num_prev, key);
   }
 
   void Forget() {

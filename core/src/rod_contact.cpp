@@ -2,6 +2,7 @@
 // stick-slip friction, solved together with the rod by projected block Gauss-Seidel on the
 // Delassus problem, or by the seed's staggered scheme for comparison.
 
+#include "contact_history.h"
 #include "pliant/core/rod_contact.h"
 
 #include <Eigen/Dense>
@@ -232,17 +233,7 @@ struct RodContactState::Data {
   }
   // Index into prev of `key`, or -1.
   int Find(std::uint64_t key) const {
-    if (key == 0) return -1;
-    int lo = 0, hi = num_prev;
-    while (lo < hi) {
-      const int mid = (lo + hi) / 2;
-      if (prev[order[mid]].key < key) {
-        lo = mid + 1;
-      } else {
-        hi = mid;
-      }
-    }
-    return (lo < num_prev && prev[order[lo]].key == key) ? order[lo] : -1;
+    return internal::FindRecordByKey(prev, order, num_prev, key);
   }
 };
 

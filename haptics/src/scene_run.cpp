@@ -14,8 +14,7 @@ SceneRunOptions DefaultRunOptions(const SceneSpec& spec) {
   SceneRunOptions o;
   o.device = spec.device.kind;
   o.rate_hz = spec.servo_rate_hz;
-  o.client.simulation = spec.simulation;
-  o.client.rate_hz = spec.servo_rate_hz;
+  o.client.simulation = spec.simulation;  // client.rate_hz: RunScene sets it from rate_hz
   return o;
 }
 

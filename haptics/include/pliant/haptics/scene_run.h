@@ -28,7 +28,8 @@ struct SceneRunOptions {
   DeviceKind device = DeviceKind::kSimulated;  ///< usually the scene's device.kind.
   double rate_hz = 1000.0;                     ///< usually the scene's servo rate.
   bool realtime = false;          ///< false: virtual time (deterministic, as fast as possible).
-  SceneClientDef client;          ///< simulation settings (usually the scene's), budget governor.
+  SceneClientDef client;          ///< simulation settings (usually the scene's), budget governor;
+                                  ///< its rate_hz is ignored (rate_hz above is the one used).
   std::int64_t max_ticks = -1;    ///< stop after this many ticks (< 0: when the script ends).
   std::string trace_path;         ///< per-tick CSV trace (empty: none).
   std::vector<TimedPose> replay;  ///< DeviceKind::kReplay: the recorded poses.
