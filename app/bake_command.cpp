@@ -15,7 +15,7 @@
 #include <string>
 #include <utility>
 
-#include "cli_numbers.h"
+#include "cli_args.h"
 #include "exit_codes.h"
 #include "pliant/core/baked_mesh.h"
 #include "pliant/core/bounding_sphere.h"
@@ -116,27 +116,14 @@ int ParseArgs(const std::vector<std::string>& args, BakeArgs* a) {
       continue;
     }
     // --name VALUE or --name=VALUE.
-    std::string name = arg, value;
-    bool has_value = false;
-    if (const size_t eq = arg.find('='); eq != std::string::npos) {
-      name = arg.substr(0, eq);
-      value = arg.substr(eq + 1);
-      has_value = true;
+    std::string name, value;
+    if (const std::string error = TakeValuedOption(
+            args, &i, {"--out", "--units", "--bodies", "--holes", "--max-triangles",
+                       "--debris-fraction", "--verify"},
+            &seen, &name, &value);
+        !error.empty()) {
+      return Usage(error);
     }
-    static const char* const kValued[] = {"--out",   "--units",         "--bodies",
-                                          "--holes", "--max-triangles", "--debris-fraction",
-                                          "--verify"};
-    if (std::find(std::begin(kValued), std::end(kValued), name) == std::end(kValued)) {
-      return Usage("unknown argument \"" + arg + "\"");
-    }
-    if (!has_value) {
-      if (i + 1 >= args.size()) return Usage(name + " needs a value");
-      value = args[++i];
-    }
-    if (std::find(seen.begin(), seen.end(), name) != seen.end()) {
-      return Usage(name + " given twice");
-    }
-    seen.push_back(name);
     if (name == "--out" || name == "--verify") {
       if (value.empty()) return Usage(name + " needs a FILE");
       (name == "--out" ? a->out : a->verify) = value;

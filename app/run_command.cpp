@@ -9,7 +9,7 @@
 #include <string>
 
 #include "app_paths.h"
-#include "cli_numbers.h"
+#include "cli_args.h"
 #include "exit_codes.h"
 #include "pliant/core/tool_step.h"
 #include "pliant/haptics/replay_device.h"
@@ -109,24 +109,15 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
       a->scene = arg;
       continue;
     }
-    std::string name = arg, value;
-    bool has_value = false;
-    if (const size_t eq = arg.find('='); eq != std::string::npos) {
-      name = arg.substr(0, eq);
-      value = arg.substr(eq + 1);
-      has_value = true;
+    std::string name, value;
+    if (const std::string error = TakeValuedOption(
+            args, &i, {"--stylus", "--device", "--replay", "--rate", "--trace", "--model",
+                       "--elements", "--collide-every", "--refactor-every", "--newton-iterations",
+                       "--max-ticks"},
+            &seen, &name, &value);
+        !error.empty()) {
+      return Usage(error);
     }
-    static const char* const kValued[] = {"--stylus", "--device", "--replay", "--rate", "--trace",
-                                          "--model", "--elements", "--collide-every",
-                                          "--refactor-every", "--newton-iterations", "--max-ticks"};
-    if (std::find(std::begin(kValued), std::end(kValued), name) == std::end(kValued))
-      return Usage("unknown argument \"" + arg + "\"");
-    if (!has_value) {
-      if (i + 1 >= args.size()) return Usage(name + " needs a value");
-      value = args[++i];
-    }
-    if (std::find(seen.begin(), seen.end(), name) != seen.end()) return Usage(name + " given twice");
-    seen.push_back(name);
     auto positive = [&](long long* out, long long max) {
       long long v = 0;
       if (!ParseInteger(value, &v) || v < 1 || v > max) {
