@@ -1,4 +1,4 @@
-#include "json_source_map.h"
+#include "pliant/haptics/json_source_map.h"
 
 #include <vector>
 

@@ -32,7 +32,7 @@
 #include <set>
 #include <sstream>
 
-#include "json_source_map.h"
+#include "pliant/haptics/json_source_map.h"
 #include "pliant/core/baked_mesh.h"
 #include "pliant/core/instrument_preset.h"
 #include "pliant/core/mesh_bake.h"

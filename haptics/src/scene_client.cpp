@@ -127,10 +127,33 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
   out->tip_position_m = out_.solve.rod.tip_position_m;
   int pressing = 0;
   double deepest = 0.0;
-  for (const core::ContactForce& c : out_.solve.contacts) {
-    if (c.normal_force_n > 0.0) {
-      ++pressing;
-      deepest = std::max(deepest, c.penetration_m);
+  out->contact.fill(SampleContact());
+  const int listed = static_cast<int>(out_.contacts.size());
+  for (std::size_t i = 0; i < out_.solve.contacts.size(); ++i) {
+    const core::ContactForce& c = out_.solve.contacts[i];
+    if (!(c.normal_force_n > 0.0)) continue;
+    ++pressing;
+    deepest = std::max(deepest, c.penetration_m);
+    // Keep the strongest kMaxSampleContacts, strongest first (insertion into a sorted array).
+    int slot = kMaxSampleContacts;
+    while (slot > 0 && out->contact[slot - 1].normal_force_n < static_cast<float>(c.normal_force_n))
+      --slot;
+    if (slot >= kMaxSampleContacts) continue;
+    for (int k = kMaxSampleContacts - 1; k > slot; --k) out->contact[k] = out->contact[k - 1];
+    SampleContact& sc = out->contact[slot];
+    sc = SampleContact();
+    sc.normal_force_n = static_cast<float>(c.normal_force_n);
+    sc.penetration_m = static_cast<float>(c.penetration_m);
+    // The collider's contacts and the solve's forces are index-aligned; the key confirms it.
+    if (static_cast<int>(i) < listed && out_.contacts[i].key == c.key) {
+      const core::RodContact& rc = out_.contacts[i];
+      sc.object = rc.object;
+      sc.triangle = rc.triangle;
+      sc.arc_length_m = static_cast<float>(rc.arc_length_m);
+      sc.point_m = rc.point_on_mesh_m.cast<float>();
+    } else {
+      // Pressing, object unknown (object and triangle stay -1).
+      sc.point_m = c.point_m.cast<float>();
     }
   }
   out->contacts = pressing;

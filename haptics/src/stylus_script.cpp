@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "json_source_map.h"
+#include "pliant/haptics/json_source_map.h"
 
 namespace pliant::haptics {
 

@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "../../haptics/src/json_source_map.h"
+#include "pliant/haptics/json_source_map.h"
 
 namespace pliant::haptics::internal {
 namespace {

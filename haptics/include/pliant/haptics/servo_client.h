@@ -6,12 +6,27 @@
 /// client and lets the scene tick be benchmarked without a thread.
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 
 #include "pliant/core/rod_solution.h"
 #include "pliant/haptics/device.h"
 
 namespace pliant::haptics {
+
+/// Pressing contacts a tick reports individually (the strongest first); the rest are counted only.
+constexpr int kMaxSampleContacts = 4;
+
+/// One pressing contact of a tick, for scoring and the recording (which object and triangle the
+/// rod pressed, where and how hard). Fixed size.
+struct SampleContact {
+  std::int32_t object = -1;    ///< index into the scene's objects; -1: unknown or unused slot.
+  std::int32_t triangle = -1;  ///< triangle of that object's (loaded) mesh; -1: unknown.
+  float normal_force_n = 0.0f;  ///< normal force on the rod (N), > 0; 0: unused slot.
+  float penetration_m = 0.0f;   ///< depth at the solved shape (m).
+  float arc_length_m = 0.0f;    ///< rest arc length of the contact from the clamp (m).
+  Eigen::Vector3f point_m = Eigen::Vector3f::Zero();  ///< point on the mesh surface, world (m).
+};
 
 /// What the simulation computed in one tick (world frame).
 struct ServoClientOutput {
@@ -20,6 +35,8 @@ struct ServoClientOutput {
   Eigen::Vector3d tip_position_m = Eigen::Vector3d::Zero();  ///< rod tip, world (m).
   int contacts = 0;                  ///< contacts pressing this tick.
   double max_penetration_m = 0.0;    ///< deepest contact this tick (m), 0 without contact.
+  /// The strongest min(contacts, kMaxSampleContacts) pressing contacts, strongest first.
+  std::array<SampleContact, kMaxSampleContacts> contact{};
   bool full_update = true;           ///< false: an approximate (intermediate-model) tick.
   std::uint32_t flags = 0;           ///< client warning bits (core flags); non-zero is counted.
   bool ok = true;                    ///< false: the client could not compute a force (zero it).
@@ -48,6 +65,7 @@ struct ServoSample {
   Eigen::Vector3d tip_position_m = Eigen::Vector3d::Zero();
   int contacts = 0;
   double max_penetration_m = 0.0;
+  std::array<SampleContact, kMaxSampleContacts> contact{};  ///< as ServoClientOutput::contact.
   bool full_update = true;
   double force_scale = 1.0;          ///< safety ramp times the user force scale this tick, [0, 1].
   std::uint32_t safety_events = 0;   ///< SafetyEvent bits raised this tick (safety.h).

@@ -1,6 +1,6 @@
 #pragma once
 /// \file json_source_map.h
-/// Line numbers for messages about JSON input files (scene files, stylus scripts). nlohmann::json
+/// Line numbers for messages about JSON input files (scene files, stylus scripts, scenarios). nlohmann::json
 /// parses the document but keeps no positions, so a second, tolerant pass over the text records the
 /// line of every value by its JSON pointer ("/objects/0/contact/stiffness"); a validation error can
 /// then say `scene.json:12: objects[0].contact.stiffness must be > 0 (got -5)`.
