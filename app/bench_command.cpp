@@ -14,7 +14,7 @@ namespace pliant::app {
 namespace {
 
 constexpr const char* kBenchUsage =
-    "usage: pliant bench rod|contact|tick [--json] [--quick] [benchmark options]\n"
+    "usage: pliant bench rod|contact|tick|record [--json] [--quick] [benchmark options]\n"
     "\n"
     "rod: the rod solver benchmarks (the seed's Table 3: seed band LU, dense LU, LAPACK dgbsv and\n"
     "dpbsv, Eigen SimplicialLDLT, block-tridiagonal Cholesky, factor-once tick, one co-rotational\n"
@@ -27,6 +27,9 @@ constexpr const char* kBenchUsage =
     "approximations' force error, and the real-time servo jitter with and without a competing\n"
     "load; --json prints {\"cases\": [{\"scene\", \"elements\", \"model\", \"p50_ns\", \"p99_ns\"}, ...],\n"
     "\"jitter\": {...}}.\n"
+    "record: the trainee database's recording: sustained chunk insert rate (ticks/s against the\n"
+    "100 000 target), the recorder thread's CPU share at 1 kHz and the servo jitter with and\n"
+    "without recording.\n"
     "Each prints the median time of each case and the targets; other options go to pliant_bench.\n"
     "\n"
     "The benchmarks are the separate program pliant_bench next to pliant; it is built when the\n"
@@ -45,9 +48,9 @@ int RunBenchCommand(const std::vector<std::string>& args) {
     std::cout << kBenchUsage;
     return kExitOk;
   }
-  if (args[0] != "rod" && args[0] != "contact" && args[0] != "tick") {
+  if (args[0] != "rod" && args[0] != "contact" && args[0] != "tick" && args[0] != "record") {
     std::cerr << "pliant bench: unknown benchmark \"" << args[0]
-              << "\" (available: rod, contact, tick; see pliant bench --help)\n";
+              << "\" (available: rod, contact, tick, record; see pliant bench --help)\n";
     return kExitBadInput;
   }
   // 2. Find the sibling binary.

@@ -16,12 +16,13 @@ add_executable(pliant_bench
   fcl_peer.cpp
   lapack_info.cpp
   pliant_bench_main.cpp
+  record_bench.cpp
   rod_cases.cpp
   rod_reporter.cpp
   rod_scene.cpp
   tick_bench.cpp
 )
-target_link_libraries(pliant_bench PRIVATE pliant_haptics pliant_core benchmark::benchmark LAPACK::LAPACK fcl
+target_link_libraries(pliant_bench PRIVATE pliant_curriculum pliant_haptics pliant_core benchmark::benchmark LAPACK::LAPACK fcl
                                            nlohmann_json::nlohmann_json $<LINK_ONLY:CGAL::CGAL>
                                            ${CMAKE_DL_LIBS})
 target_compile_definitions(pliant_bench PRIVATE PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
@@ -44,6 +45,8 @@ if(PLIANT_BUILD_TESTS)
            COMMAND pliant_bench contact --quick --json --benchmark_min_time=0.001)
   set_tests_properties(BenchRodSmoke BenchRodSmokeJson PROPERTIES TIMEOUT 60)
   add_test(NAME BenchTickSmoke COMMAND pliant_bench tick --quick --json)
+  add_test(NAME BenchRecordSmoke COMMAND pliant_bench record --quick --json)
+  set_tests_properties(BenchRecordSmoke PROPERTIES TIMEOUT 120)
   set_tests_properties(BenchContactSmoke BenchTickSmoke PROPERTIES TIMEOUT 120)
   if(PLIANT_SANITIZE)
     # Under ASan + UBSan the quick tick benchmark (every scene, both models) runs about 5x slower.

@@ -16,12 +16,13 @@
 #include "contact_report.h"
 #include "rod_bench.h"
 #include "rod_reporter.h"
+#include "record_bench.h"
 #include "tick_bench.h"
 
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pliant_bench rod|contact|tick [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "usage: pliant_bench rod|contact|tick|record [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
     "rod:\n"
     "  Times the seed's per-tick procedure, its peers and Pliant's solvers on one cantilever\n"
     "  for 4..18, 50, 100, 200 nodes (6 DOF per node) and one co-rotational Newton iteration at\n"
@@ -76,8 +77,9 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string which = argv[1];
-  if (which != "rod" && which != "contact" && which != "tick") {
-    std::cerr << "pliant_bench: unknown benchmark \"" << which << "\" (expected rod, contact or tick)\n";
+  if (which != "rod" && which != "contact" && which != "tick" && which != "record") {
+    std::cerr << "pliant_bench: unknown benchmark \"" << which
+              << "\" (expected rod, contact, tick or record)\n";
     return 2;
   }
   bool json = false, quick = false;
@@ -104,6 +106,13 @@ int main(int argc, char** argv) {
       return 2;
     }
     return pliant::bench::RunTickBench(json, quick, std::cout);
+  }
+  if (which == "record") {
+    if (!user_flags.empty()) {
+      std::cerr << "pliant_bench record: --benchmark_* flags do not apply (it is not a Google Benchmark run)\n";
+      return 2;
+    }
+    return pliant::bench::RunRecordBench(json, quick, std::cout);
   }
   // 2. Defaults first so that the user's flags (parsed later) override them.
   std::vector<std::string> flags = {quick ? "--benchmark_repetitions=5" : "--benchmark_repetitions=15",

@@ -1,11 +1,16 @@
 # pliant_app_tests: the rod config parser and the `pliant` command line, run as a real process.
 add_executable(pliant_app_tests
   bake_command_test.cpp
+  report_command_test.cpp
   rod_config_test.cpp
   rod_command_test.cpp
   run_command_test.cpp
+  session_commands_test.cpp
 )
+find_package(SQLite3 REQUIRED)
+find_package(OpenCV 4 REQUIRED CONFIG COMPONENTS core imgcodecs)
 target_link_libraries(pliant_app_tests PRIVATE pliant_core nlohmann_json::nlohmann_json
+                                               SQLite::SQLite3 opencv_core opencv_imgcodecs
                                                GTest::gtest_main)
 target_compile_definitions(pliant_app_tests PRIVATE
   PLIANT_EXE="$<TARGET_FILE:pliant>"

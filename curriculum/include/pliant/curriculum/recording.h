@@ -1,0 +1,42 @@
+#pragma once
+/// \file recording.h
+/// The on-disk form of a session's ticks: fixed-size little-endian records packed into chunks of at
+/// most kMaxChunkTicks ticks (100 ms at 1 kHz), one SQLite blob per chunk (database.h). Poses and
+/// forces are stored as IEEE doubles, bit for bit, so a replay from a recording can reproduce a
+/// virtual-time run exactly; the rotation is stored as its 9 matrix entries (a quaternion round
+/// trip would change the last bits).
+///
+/// Record layout v1 (kRecordBytes bytes, little-endian, no padding):
+///   i64 tick | f64 time_s | f64 position_m[3] | f64 rotation[9] (row-major) |
+///   f64 client_force_n[3] | f64 force_n[3] | f32 torque_nm[3] | f64 tip_position_m[3] |
+///   f32 velocity_m_per_s[3] | u32 buttons | u16 contacts | u8 full_update | u8 pad |
+///   f32 max_penetration_m | f32 force_scale | u32 safety_events | u32 device_error |
+///   i64 tick_cost_ns | i64 period_ns |
+///   kMaxSampleContacts x { i32 object | i32 triangle | f32 normal_force_n | f32 penetration_m |
+///                          f32 arc_length_m | f32 point_m[3] }
+/// A chunk blob is: u32 magic "PLR1" | u32 record_bytes | u32 count | count records.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pliant/core/status.h"
+#include "pliant/haptics/servo_client.h"
+
+namespace pliant::curriculum {
+
+/// Most ticks in one chunk (100 ms at 1 kHz; fewer at the end of a session or at higher rates).
+constexpr int kMaxChunkTicks = 100;
+/// Bytes of one record (layout above).
+int RecordBytes();
+
+/// Appends one sample's record to `blob` (a chunk under construction: EncodeChunkHeader first).
+void AppendRecord(const haptics::ServoSample& sample, std::vector<std::uint8_t>* blob);
+/// Encodes `count` samples as one chunk blob (header + records). Allocates.
+std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int count);
+/// Decodes a chunk blob, appending its samples to `out`. Errors (bad magic, record size, length)
+/// name the rule; `source` names the chunk in messages ("session 12 chunk 7").
+core::Status DecodeChunk(const std::uint8_t* data, std::size_t size, const std::string& source,
+                         std::vector<haptics::ServoSample>* out);
+
+}  // namespace pliant::curriculum

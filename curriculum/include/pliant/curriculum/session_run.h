@@ -1,0 +1,75 @@
+#pragma once
+/// \file session_run.h
+/// One scored, recorded attempt at a scenario: the scene run of haptics/scene_run.h with a consumer
+/// that scores every sample (Scorer) and hands it to the recorder thread (Recorder), inside a
+/// session of the trainee database. `pliant run SCENARIO --trainee NAME`, the scenario tests and the
+/// app use it; `ReplaySession` re-simulates a recorded session from its recorded poses.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pliant/core/status.h"
+#include "pliant/curriculum/database.h"
+#include "pliant/curriculum/scenario.h"
+#include "pliant/curriculum/scoring.h"
+#include "pliant/haptics/scene_run.h"
+#include "pliant/haptics/stylus_script.h"
+
+namespace pliant::curriculum {
+
+/// How to run a session.
+struct SessionRunOptions {
+  haptics::SceneRunOptions run;   ///< device, rate, real time, simulation (DefaultRunOptions of the scene).
+  std::string db_path;            ///< empty: score only, record nothing.
+  std::string trainee;            ///< required with db_path.
+  std::string cohort;             ///< optional, stored with a new trainee.
+  std::string script_path;        ///< stored with the session.
+  std::string pliant_version;     ///< stored in the quality stamp.
+  /// Stop when the scorer says everything is reached (the script may go on); false: run the script.
+  bool stop_when_done = false;
+};
+
+/// What a session produced.
+struct SessionRunResult {
+  std::int64_t session_id = 0;    ///< 0 when nothing was recorded.
+  haptics::SceneRunResult run;
+  ScoreBreakdown score;
+  QualityStamp quality;
+  std::vector<ScoreEvent> events;
+  RecorderStats recorder;
+  SessionStatus status = SessionStatus::kCompleted;
+};
+
+/// Runs `scenario` with `script`. With a database: the trainee and the scenario rows, a session in
+/// "recording", every sample recorded, then score, events and status in one transaction. The script
+/// is validated before anything is written (a bad input writes no rows). A run that fails after
+/// the session began ends it as "aborted".
+core::Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& script,
+                        const SessionRunOptions& options, SessionRunResult* result);
+
+/// How to replay a session.
+struct ReplayOptions {
+  std::string instrument_preset;  ///< empty: the recorded instrument; else a core preset name.
+  std::string csv_path;           ///< per-tick CSV of the replay (empty: none).
+};
+
+/// What a replay produced, compared with the recording.
+struct ReplayResult {
+  std::int64_t ticks = 0;
+  std::int64_t recorded_ticks = 0;
+  bool bit_identical = false;         ///< every commanded force equals the recorded one exactly.
+  double max_force_error_n = 0.0;     ///< largest |F_replay - F_recorded| (N).
+  double rms_force_error_n = 0.0;
+  std::int64_t first_mismatch_tick = -1;
+  ScoreBreakdown score;               ///< the replay's score.
+  std::string trace_hash;             ///< RunSummary's hash of the replay.
+  std::string recorded_trace_hash;    ///< same hash over the recorded forces.
+};
+
+/// Re-simulates session `session_id` of `db` from its recorded poses (ReplayDevice), with its
+/// stored scenario and scene text.
+core::Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions& options,
+                           ReplayResult* result);
+
+}  // namespace pliant::curriculum
