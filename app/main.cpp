@@ -8,7 +8,10 @@
 
 #include "bake_command.h"
 #include "bench_command.h"
+#include "db_command.h"
 #include "exit_codes.h"
+#include "replay_command.h"
+#include "report_command.h"
 #include "rod_command.h"
 #include "run_command.h"
 
@@ -27,10 +30,15 @@ constexpr const char* kUsage =
     "  bake     import, repair and bake a mesh for collision: pliant bake MESH --out FILE\n"
     "           [--units mm|cm|m|in|um] [--json]; check a baked file: pliant bake --verify FILE\n"
     "  run      run a scene headless with a stylus script: pliant run SCENE --stylus SCRIPT\n"
-    "           [--device simulated|scripted|replay|phantom] [--realtime] [--trace F] [--json]\n"
-    "  bench    run benchmarks: pliant bench rod|contact|tick [--json]\n"
+    "           [--device simulated|scripted|replay|phantom] [--realtime] [--trace F] [--json];\n"
+    "           a scored exercise: pliant run SCENARIO --stylus SCRIPT [--trainee NAME [--db F]]\n"
+    "  replay   re-simulate a recorded session: pliant replay SESSION [--verify] [--instrument P]\n"
+    "  db       read the trainee database: pliant db trainees|sessions|show SESSION [--json]\n"
+    "  report   a session's report with plots: pliant report SESSION --out DIR\n"
+    "  bench    run benchmarks: pliant bench rod|contact|tick|record [--json]\n"
     "\n"
-    "Coming with later issues: replay, report, db, and the GUI.\n"
+    "The trainee database is $XDG_DATA_HOME/pliant/pliant.db (or ~/.local/share/pliant/pliant.db)\n"
+    "unless --db FILE names another. The GUI arrives with a later issue.\n"
     "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve, bake or run failed,\n"
     "4 device not available.\n";
 
@@ -51,6 +59,9 @@ int Run(const std::vector<std::string>& args) {
   if (command == "bake") return RunBakeCommand(rest);
   if (command == "run") return RunRunCommand(rest);
   if (command == "bench") return RunBenchCommand(rest);
+  if (command == "replay") return RunReplayCommand(rest);
+  if (command == "db") return RunDbCommand(rest);
+  if (command == "report") return RunReportCommand(rest);
   std::cerr << "pliant: unknown " << (command.rfind('-', 0) == 0 ? "option" : "command") << " \""
             << command << "\" (see pliant --help)\n";
   return kExitBadInput;

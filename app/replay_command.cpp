@@ -1,1 +1,176 @@
-// placeholder
+#include "replay_command.h"
+
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "cli_args.h"
+#include "exit_codes.h"
+#include "pliant/core/instrument_preset.h"
+#include "pliant/curriculum/database.h"
+#include "pliant/curriculum/scoring.h"
+#include "pliant/curriculum/session_run.h"
+
+namespace pliant::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kReplayUsage =
+    "usage: pliant replay SESSION [--db FILE] [--verify] [--instrument PRESET] [--csv FILE] [--json]\n"
+    "\n"
+    "Re-simulates a recorded session of the trainee database from its recorded stylus poses, with\n"
+    "the scenario and scene exactly as they were recorded (their text is stored with the session),\n"
+    "and scores it again.\n"
+    "\n"
+    "options:\n"
+    "  --db FILE            the trainee database (default: $XDG_DATA_HOME/pliant/pliant.db)\n"
+    "  --verify             check that the reproduced handle forces equal the recorded ones: bit for\n"
+    "                       bit for a virtual-time session, within 1e-3 N (rms) and 0.05 N (max)\n"
+    "                       for a real-time one (docs/ACCURACY.md); exit 3 otherwise\n"
+    "  --instrument PRESET  replay with another instrument (\"what if this trainee had used\n"
+    "                       another file\"); presets: dental_explorer, periodontal_probe,\n"
+    "                       niti_file_25_02, surgical_probe\n"
+    "  --csv FILE           per-tick CSV of the replay (the `pliant run --trace` columns)\n"
+    "  --json               print one JSON object\n"
+    "  -h, --help           this help\n"
+    "\n"
+    "exit codes: 0 ok, 2 bad input (command line, database, session), 3 --verify failed or the\n"
+    "replay could not run\n";
+
+// Real-time sessions: the governor and the tick cost change what each tick computed, so the
+// replay is compared within a tolerance (docs/ACCURACY.md, "Replay").
+constexpr double kRealtimeRmsToleranceN = 1e-3;
+constexpr double kRealtimeMaxToleranceN = 0.05;
+
+int Usage(const std::string& message) {
+  std::cerr << "pliant replay: " << message << " (see pliant replay --help)\n";
+  return kExitBadInput;
+}
+
+}  // namespace
+
+int RunReplayCommand(const std::vector<std::string>& args) {
+  std::string session_arg, db_path, instrument, csv;
+  bool verify = false, json = false;
+  std::vector<std::string> seen;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "-h" || arg == "--help") {
+      std::cout << kReplayUsage;
+      return kExitOk;
+    }
+    if (arg == "--verify") { verify = true; continue; }
+    if (arg == "--json") { json = true; continue; }
+    if (arg.rfind("-", 0) != 0) {
+      if (!session_arg.empty()) return Usage("more than one SESSION (\"" + session_arg + "\" and \"" + arg + "\")");
+      session_arg = arg;
+      continue;
+    }
+    std::string name, value;
+    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--instrument", "--csv"}, &seen, &name, &value);
+        !error.empty()) {
+      return Usage(error);
+    }
+    if (value.empty()) return Usage(name + " needs a value");
+    if (name == "--db") db_path = value;
+    else if (name == "--instrument") instrument = value;
+    else if (name == "--csv") csv = value;
+  }
+  if (session_arg.empty()) return Usage("missing SESSION (an id from `pliant db sessions`)");
+  long long session_id = 0;
+  if (!ParseInteger(session_arg, &session_id) || session_id < 1)
+    return Usage("SESSION must be a positive integer id (got \"" + session_arg + "\")");
+  if (!instrument.empty()) {
+    core::InstrumentPreset preset;
+    if (core::Status s = core::FindInstrumentPreset(instrument, &preset); !s.ok()) return Usage("--instrument: " + s.message());
+  }
+  if (!csv.empty()) {
+    const fs::path parent = fs::absolute(csv).parent_path();
+    if (!fs::is_directory(parent))
+      return Usage("--csv " + csv + ": cannot write (no directory " + parent.string() + ")");
+  }
+  if (db_path.empty()) db_path = curriculum::Database::DefaultPath();
+
+  std::unique_ptr<curriculum::Database> db;
+  if (core::Status s = curriculum::Database::Open(db_path, /*create=*/false, &db); !s.ok()) {
+    std::cerr << "pliant replay: " << s.message() << "\n";
+    return kExitBadInput;
+  }
+  curriculum::SessionRow session;
+  if (core::Status s = db->GetSession(session_id, &session); !s.ok()) {
+    std::cerr << "pliant replay: " << db_path << ": " << s.message() << "\n";
+    return kExitBadInput;
+  }
+  curriculum::ReplayOptions options;
+  options.instrument_preset = instrument;
+  options.csv_path = csv;
+  curriculum::ReplayResult r;
+  if (core::Status s = curriculum::ReplaySession(db.get(), session_id, options, &r); !s.ok()) {
+    std::cerr << "pliant replay: " << s.message() << "\n";
+    return kExitSolveFailed;
+  }
+
+  // --verify: the same instrument must give the same forces.
+  bool verified = true;
+  std::string verdict;
+  if (verify) {
+    if (!instrument.empty()) {
+      verdict = "not checked: --instrument changes the forces by design";
+    } else if (!session.realtime) {
+      verified = r.bit_identical;
+      verdict = verified ? "bit-identical to the recording"
+                         : "differs from the recording (first at tick " + std::to_string(r.first_mismatch_tick) + ")";
+    } else {
+      verified = r.ticks == r.recorded_ticks && r.rms_force_error_n <= kRealtimeRmsToleranceN &&
+                 r.max_force_error_n <= kRealtimeMaxToleranceN;
+      verdict = std::string(verified ? "within" : "outside") + " the real-time tolerance (rms <= " +
+                std::to_string(kRealtimeRmsToleranceN) + " N, max <= " + std::to_string(kRealtimeMaxToleranceN) + " N)";
+    }
+  }
+
+  const curriculum::ScoreBreakdown& b = r.score;
+  if (json) {
+    nlohmann::json out = {
+        {"session", session_id},
+        {"db", db_path},
+        {"trainee", session.trainee},
+        {"scenario", session.scenario},
+        {"status", curriculum::SessionStatusName(session.status)},
+        {"mode", session.realtime ? "realtime" : "virtual"},
+        {"instrument", instrument.empty() ? nlohmann::json(nullptr) : nlohmann::json(instrument)},
+        {"ticks", r.ticks},
+        {"recorded_ticks", r.recorded_ticks},
+        {"bit_identical", r.bit_identical},
+        {"max_force_error_n", r.max_force_error_n},
+        {"rms_force_error_n", r.rms_force_error_n},
+        {"first_mismatch_tick", r.first_mismatch_tick},
+        {"trace_hash", r.trace_hash},
+        {"recorded_trace_hash", r.recorded_trace_hash},
+        {"recorded_total", session.has_score ? nlohmann::json(session.total) : nlohmann::json(nullptr)},
+        {"score", {{"total", b.total}, {"breakdown", nlohmann::json::parse(curriculum::BreakdownToJson(b))}}},
+        {"csv", csv}};
+    if (verify) out["verify"] = {{"ok", verified}, {"verdict", verdict}};
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout << "session " << session_id << " (" << session.trainee << ", " << session.scenario << ", "
+              << curriculum::SessionStatusName(session.status) << ", "
+              << (session.realtime ? "real time" : "virtual time") << ")"
+              << (instrument.empty() ? "" : " replayed with " + instrument) << "\n"
+              << "  ticks " << r.ticks << " of " << r.recorded_ticks << " recorded\n"
+              << "  force against the recording: max " << r.max_force_error_n << " N, rms "
+              << r.rms_force_error_n << " N" << (r.bit_identical ? " (bit-identical)" : "") << "\n"
+              << "  score " << b.total << " / 100";
+    if (session.has_score) std::cout << " (recorded " << session.total << ")";
+    std::cout << "\n  trace hash " << r.trace_hash << " (recorded " << r.recorded_trace_hash << ")\n";
+    if (verify) std::cout << "  verify: " << verdict << "\n";
+  }
+  if (verify && !verified) {
+    std::cerr << "pliant replay: --verify failed: " << verdict << "\n";
+    return kExitSolveFailed;
+  }
+  return kExitOk;
+}
+
+}  // namespace pliant::app

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -12,6 +13,9 @@
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "pliant/core/tool_step.h"
+#include "pliant/curriculum/database.h"
+#include "pliant/curriculum/scenario.h"
+#include "pliant/curriculum/session_run.h"
 #include "pliant/haptics/replay_device.h"
 #include "pliant/haptics/scene.h"
 #include "pliant/haptics/scene_run.h"
@@ -24,7 +28,8 @@ namespace fs = std::filesystem;
 using namespace pliant::haptics;
 
 constexpr const char* kRunUsage =
-    "usage: pliant run SCENE [--stylus SCRIPT] [--device simulated|scripted|replay|phantom]\n"
+    "usage: pliant run SCENE|SCENARIO [--stylus SCRIPT] [--trainee NAME [--cohort C] [--db FILE]]\n"
+    "                  [--device simulated|scripted|replay|phantom]\n"
     "                  [--replay TRACE.csv] [--rate HZ] [--virtual-time | --realtime]\n"
     "                  [--trace FILE.csv] [--model linear|corotational] [--elements N]\n"
     "                  [--collide-every N] [--refactor-every N] [--newton-iterations N]\n"
@@ -36,8 +41,17 @@ constexpr const char* kRunUsage =
     "script file or the name of a shipped script (assets/scripts/NAME.json). Without --stylus\n"
     "the scene's demo script of the same name is used.\n"
     "\n"
+    "A SCENARIO (a scenario file, or the name of a shipped one in assets/scenarios) is a scene\n"
+    "with an exercise: the run is scored (the JSON gains \"score\" with \"total\" 0..100 and its\n"
+    "\"breakdown\", and \"quality\"), and with --trainee it is recorded as a session of the\n"
+    "trainee database (\"session\" is its id). Without --stylus a scenario runs its good script\n"
+    "(assets/scripts/NAME-good.json).\n"
+    "\n"
     "options:\n"
     "  --stylus SCRIPT       the stylus script (docs/SCRIPTS.md)\n"
+    "  --trainee NAME        record the scored session for this trainee (added when new)\n"
+    "  --cohort C            the new trainee's cohort (e.g. \"2027 DDS\")\n"
+    "  --db FILE             the trainee database (default: $XDG_DATA_HOME/pliant/pliant.db)\n"
     "  --device D            simulated (default: the PHANToM Desktop model pulled by a virtual\n"
     "                        hand), scripted (the stylus follows the script exactly), replay\n"
     "                        (the poses of --replay), phantom (OpenHaptics; real time only)\n"
@@ -64,7 +78,7 @@ int Usage(const std::string& message) {
 
 
 struct RunArgs {
-  std::string scene, stylus, device, replay, trace, model;
+  std::string scene, stylus, device, replay, trace, model, trainee, cohort, db;
   double rate_hz = 0.0;
   int realtime = -1;  // -1: default (virtual)
   int budget = -1;    // -1: default (adaptive in real time), 0 fixed, 1 adaptive
@@ -72,6 +86,14 @@ struct RunArgs {
   long long max_ticks = -1;
   bool json = false;
 };
+
+// True when `path` holds a scenario (a JSON object naming a "scene"), not a scene.
+bool IsScenarioFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return false;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  return j.is_object() && j.contains("scene") && j["scene"].is_string();
+}
 
 // A shipped asset by name, or the path as given.
 std::string Resolve(const std::string& arg, const char* folder) {
@@ -111,7 +133,7 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
     }
     std::string name, value;
     if (const std::string error = TakeValuedOption(
-            args, &i, {"--stylus", "--device", "--replay", "--rate", "--trace", "--model",
+            args, &i, {"--stylus", "--trainee", "--cohort", "--db", "--device", "--replay", "--rate", "--trace", "--model",
                        "--elements", "--collide-every", "--refactor-every", "--newton-iterations",
                        "--max-ticks"},
             &seen, &name, &value);
@@ -128,6 +150,14 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
       return true;
     };
     if (name == "--stylus") a->stylus = value;
+    else if (name == "--trainee") {
+      if (value.empty()) return Usage("--trainee needs a NAME");
+      a->trainee = value;
+    } else if (name == "--cohort") a->cohort = value;
+    else if (name == "--db") {
+      if (value.empty()) return Usage("--db needs a FILE");
+      a->db = value;
+    }
     else if (name == "--device") {
       if (value != "simulated" && value != "scripted" && value != "replay" && value != "phantom")
         return Usage("--device must be simulated, scripted, replay or phantom (got \"" + value + "\")");
@@ -156,6 +186,8 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
     }
   }
   if (a->scene.empty()) return Usage("missing SCENE");
+  if (!a->db.empty() && a->trainee.empty()) return Usage("--db needs --trainee NAME (a session belongs to a trainee)");
+  if (!a->cohort.empty() && a->trainee.empty()) return Usage("--cohort needs --trainee NAME");
   if (a->device == "replay" && a->replay.empty()) return Usage("--device replay needs --replay TRACE.csv");
   if (!a->replay.empty() && !a->device.empty() && a->device != "replay")
     return Usage("--replay needs --device replay (or no --device)");
@@ -173,21 +205,38 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   RunArgs a;
   if (const int code = ParseArgs(argv, &a); code >= 0) return code;
 
-  // 1. Scene, script, replay poses: every input checked before anything runs or is written.
-  const std::string scene_path = Resolve(a.scene, "scenes");
+  // 1. Scene or scenario, script, replay poses: every input checked before anything runs or is
+  // written.
+  std::string scene_path = Resolve(a.scene, "scenarios");
+  if (!IsScenarioFile(scene_path)) scene_path = Resolve(a.scene, "scenes");
+  const bool is_scenario = IsScenarioFile(scene_path);
+  curriculum::ScenarioSpec scenario_spec;
   SceneSpec spec;
-  core::Status st = ParseSceneFile(scene_path, &spec);
+  core::Status st;
+  if (is_scenario) {
+    st = curriculum::ParseScenarioFile(scene_path, &scenario_spec);
+    if (st.ok()) spec = scenario_spec.scene;
+  } else {
+    st = ParseSceneFile(scene_path, &spec);
+  }
   if (!st.ok()) {
     std::cerr << "pliant run: " << st.message() << "\n";
     return kExitBadInput;
   }
+  if (!is_scenario && !a.trainee.empty())
+    return Usage("--trainee records a scored session: give a SCENARIO (assets/scenarios), not a scene");
+  if (!a.trainee.empty() && a.device == "replay")
+    return Usage("--trainee records a trainee's own session; a replayed trace is not one (see pliant replay)");
   if (!a.replay.empty() && a.device.empty()) a.device = "replay";
   StylusScript script;
   std::string script_path;
   if (a.device != "replay") {
     if (a.stylus.empty()) {
-      const fs::path demo = AssetDir() / "scripts" / (spec.name + ".json");
-      if (!fs::exists(demo)) return Usage("missing --stylus SCRIPT (scene \"" + spec.name + "\" has no demo script)");
+      const std::string stem = is_scenario ? scenario_spec.name + "-good" : spec.name;
+      const fs::path demo = AssetDir() / "scripts" / (stem + ".json");
+      if (!fs::exists(demo))
+        return Usage("missing --stylus SCRIPT (" + std::string(is_scenario ? "scenario" : "scene") +
+                     " \"" + (is_scenario ? scenario_spec.name : spec.name) + "\" has no demo script)");
       script_path = demo.string();
     } else {
       script_path = Resolve(a.stylus, "scripts");
@@ -237,19 +286,40 @@ int RunRunCommand(const std::vector<std::string>& argv) {
     }
   }
 
-  // 2. Meshes.
+  // 2. Meshes (and a scenario's zones on them).
   LoadedScene scene;
-  st = LoadScene(spec, &scene);
+  curriculum::LoadedScenario loaded_scenario;
+  st = is_scenario ? curriculum::LoadScenario(scenario_spec, &loaded_scenario) : LoadScene(spec, &scene);
   if (!st.ok()) {
     std::cerr << "pliant run: " << st.message() << "\n";
     return kExitBadInput;
   }
+  std::string db_path;
+  if (!a.trainee.empty()) {
+    db_path = a.db.empty() ? curriculum::Database::DefaultPath() : a.db;
+    if (db_path.empty()) return Usage("no default database (neither XDG_DATA_HOME nor HOME is set): give --db FILE");
+  }
 
-  // 3. The run.
+  // 3. The run (scored and recorded for a scenario).
   SceneRunResult r;
-  st = RunScene(scene, script, options, &r);
+  curriculum::SessionRunResult session;
+  if (is_scenario) {
+    curriculum::SessionRunOptions so;
+    so.run = options;
+    so.db_path = db_path;
+    so.trainee = a.trainee;
+    so.cohort = a.cohort;
+    so.script_path = script_path;
+    so.pliant_version = PLIANT_VERSION;
+    st = curriculum::RunSession(loaded_scenario, script, so, &session);
+    r = session.run;
+  } else {
+    st = RunScene(scene, script, options, &r);
+  }
   if (!st.ok()) {
     std::cerr << "pliant run: " << st.message() << "\n";
+    if (session.session_id > 0)
+      std::cerr << "pliant run: session " << session.session_id << " recorded as aborted in " << db_path << "\n";
     return options.device == DeviceKind::kPhantom ? kExitDeviceUnavailable : kExitSolveFailed;
   }
 
@@ -291,7 +361,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
                              {"period_jitter_max_ns", std::llround(w.period_jitter_max_s * 1e9)},
                              {"overruns", w.overruns}};
   }
-  const nlohmann::json out = {
+  nlohmann::json out = {
       {"scene", spec.name},
       {"scene_file", scene_path},
       {"script", script_path},
@@ -320,6 +390,29 @@ int RunRunCommand(const std::vector<std::string>& argv) {
       {"trace_hash", HashHex(s.trace_hash())},
       {"trace", a.trace},
       {"warnings", r.warnings}};
+  if (is_scenario) {
+    out["scenario"] = scenario_spec.name;
+    out["scenario_hash"] = scenario_spec.content_hash;
+    out["score"] = {{"total", session.score.total},
+                    {"breakdown", nlohmann::json::parse(curriculum::BreakdownToJson(session.score))}};
+    out["quality"] = nlohmann::json::parse(curriculum::QualityStampToJson(session.quality));
+    nlohmann::json events = nlohmann::json::array();
+    for (const curriculum::ScoreEvent& e : session.events)
+      events.push_back({{"kind", curriculum::EventKindName(e.kind)}, {"time_s", e.time_s},
+                        {"duration_s", e.duration_s}, {"value", e.value}, {"detail", e.detail}});
+    out["events"] = events;
+    if (session.session_id > 0) {
+      out["session"] = session.session_id;
+      out["db"] = db_path;
+      out["trainee"] = a.trainee;
+      out["recorder"] = {{"ticks_written", session.recorder.ticks_written},
+                         {"chunks_written", session.recorder.chunks_written},
+                         {"samples_dropped", session.recorder.samples_dropped},
+                         {"thread_cpu_s", session.recorder.thread_cpu_s}};
+    } else {
+      out["session"] = nullptr;
+    }
+  }
   if (a.json) {
     std::cout << out.dump(2) << "\n";
     return kExitOk;
@@ -337,6 +430,29 @@ int RunRunCommand(const std::vector<std::string>& argv) {
             << " N\n"
             << "  safety events " << total_events << ", zero-force ticks " << r.safety.zero_force_ticks << "\n"
             << "  trace hash " << HashHex(s.trace_hash()) << "\n";
+  if (is_scenario) {
+    const curriculum::ScoreBreakdown& b = session.score;
+    std::cout << "scenario " << scenario_spec.name << " (" << curriculum::ExerciseTypeName(scenario_spec.type)
+              << ", hash " << scenario_spec.content_hash << "): score " << b.total << " / 100"
+              << (b.completed ? ", completed" : ", not completed") << "\n"
+              << "  coverage " << b.coverage << " (" << b.targets_reached << "/" << b.targets_total
+              << "), force band " << b.force_band << ", overshoot " << b.overshoot << " ("
+              << b.overshoot_count << ", peak " << b.peak_force_n << " N), forbidden " << b.forbidden
+              << " (" << b.forbidden_contacts << "), time " << b.time << ", path " << b.path
+              << ", smoothness " << b.smoothness << "\n";
+    for (const std::string& m : b.targets_missed) std::cout << "  missed: " << m << "\n";
+    for (const curriculum::SiteResult& site : b.sites)
+      std::cout << "  site " << site.name << ": depth " << site.depth_m * 1e3 << " mm at "
+                << site.force_at_depth_n << " N" << (site.force_in_band ? " (in band)" : "") << "\n";
+    if (!session.quality.trustworthy) {
+      std::cout << "  WARNING: this score comes from a run that cannot be trusted:";
+      for (const std::string& why : session.quality.reasons) std::cout << " " << why << ";";
+      std::cout << "\n";
+    }
+    if (session.session_id > 0)
+      std::cout << "  recorded as session " << session.session_id << " of trainee " << a.trainee
+                << " in " << db_path << "\n";
+  }
   for (const MaterialLimit& m : r.material_limits)
     std::cout << "  " << m.object << ": contact stiffness " << m.stiffness_n_per_m << " -> "
               << m.used_stiffness_n_per_m << " N/m, damping " << m.damping_n_s_per_m << " -> "

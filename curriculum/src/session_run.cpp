@@ -1,1 +1,295 @@
-// placeholder
+#include "pliant/curriculum/session_run.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <utility>
+
+#include "pliant/core/instrument_preset.h"
+#include "pliant/haptics/replay_device.h"
+#include "pliant/haptics/run_trace.h"
+
+namespace pliant::curriculum {
+namespace {
+
+using core::Status;
+namespace fs = std::filesystem;
+
+// The simulation settings a replay needs to reproduce the run (stored with the session).
+nlohmann::json SettingsJson(const haptics::SceneRunOptions& o) {
+  const core::ToolStepDef& s = o.client.simulation;
+  return {{"model", core::ToolModelKindName(s.model)},
+          {"elements", s.elements},
+          {"collide_every", s.collide_every},
+          {"refactor_every", s.refactor_every},
+          {"newton_iterations", s.newton_iterations},
+          {"adaptive_budget", o.client.adaptive_budget},
+          {"rate_hz", o.rate_hz},
+          {"realtime", o.realtime}};
+}
+
+// The run summary stored with a session (the core of `pliant run --json`).
+std::string RunJson(const haptics::SceneRunOptions& o, const haptics::SceneRunResult& r) {
+  const haptics::RunSummary& s = r.summary;
+  const haptics::DurationPercentiles cost = s.tick_cost();
+  nlohmann::json j = {
+      {"device", haptics::DeviceKindName(r.device)},
+      {"mode", r.realtime ? "realtime" : "virtual"},
+      {"rate_hz", r.rate_hz},
+      {"elements", r.elements},
+      {"ticks", s.ticks()},
+      {"tick_cost", {{"p50_ns", cost.p50_ns}, {"p99_ns", cost.p99_ns}, {"max_ns", cost.max_ns}}},
+      {"overruns", r.stats.total.overruns},
+      {"peak_force_n", s.peak_force_n()},
+      {"contact_ticks", s.contact_ticks()},
+      {"trace_hash", haptics::HashHex(s.trace_hash())},
+      {"settings", SettingsJson(o)},
+      {"warnings", r.warnings}};
+  return j.dump();
+}
+
+std::vector<EventRow> ToRows(const std::vector<ScoreEvent>& events) {
+  std::vector<EventRow> rows;
+  rows.reserve(events.size());
+  for (const ScoreEvent& e : events)
+    rows.push_back({EventKindName(e.kind), e.time_s, e.duration_s, e.value, e.detail});
+  return rows;
+}
+
+// FNV-1a 64 over the commanded forces, as RunSummary hashes them.
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+
+}  // namespace
+
+Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& script,
+                  const SessionRunOptions& options, SessionRunResult* result) {
+  if (result == nullptr) return Status::Error("RunSession: result is null");
+  *result = SessionRunResult();
+  const bool record = !options.db_path.empty();
+  if (record && options.trainee.empty())
+    return Status::Error("a recorded session needs a trainee (--trainee NAME)");
+
+  // 1. Scorer; the database rows only once every input is known good.
+  std::unique_ptr<Scorer> scorer;
+  if (Status s = Scorer::Create(scenario, &scorer); !s.ok()) return s;
+  std::unique_ptr<Database> db;
+  std::unique_ptr<Recorder> recorder;
+  std::int64_t session_id = 0;
+  if (record) {
+    if (Status s = Database::Open(options.db_path, true, &db); !s.ok()) return s;
+    TraineeRow trainee;
+    if (Status s = db->FindOrAddTrainee(options.trainee, options.cohort, &trainee); !s.ok()) return s;
+    ScenarioRow row;
+    row.name = scenario.spec.name;
+    row.hash = scenario.spec.content_hash;
+    row.title = scenario.spec.title;
+    row.type = ExerciseTypeName(scenario.spec.type);
+    row.content = scenario.spec.content;
+    row.scene_content = scenario.spec.scene_content;
+    row.source = scenario.spec.source;
+    std::int64_t scenario_id = 0;
+    if (Status s = db->UpsertScenario(row, &scenario_id); !s.ok()) return s;
+    SessionStart start;
+    start.trainee_id = trainee.id;
+    start.scenario_id = scenario_id;
+    start.device = haptics::DeviceKindName(options.run.device);
+    start.realtime = options.run.realtime;
+    start.rate_hz = options.run.rate_hz;
+    start.script = options.script_path;
+    if (Status s = db->BeginSession(start, &session_id); !s.ok()) return s;
+    if (Status s = Recorder::Start(options.db_path, session_id, &recorder); !s.ok()) {
+      SessionEnd end;
+      end.status = SessionStatus::kAborted;
+      db->FinishSession(session_id, end);
+      return s;
+    }
+  }
+
+  // 2. The run: every sample scored, and recorded by the recorder thread. In virtual time the run
+  // waits for the recorder rather than drop a sample (nothing is real-time there); in real time a
+  // full queue drops and counts it (the consumer must keep draining the servo's queue).
+  haptics::SceneRunOptions run = options.run;
+  const std::int64_t limit_ticks =
+      static_cast<std::int64_t>(std::ceil(scenario.spec.time.limit_s * run.rate_hz));
+  if (run.max_ticks < 0 || run.max_ticks > limit_ticks) run.max_ticks = limit_ticks;
+  const auto user_consumer = run.consumer;
+  Scorer* scorer_ptr = scorer.get();
+  Recorder* recorder_ptr = recorder.get();
+  const bool realtime = run.realtime;
+  run.consumer = [scorer_ptr, recorder_ptr, realtime, &user_consumer](const haptics::ServoSample& s) {
+    scorer_ptr->Add(s);
+    if (recorder_ptr != nullptr) {
+      while (!recorder_ptr->Push(s) && !realtime) std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+    if (user_consumer) user_consumer(s);
+  };
+  const Status run_status = haptics::RunScene(scenario.scene, script, run, &result->run);
+
+  // 3. Recorder, score, stamp, session end in one transaction.
+  if (recorder) {
+    const Status rs = recorder->Finish();
+    result->recorder = recorder->stats();
+    if (!rs.ok() && run_status.ok()) {
+      SessionEnd end;
+      end.status = SessionStatus::kAborted;
+      db->FinishSession(session_id, end);
+      return Status::Error("recording failed: " + rs.message());
+    }
+  }
+  result->score = scorer->Score();
+  result->events = scorer->events();
+  result->quality = MakeQualityStamp(scenario, result->run.device, result->run.realtime,
+                                     result->run.rate_hz, result->run.stats, result->run.safety,
+                                     scorer->period_histogram(), options.pliant_version);
+  if (result->recorder.samples_dropped > 0) {
+    result->quality.samples_dropped += result->recorder.samples_dropped;
+    result->quality.trustworthy = false;
+    result->quality.reasons.push_back(std::to_string(result->recorder.samples_dropped) +
+                                      " samples not recorded (recorder queue full)");
+  }
+  result->status = run_status.ok() ? SessionStatus::kCompleted : SessionStatus::kAborted;
+  if (record) {
+    SessionEnd end;
+    end.status = result->status;
+    end.ticks = result->run.summary.ticks();
+    end.duration_s = static_cast<double>(end.ticks) / result->run.rate_hz;
+    if (run_status.ok()) {
+      end.has_score = true;
+      end.total = result->score.total;
+      end.breakdown_json = BreakdownToJson(result->score);
+      end.quality_json = QualityStampToJson(result->quality);
+      end.trustworthy = result->quality.trustworthy;
+      end.run_json = RunJson(run, result->run);
+      end.events = ToRows(result->events);
+    }
+    if (Status s = db->FinishSession(session_id, end); !s.ok()) return s;
+    result->session_id = session_id;
+  }
+  return run_status;
+}
+
+Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions& options,
+                     ReplayResult* result) {
+  if (db == nullptr || result == nullptr) return Status::Error("ReplaySession: null argument");
+  *result = ReplayResult();
+  const std::string what = "session " + std::to_string(session_id);
+
+  // 1. The session, its scenario as it was recorded, its ticks.
+  SessionRow session;
+  if (Status s = db->GetSession(session_id, &session); !s.ok()) return s;
+  ScenarioRow stored;
+  if (Status s = db->GetScenario(session.scenario_id, &stored); !s.ok()) return s;
+  std::vector<haptics::ServoSample> samples;
+  if (Status s = db->ReadRecording(session_id, &samples); !s.ok()) return s;
+  if (samples.empty()) return Status::Error(what + ": nothing was recorded");
+  result->recorded_ticks = static_cast<std::int64_t>(samples.size());
+
+  // The scene file is resolved as the scenario named it, relative to where the scenario was read.
+  std::string scene_ref;
+  try {
+    scene_ref = nlohmann::json::parse(stored.content).at("scene").get<std::string>();
+  } catch (const std::exception&) {
+    return Status::Error(what + ": the stored scenario has no \"scene\" (database damaged?)");
+  }
+  const fs::path scenario_dir = fs::path(stored.source).parent_path();
+  const fs::path scene_path = scene_ref.rfind("@scenes/", 0) == 0
+                                  ? fs::path(ResolveScenarioPath(scene_ref))
+                                  : scenario_dir / scene_ref;
+  ScenarioSpec spec;
+  if (Status s = ParseScenarioText(stored.content, stored.source + " (as recorded)",
+                                   stored.scene_content, scene_path.string(),
+                                   scene_path.parent_path().string(), &spec);
+      !s.ok()) {
+    return s;
+  }
+  if (!options.instrument_preset.empty()) {
+    core::InstrumentPreset preset;
+    if (Status s = core::FindInstrumentPreset(options.instrument_preset, &preset); !s.ok())
+      return Status::Error("--instrument: " + s.message());
+    spec.scene.instrument.preset = preset.name;
+    spec.scene.instrument.rod = preset.rod;
+    spec.scene.instrument.description = preset.description;
+  }
+  LoadedScenario scenario;
+  if (Status s = LoadScenario(spec, &scenario); !s.ok()) return s;
+
+  // 2. The recorded settings (model, elements, budget) so that the replay runs the same tick.
+  haptics::SceneRunOptions run = haptics::DefaultRunOptions(scenario.spec.scene);
+  run.rate_hz = session.rate_hz;
+  if (!session.run_json.empty()) {
+    try {
+      const nlohmann::json settings = nlohmann::json::parse(session.run_json).at("settings");
+      core::ToolStepDef& sim = run.client.simulation;
+      sim.model = settings.at("model").get<std::string>() == "corotational"
+                      ? core::ToolModelKind::kCorotational
+                      : core::ToolModelKind::kLinear;
+      sim.elements = settings.at("elements").get<int>();
+      sim.collide_every = settings.at("collide_every").get<int>();
+      sim.refactor_every = settings.at("refactor_every").get<int>();
+      sim.newton_iterations = settings.at("newton_iterations").get<int>();
+      // A real-time run's governor reacted to that machine's load; the replay keeps the
+      // scene's interval (the difference is inside the real-time tolerance, docs/ACCURACY.md).
+      run.client.adaptive_budget = false;
+    } catch (const std::exception& e) {
+      return Status::Error(what + ": stored run settings unreadable: " + e.what());
+    }
+  }
+  if (!options.instrument_preset.empty()) run.client.simulation.elements = 0;
+  run.device = haptics::DeviceKind::kReplay;
+  run.realtime = false;
+  run.replay_interpolation = haptics::ReplayInterpolation::kHold;
+  run.replay.reserve(samples.size());
+  for (const haptics::ServoSample& s : samples) {
+    haptics::TimedPose p;
+    p.time_s = s.time_s;
+    p.pose = s.pose;
+    p.buttons = s.buttons;
+    run.replay.push_back(p);
+  }
+  if (Status s = haptics::ValidateTimedPoses(run.replay, what + " recording"); !s.ok()) return s;
+  run.max_ticks = static_cast<std::int64_t>(samples.size());
+  run.trace_path = options.csv_path;
+
+  // 3. Re-simulate, scoring and comparing tick by tick.
+  std::unique_ptr<Scorer> scorer;
+  if (Status s = Scorer::Create(scenario, &scorer); !s.ok()) return s;
+  std::int64_t tick = 0;
+  double sum_sq = 0.0;
+  bool identical = true;
+  run.consumer = [&](const haptics::ServoSample& s) {
+    scorer->Add(s);
+    if (tick < result->recorded_ticks) {
+      const haptics::ServoSample& rec = samples[static_cast<std::size_t>(tick)];
+      const double e = (s.force_n - rec.force_n).norm();
+      sum_sq += e * e;
+      if (e > result->max_force_error_n) result->max_force_error_n = e;
+      const bool same = SameBits(s.force_n.x(), rec.force_n.x()) &&
+                        SameBits(s.force_n.y(), rec.force_n.y()) &&
+                        SameBits(s.force_n.z(), rec.force_n.z());
+      if (!same && identical) {
+        identical = false;
+        result->first_mismatch_tick = tick;
+      }
+    }
+    ++tick;
+  };
+  haptics::SceneRunResult r;
+  const haptics::StylusScript no_script;
+  if (Status s = haptics::RunScene(scenario.scene, no_script, run, &r); !s.ok()) return s;
+  result->ticks = tick;
+  result->bit_identical = identical && tick == result->recorded_ticks;
+  if (tick != result->recorded_ticks && result->first_mismatch_tick < 0)
+    result->first_mismatch_tick = std::min(tick, result->recorded_ticks);
+  result->rms_force_error_n = tick > 0 ? std::sqrt(sum_sq / static_cast<double>(std::min(tick, result->recorded_ticks))) : 0.0;
+  result->score = scorer->Score();
+  result->trace_hash = haptics::HashHex(r.summary.trace_hash());
+  haptics::RunSummary recorded;
+  for (const haptics::ServoSample& s : samples) recorded.Add(s);
+  result->recorded_trace_hash = haptics::HashHex(recorded.trace_hash());
+  return Status::Ok();
+}
+
+}  // namespace pliant::curriculum

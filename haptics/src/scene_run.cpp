@@ -41,7 +41,7 @@ core::Status MakeDevice(const LoadedScene& scene, const StylusScript& script,
       return core::Status::Ok();
     case DeviceKind::kReplay:
       if (options.replay.empty()) return core::Status::Error("replay device: no recorded poses");
-      *out = std::make_unique<ReplayDevice>(options.replay, ReplayInterpolation::kLinear, d.limits);
+      *out = std::make_unique<ReplayDevice>(options.replay, options.replay_interpolation, d.limits);
       return core::Status::Ok();
     case DeviceKind::kPhantom: {
       core::Status st;

@@ -1,1 +1,286 @@
-// placeholder
+// `pliant run SCENARIO --trainee`, `pliant replay` and the database they write, run as real
+// processes on a real SQLite file in a fresh directory per test.
+#include <fcntl.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "cli_test.h"
+
+namespace pliant::test {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kScenario = "cavity_exploration";
+
+class SessionCommands : public CliTest {
+ protected:
+  RunResult Pliant(const std::vector<std::string>& args) { return RunExe(PLIANT_EXE, args); }
+
+  // One value of a query on the database file (read-only connection of the test's own).
+  std::string Query(const std::string& db, const std::string& sql) {
+    sqlite3* h = nullptr;
+    std::string value;
+    if (sqlite3_open_v2((dir_ / db).c_str(), &h, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+      sqlite3_busy_timeout(h, 5000);
+      sqlite3_stmt* st = nullptr;
+      if (sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW) {
+        const unsigned char* text = sqlite3_column_text(st, 0);
+        if (text != nullptr) value = reinterpret_cast<const char*>(text);
+      }
+      sqlite3_finalize(st);
+    }
+    sqlite3_close(h);
+    return value;
+  }
+
+  json RecordOne(const std::string& db, const std::string& trainee) {
+    const RunResult r = Pliant({"run", kScenario, "--trainee", trainee, "--db", db, "--json"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return json::parse(r.out, nullptr, false);
+  }
+};
+
+TEST_F(SessionCommands, RunScenarioWithTraineeRecordsEveryTickAndTheScore) {
+  const json run = RecordOne("t.db", "Ada Lovelace");
+  ASSERT_TRUE(run.is_object());
+  ASSERT_TRUE(run.contains("session"));
+  EXPECT_EQ(run["session"], 1);
+  const double total = run["score"]["total"].get<double>();
+  EXPECT_GE(total, 0.0);
+  EXPECT_LE(total, 100.0);
+  for (const char* key : {"coverage", "force_band", "overshoot", "forbidden", "time", "path", "smoothness"})
+    EXPECT_TRUE(run["score"]["breakdown"].contains(key)) << key;
+  EXPECT_EQ(run["quality"]["scenario_hash"], run["scenario_hash"]);
+
+  // The file: one completed session whose recording holds every tick in chunks of <= 100 ticks.
+  EXPECT_EQ(Query("t.db", "PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(Query("t.db", "SELECT status FROM sessions WHERE id = 1"), "completed");
+  EXPECT_EQ(Query("t.db", "SELECT name FROM trainees"), "Ada Lovelace");
+  EXPECT_EQ(Query("t.db", "SELECT SUM(ticks) FROM recordings WHERE session_id = 1"),
+            std::to_string(run["ticks"].get<long long>()));
+  EXPECT_EQ(Query("t.db", "SELECT MAX(ticks) <= 100 FROM recordings"), "1");
+  EXPECT_NEAR(std::stod(Query("t.db", "SELECT total FROM scores WHERE session_id = 1")), total, 1e-9);
+
+  // A second attempt of the same trainee is a second session of the same trainee and scenario.
+  const json again = RecordOne("t.db", "Ada Lovelace");
+  EXPECT_EQ(again["session"], 2);
+  EXPECT_EQ(Query("t.db", "SELECT COUNT(*) FROM trainees"), "1");
+  EXPECT_EQ(Query("t.db", "SELECT COUNT(*) FROM scenarios"), "1");
+  // Virtual time is deterministic: the same script gives the same forces and score.
+  EXPECT_EQ(again["trace_hash"], run["trace_hash"]);
+  EXPECT_EQ(again["score"]["total"], run["score"]["total"]);
+}
+
+TEST_F(SessionCommands, ReplayVerifyReproducesAVirtualTimeSessionBitForBit) {
+  const json run = RecordOne("t.db", "trainee");
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--verify", "--json", "--csv", "replay.csv"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const json rep = json::parse(r.out);
+  EXPECT_TRUE(rep["bit_identical"].get<bool>());
+  EXPECT_EQ(rep["max_force_error_n"].get<double>(), 0.0);
+  EXPECT_EQ(rep["ticks"], run["ticks"]);
+  EXPECT_EQ(rep["trace_hash"], run["trace_hash"]);
+  EXPECT_EQ(rep["recorded_trace_hash"], run["trace_hash"]);
+  EXPECT_EQ(rep["score"]["total"], run["score"]["total"]);
+  EXPECT_TRUE(rep["verify"]["ok"].get<bool>());
+  EXPECT_TRUE(fs::exists(dir_ / "replay.csv"));
+}
+
+TEST_F(SessionCommands, ReplayVerifyFailsWhenTheRecordedForcesDiffer) {
+  RecordOne("t.db", "trainee");
+  // Change one recorded force of chunk 3 in place: the first record's force_n.x (layout in
+  // curriculum/recording.h: 12-byte header, then i64 tick, f64 time, 3 f64 position, 9 f64
+  // rotation, 3 f64 client force, then force_n) gets 1 N added.
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open((dir_ / "t.db").c_str(), &h), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(h, "SELECT data FROM recordings WHERE session_id = 1 AND chunk = 3", -1, &st, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+  std::vector<unsigned char> blob(static_cast<const unsigned char*>(sqlite3_column_blob(st, 0)),
+                                  static_cast<const unsigned char*>(sqlite3_column_blob(st, 0)) + sqlite3_column_bytes(st, 0));
+  sqlite3_finalize(st);
+  const size_t offset = 12 + 8 + 8 + 3 * 8 + 9 * 8 + 3 * 8;
+  ASSERT_GT(blob.size(), offset + 8);
+  double fx = 0.0;
+  std::memcpy(&fx, blob.data() + offset, 8);
+  fx += 1.0;
+  std::memcpy(blob.data() + offset, &fx, 8);
+  ASSERT_EQ(sqlite3_prepare_v2(h, "UPDATE recordings SET data = ? WHERE session_id = 1 AND chunk = 3", -1, &st, nullptr), SQLITE_OK);
+  sqlite3_bind_blob(st, 1, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+  ASSERT_EQ(sqlite3_step(st), SQLITE_DONE);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--verify", "--json"});
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+  const json rep = json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(rep.is_object());
+  EXPECT_FALSE(rep["bit_identical"].get<bool>());
+  EXPECT_EQ(rep["first_mismatch_tick"].get<long long>(),
+            std::stoll(Query("t.db", "SELECT first_tick FROM recordings WHERE session_id = 1 AND chunk = 3")));
+  EXPECT_NEAR(rep["max_force_error_n"].get<double>(), 1.0, 1e-9);
+  EXPECT_NE(r.err.find("--verify failed"), std::string::npos) << r.err;
+}
+
+TEST_F(SessionCommands, ReplayWithAnotherInstrumentAnswersWhatIf) {
+  const json run = RecordOne("t.db", "trainee");
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--instrument", "surgical_probe", "--verify", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json rep = json::parse(r.out);
+  EXPECT_EQ(rep["instrument"], "surgical_probe");
+  EXPECT_EQ(rep["ticks"], run["ticks"]);  // the same poses, tick for tick
+  EXPECT_FALSE(rep["bit_identical"].get<bool>());
+  EXPECT_GT(rep["max_force_error_n"].get<double>(), 0.0);
+  EXPECT_NE(rep["verify"]["verdict"].get<std::string>().find("not checked"), std::string::npos);
+
+  const RunResult bad = Pliant({"replay", "1", "--db", "t.db", "--instrument", "scalpel"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("dental_explorer"), std::string::npos) << bad.err;  // lists the presets
+}
+
+TEST_F(SessionCommands, ReplayErrorsNameTheDatabaseAndTheSession) {
+  RunResult r = Pliant({"replay", "1", "--db", "missing.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("missing.db"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "missing.db"));  // a reader never creates the file
+  RecordOne("t.db", "trainee");
+  r = Pliant({"replay", "7", "--db", "t.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("7"), std::string::npos) << r.err;
+  r = Pliant({"replay", "one", "--db", "t.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("SESSION must be a positive integer"), std::string::npos) << r.err;
+}
+
+TEST_F(SessionCommands, BadInputWritesNoRows) {
+  const fs::path scenario = fs::path(PLIANT_ASSET_DIR) / "scenarios" / (std::string(kScenario) + ".json");
+  const fs::path script = fs::path(PLIANT_ASSET_DIR) / "scripts" / (std::string(kScenario) + "-good.json");
+  json good_scenario = json::parse(ReadAll(scenario));
+  const std::string scene_ref = good_scenario["scene"].get<std::string>();
+  good_scenario["scene"] = scene_ref.rfind("@scenes/", 0) == 0
+                               ? (fs::path(PLIANT_ASSET_DIR) / "scenes" / scene_ref.substr(8)).string()
+                               : (scenario.parent_path() / scene_ref).lexically_normal().string();
+
+  // A scenario with an unknown field, one with a missing mesh, a script with NaN, a script whose
+  // times go backwards: each exits 2 naming the file, and the database is not even created.
+  json unknown = good_scenario;
+  unknown["colour"] = "red";
+  Write("unknown.json", unknown.dump(2));
+  json scene = json::parse(ReadAll(good_scenario["scene"].get<std::string>()));
+  scene["objects"][0]["mesh"] = "no_such_mesh.stl";
+  Write("scene_missing_mesh.json", scene.dump(2));
+  json missing_mesh = good_scenario;
+  missing_mesh["scene"] = "scene_missing_mesh.json";
+  Write("missing_mesh.json", missing_mesh.dump(2));
+  json nan_script = json::parse(ReadAll(script));
+  // JSON has no NaN: the parser stops at it and names the file and line.
+  Write("nan_script.json", [&] {
+    std::string text = nan_script.dump(2);
+    const size_t at = text.find("\"duration\": ");
+    return at == std::string::npos ? text : text.substr(0, at) + "\"duration\": NaN" + text.substr(text.find_first_of(",}\n", at + 12));
+  }());
+  json backwards = nan_script;
+  backwards["segments"] = json::array({{{"type", "move"}, {"to", {0, 0, 0}}, {"duration", -1}}});
+  Write("backwards.json", backwards.dump(2));
+
+  struct Case { std::vector<std::string> args; std::string names; };
+  const std::vector<Case> cases = {
+      {{"run", "unknown.json", "--stylus", script.string()}, "colour"},
+      {{"run", "missing_mesh.json", "--stylus", script.string()}, "no_such_mesh.stl"},
+      {{"run", kScenario, "--stylus", "nan_script.json"}, "nan_script.json"},
+      {{"run", kScenario, "--stylus", "backwards.json"}, "duration"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = c.args;
+    for (const char* a : {"--trainee", "T", "--db", "t.db"}) args.push_back(a);
+    const RunResult r = Pliant(args);
+    EXPECT_EQ(r.exit_code, 2) << args[1] << " " << args[3] << ": " << r.err;
+    EXPECT_NE(r.err.find(c.names), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "t.db")) << args[1] << " " << args[3];
+  }
+  // With a database that exists already, nothing is added to it either.
+  RecordOne("t.db", "first");
+  for (const Case& c : cases) {
+    std::vector<std::string> args = c.args;
+    for (const char* a : {"--trainee", "T", "--db", "t.db"}) args.push_back(a);
+    EXPECT_EQ(Pliant(args).exit_code, 2);
+  }
+  EXPECT_EQ(Query("t.db", "SELECT COUNT(*) FROM sessions"), "1");
+  EXPECT_EQ(Query("t.db", "SELECT COUNT(*) FROM trainees"), "1");
+}
+
+TEST_F(SessionCommands, CommandLineRulesForSessions) {
+  RunResult r = Pliant({"run", kScenario, "--db", "t.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--db needs --trainee"), std::string::npos) << r.err;
+  r = Pliant({"run", "cavity_molar", "--trainee", "T", "--db", "t.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("SCENARIO"), std::string::npos) << r.err;
+  r = Pliant({"run", kScenario, "--trainee", "", "--db", "t.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(dir_ / "t.db"));
+  // A scored run without --trainee records nothing but still scores.
+  r = Pliant({"run", kScenario, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["session"].is_null());
+  EXPECT_TRUE(j["score"]["total"].is_number());
+}
+
+TEST_F(SessionCommands, DefaultDatabaseLivesInTheXdgDataDirectory) {
+  const RunResult r = RunExe("env", {"XDG_DATA_HOME=" + (dir_ / "xdg").string(), PLIANT_EXE, "run", kScenario,
+                                     "--trainee", "T", "--max-ticks", "300", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir_ / "xdg" / "pliant" / "pliant.db"));
+  EXPECT_EQ(json::parse(r.out)["db"], (dir_ / "xdg" / "pliant" / "pliant.db").string());
+}
+
+TEST_F(SessionCommands, KillNineDuringARealTimeSessionLosesAtMostTheLastChunk) {
+  // A real-time session of a real process, killed with SIGKILL once a few chunks are committed.
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    if (chdir(dir_.c_str()) != 0) _exit(127);
+    const int null_fd = ::open("/dev/null", 0);
+    dup2(null_fd, 1);
+    dup2(null_fd, 2);
+    execl(PLIANT_EXE, PLIANT_EXE, "run", kScenario, "--realtime", "--trainee", "T", "--db", "t.db",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Read while it records (WAL: a reader does not block the recorder) until 5 chunks are there.
+  int chunks = 0;
+  for (int i = 0; i < 300 && chunks < 5; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const std::string n = Query("t.db", "SELECT COUNT(*) FROM recordings");
+    chunks = n.empty() ? 0 : std::stoi(n);
+  }
+  EXPECT_GE(chunks, 5);
+  ASSERT_EQ(kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status));
+
+  EXPECT_EQ(Query("t.db", "SELECT status FROM sessions WHERE id = 1"), "recording");  // nobody has looked yet
+  const RunResult show = Pliant({"db", "--db", "t.db", "sessions", "--json"});
+  ASSERT_EQ(show.exit_code, 0) << show.err;
+  EXPECT_EQ(Query("t.db", "SELECT status FROM sessions WHERE id = 1"), "interrupted");
+  EXPECT_EQ(Query("t.db", "PRAGMA integrity_check"), "ok");
+  // The chunks are contiguous from tick 0 (what was committed is whole).
+  EXPECT_EQ(Query("t.db", "SELECT COUNT(*) = MAX(chunk) + 1 AND MIN(first_tick) = 0 FROM recordings WHERE session_id = 1"), "1");
+  // And the interrupted session replays from what was kept.
+  const RunResult rep = Pliant({"replay", "1", "--db", "t.db", "--json"});
+  ASSERT_EQ(rep.exit_code, 0) << rep.err;
+  EXPECT_GE(json::parse(rep.out)["ticks"].get<long long>(), 500);
+}
+
+}  // namespace
+}  // namespace pliant::test

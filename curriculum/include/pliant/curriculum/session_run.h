@@ -26,8 +26,6 @@ struct SessionRunOptions {
   std::string cohort;             ///< optional, stored with a new trainee.
   std::string script_path;        ///< stored with the session.
   std::string pliant_version;     ///< stored in the quality stamp.
-  /// Stop when the scorer says everything is reached (the script may go on); false: run the script.
-  bool stop_when_done = false;
 };
 
 /// What a session produced.
@@ -41,7 +39,7 @@ struct SessionRunResult {
   SessionStatus status = SessionStatus::kCompleted;
 };
 
-/// Runs `scenario` with `script`. With a database: the trainee and the scenario rows, a session in
+/// Runs `scenario` with `script`, at most until the scenario's time limit. With a database: the trainee and the scenario rows, a session in
 /// "recording", every sample recorded, then score, events and status in one transaction. The script
 /// is validated before anything is written (a bad input writes no rows). A run that fails after
 /// the session began ends it as "aborted".

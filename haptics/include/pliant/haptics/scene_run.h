@@ -33,6 +33,9 @@ struct SceneRunOptions {
   std::int64_t max_ticks = -1;    ///< stop after this many ticks (< 0: when the script ends).
   std::string trace_path;         ///< per-tick CSV trace (empty: none).
   std::vector<TimedPose> replay;  ///< DeviceKind::kReplay: the recorded poses.
+  /// DeviceKind::kReplay: how poses between recorded times are sampled. kHold returns a recorded
+  /// pose bit for bit when the servo's tick times are the recorded ones (a session replay).
+  ReplayInterpolation replay_interpolation = ReplayInterpolation::kLinear;
   /// Extra consumer of every sample (on the consumer thread, after the trace), e.g. a recorder.
   std::function<void(const ServoSample&)> consumer;
   SafetyDef safety;               ///< the safety layer's settings.
