@@ -59,7 +59,7 @@ std::vector<EventRow> ToRows(const std::vector<ScoreEvent>& events) {
   return rows;
 }
 
-// FNV-1a 64 over the commanded forces, as RunSummary hashes them.
+// Bit-for-bit equality (distinguishes -0.0 from 0.0; a NaN equals the same NaN).
 bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
 
 }  // namespace
@@ -242,33 +242,46 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   run.realtime = false;
   run.replay_interpolation = haptics::ReplayInterpolation::kHold;
   run.replay.reserve(samples.size());
+  // A virtual-time session's tick k ran at k / rate, and the replay's ticks come at the same times,
+  // so holding each recorded pose gives it back bit for bit. A real-time session's ticks came at
+  // the clock's times (jitter): each recorded pose is placed half a period before its tick's
+  // virtual time, so tick k holds exactly recorded pose k whatever the rounding of k / rate.
   for (const haptics::ServoSample& s : samples) {
     haptics::TimedPose p;
-    p.time_s = s.time_s;
+    p.time_s = session.realtime ? (static_cast<double>(s.tick) - 0.5) / run.rate_hz : s.time_s;
     p.pose = s.pose;
     p.buttons = s.buttons;
     run.replay.push_back(p);
   }
   if (Status s = haptics::ValidateTimedPoses(run.replay, what + " recording"); !s.ok()) return s;
-  run.max_ticks = static_cast<std::int64_t>(samples.size());
+  run.max_ticks = samples.back().tick + 1;
   run.trace_path = options.csv_path;
 
   // 3. Re-simulate, scoring and comparing tick by tick.
   std::unique_ptr<Scorer> scorer;
   if (Status s = Scorer::Create(scenario, &scorer); !s.ok()) return s;
-  std::int64_t tick = 0;
+  std::int64_t tick = 0, compared = 0;
+  std::size_t cursor = 0;
   double sum_sq = 0.0;
   bool identical = true;
+  // Virtual time: the commanded force (after safety) is compared. Real time: the simulation's force
+  // before safety, because a deadline fault zeroed the commanded force on that machine at that
+  // moment and a virtual-time replay has no deadlines.
+  const bool compare_client_force = session.realtime;
   run.consumer = [&](const haptics::ServoSample& s) {
     scorer->Add(s);
-    if (tick < result->recorded_ticks) {
-      const haptics::ServoSample& rec = samples[static_cast<std::size_t>(tick)];
-      const double e = (s.force_n - rec.force_n).norm();
+    // The recorded sample of this tick (a real-time recording may lack the ticks its queue dropped).
+    while (cursor < samples.size() && samples[cursor].tick < s.tick) ++cursor;
+    if (cursor < samples.size() && samples[cursor].tick == s.tick) {
+      const haptics::ServoSample& rec = samples[cursor];
+      ++compared;
+      const Eigen::Vector3d& mine = compare_client_force ? s.client_force_n : s.force_n;
+      const Eigen::Vector3d& theirs = compare_client_force ? rec.client_force_n : rec.force_n;
+      const double e = (mine - theirs).norm();
       sum_sq += e * e;
       if (e > result->max_force_error_n) result->max_force_error_n = e;
-      const bool same = SameBits(s.force_n.x(), rec.force_n.x()) &&
-                        SameBits(s.force_n.y(), rec.force_n.y()) &&
-                        SameBits(s.force_n.z(), rec.force_n.z());
+      const bool same = SameBits(mine.x(), theirs.x()) && SameBits(mine.y(), theirs.y()) &&
+                        SameBits(mine.z(), theirs.z());
       if (!same && identical) {
         identical = false;
         result->first_mismatch_tick = tick;
@@ -280,10 +293,9 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   const haptics::StylusScript no_script;
   if (Status s = haptics::RunScene(scenario.scene, no_script, run, &r); !s.ok()) return s;
   result->ticks = tick;
-  result->bit_identical = identical && tick == result->recorded_ticks;
-  if (tick != result->recorded_ticks && result->first_mismatch_tick < 0)
-    result->first_mismatch_tick = std::min(tick, result->recorded_ticks);
-  result->rms_force_error_n = tick > 0 ? std::sqrt(sum_sq / static_cast<double>(std::min(tick, result->recorded_ticks))) : 0.0;
+  result->bit_identical = identical && compared == result->recorded_ticks;
+  if (compared != result->recorded_ticks && result->first_mismatch_tick < 0) result->first_mismatch_tick = compared;
+  result->rms_force_error_n = compared > 0 ? std::sqrt(sum_sq / static_cast<double>(compared)) : 0.0;
   result->score = scorer->Score();
   result->trace_hash = haptics::HashHex(r.summary.trace_hash());
   haptics::RunSummary recorded;

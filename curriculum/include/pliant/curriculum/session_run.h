@@ -56,7 +56,10 @@ struct ReplayOptions {
 struct ReplayResult {
   std::int64_t ticks = 0;
   std::int64_t recorded_ticks = 0;
-  bool bit_identical = false;         ///< every commanded force equals the recorded one exactly.
+  /// Every force equals the recorded one exactly. Compared: the commanded force (after safety) of
+  /// a virtual-time session; the simulation's force before safety of a real-time one (its deadline
+  /// faults zeroed the commanded force at moments a virtual-time replay cannot reproduce).
+  bool bit_identical = false;
   double max_force_error_n = 0.0;     ///< largest |F_replay - F_recorded| (N).
   double rms_force_error_n = 0.0;
   std::int64_t first_mismatch_tick = -1;
