@@ -30,7 +30,7 @@ constexpr int kMaxChunkTicks = 100;
 /// Bytes of one record (layout above).
 int RecordBytes();
 
-/// Appends one sample's record to `blob` (a chunk under construction: EncodeChunkHeader first).
+/// Appends one sample's record to `blob` (the records of a chunk; EncodeChunk adds the header).
 void AppendRecord(const haptics::ServoSample& sample, std::vector<std::uint8_t>* blob);
 /// Encodes `count` samples as one chunk blob (header + records). Allocates.
 std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int count);
