@@ -1,6 +1,8 @@
 # pliant_app_tests: the rod config parser and the `pliant` command line, run as a real process.
 add_executable(pliant_app_tests
   bake_command_test.cpp
+  plot_test.cpp
+  ${PROJECT_SOURCE_DIR}/app/plot.cpp
   report_command_test.cpp
   rod_config_test.cpp
   rod_command_test.cpp
@@ -8,15 +10,16 @@ add_executable(pliant_app_tests
   session_commands_test.cpp
 )
 find_package(SQLite3 REQUIRED)
-find_package(OpenCV 4 REQUIRED CONFIG COMPONENTS core imgcodecs)
-target_link_libraries(pliant_app_tests PRIVATE pliant_core nlohmann_json::nlohmann_json
-                                               SQLite::SQLite3 opencv_core opencv_imgcodecs
+find_package(OpenCV 4 REQUIRED CONFIG COMPONENTS core imgproc imgcodecs)
+target_link_libraries(pliant_app_tests PRIVATE pliant_curriculum pliant_core nlohmann_json::nlohmann_json
+                                               SQLite::SQLite3 opencv_core opencv_imgproc opencv_imgcodecs
                                                GTest::gtest_main)
 target_compile_definitions(pliant_app_tests PRIVATE
   PLIANT_EXE="$<TARGET_FILE:pliant>"
   PLIANT_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
   PLIANT_VERSION="${PROJECT_VERSION}"
   PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}")
+target_include_directories(pliant_app_tests PRIVATE ${PROJECT_SOURCE_DIR}/app)
 add_dependencies(pliant_app_tests pliant)
 if(PLIANT_HAVE_OPENHAPTICS)
   target_compile_definitions(pliant_app_tests PRIVATE PLIANT_HAVE_OPENHAPTICS=1)

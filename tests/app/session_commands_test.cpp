@@ -57,7 +57,7 @@ TEST_F(SessionCommands, RunScenarioWithTraineeRecordsEveryTickAndTheScore) {
   EXPECT_GE(total, 0.0);
   EXPECT_LE(total, 100.0);
   for (const char* key : {"coverage", "force_band", "overshoot", "forbidden", "time", "path", "smoothness"})
-    EXPECT_TRUE(run["score"]["breakdown"].contains(key)) << key;
+    EXPECT_TRUE(run["score"]["breakdown"]["components"].contains(key)) << key;
   EXPECT_EQ(run["quality"]["scenario_hash"], run["scenario_hash"]);
 
   // The file: one completed session whose recording holds every tick in chunks of <= 100 ticks.
