@@ -73,6 +73,7 @@ CREATE TABLE sessions(
   duration_s REAL NOT NULL DEFAULT 0,
   pid INTEGER,
   pid_start INTEGER,
+  settings TEXT NOT NULL DEFAULT '',
   run_json TEXT NOT NULL DEFAULT '');
 CREATE INDEX sessions_trainee ON sessions(trainee_id, started);
 CREATE INDEX sessions_scenario ON sessions(scenario_id, started);
@@ -623,7 +624,7 @@ core::Status Database::BeginSession(const SessionStart& start, std::int64_t* id)
   Statement ins;
   s = ins.Prepare(impl_->db,
                   "INSERT INTO sessions(trainee_id, scenario_id, started, status, device, realtime, rate_hz, script, "
-                  "pid, pid_start) VALUES (?1, ?2, ?3, 'recording', ?4, ?5, ?6, ?7, ?8, ?9)");
+                  "pid, pid_start, settings) VALUES (?1, ?2, ?3, 'recording', ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
   if (!s.ok()) return s;
   ins.Bind(1, start.trainee_id);
   ins.Bind(2, start.scenario_id);
@@ -634,6 +635,7 @@ core::Status Database::BeginSession(const SessionStart& start, std::int64_t* id)
   ins.Bind(7, start.script);
   ins.Bind(8, static_cast<std::int64_t>(getpid()));
   ins.Bind(9, pid_start);
+  ins.Bind(10, start.settings_json);
   s = ins.Run(impl_->path + ": beginning a session");
   if (!s.ok()) return s;
   *id = sqlite3_last_insert_rowid(impl_->db);
@@ -767,7 +769,7 @@ core::Status Database::Impl::ReadSessions(const std::string& where, const std::v
       "(SELECT coalesce(sum(r.ticks), 0) FROM recordings r WHERE r.session_id = s.id), "
       "(SELECT count(*) FROM recordings r WHERE r.session_id = s.id), "
       "sc.session_id IS NOT NULL, coalesce(sc.total, 0), coalesce(sc.trustworthy, 1), "
-      "coalesce(sc.breakdown_json, ''), coalesce(sc.quality_json, ''), s.run_json "
+      "coalesce(sc.breakdown_json, ''), coalesce(sc.quality_json, ''), s.run_json, s.settings "
       "FROM sessions s JOIN trainees t ON t.id = s.trainee_id JOIN scenarios c ON c.id = s.scenario_id "
       "LEFT JOIN scores sc ON sc.session_id = s.id " +
       where + " ORDER BY s.started, s.id";
@@ -803,6 +805,7 @@ core::Status Database::Impl::ReadSessions(const std::string& where, const std::v
     r.breakdown_json = st.Text(20);
     r.quality_json = st.Text(21);
     r.run_json = st.Text(22);
+    r.settings_json = st.Text(23);
     out->push_back(std::move(r));
   }
   if (rc != SQLITE_DONE) return Sql("reading sessions");

@@ -100,7 +100,7 @@ void ReadRecord(const std::uint8_t* p, haptics::ServoSample* s) {
   s->buttons = r.U32();
   s->contacts = r.U16();
   s->full_update = r.U8() != 0;
-  r.U8();  // pad
+  s->budget_level = r.U8();
   s->max_penetration_m = r.F32();
   s->force_scale = r.F32();
   s->safety_events = r.U32();
@@ -138,7 +138,7 @@ void AppendRecord(const haptics::ServoSample& s, std::vector<std::uint8_t>* blob
   const int contacts = s.contacts < 0 ? 0 : (s.contacts > 0xFFFF ? 0xFFFF : s.contacts);
   w.U16(static_cast<std::uint16_t>(contacts));
   w.U8(s.full_update ? 1 : 0);
-  w.U8(0);  // pad
+  w.U8(s.budget_level);
   w.F32(static_cast<float>(s.max_penetration_m));
   w.F32(static_cast<float>(s.force_scale));
   w.U32(s.safety_events);

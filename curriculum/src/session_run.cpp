@@ -27,6 +27,7 @@ nlohmann::json SettingsJson(const haptics::SceneRunOptions& o) {
           {"refactor_every", s.refactor_every},
           {"newton_iterations", s.newton_iterations},
           {"adaptive_budget", o.client.adaptive_budget},
+          {"max_collide_every", o.client.max_collide_every},
           {"rate_hz", o.rate_hz},
           {"realtime", o.realtime}};
 }
@@ -99,6 +100,7 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
     start.realtime = options.run.realtime;
     start.rate_hz = options.run.rate_hz;
     start.script = options.script_path;
+    start.settings_json = SettingsJson(options.run).dump();
     if (Status s = db->BeginSession(start, &session_id); !s.ok()) return s;
     if (Status s = Recorder::Start(options.db_path, session_id, &recorder); !s.ok()) {
       SessionEnd end;
@@ -219,9 +221,9 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   // 2. The recorded settings (model, elements, budget) so that the replay runs the same tick.
   haptics::SceneRunOptions run = haptics::DefaultRunOptions(scenario.spec.scene);
   run.rate_hz = session.rate_hz;
-  if (!session.run_json.empty()) {
+  if (!session.settings_json.empty()) {
     try {
-      const nlohmann::json settings = nlohmann::json::parse(session.run_json).at("settings");
+      const nlohmann::json settings = nlohmann::json::parse(session.settings_json);
       core::ToolStepDef& sim = run.client.simulation;
       sim.model = settings.at("model").get<std::string>() == "corotational"
                       ? core::ToolModelKind::kCorotational
@@ -230,9 +232,8 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
       sim.collide_every = settings.at("collide_every").get<int>();
       sim.refactor_every = settings.at("refactor_every").get<int>();
       sim.newton_iterations = settings.at("newton_iterations").get<int>();
-      // A real-time run's governor reacted to that machine's load; the replay keeps the
-      // scene's interval (the difference is inside the real-time tolerance, docs/ACCURACY.md).
-      run.client.adaptive_budget = false;
+      if (settings.contains("max_collide_every"))
+        run.client.max_collide_every = settings.at("max_collide_every").get<int>();
     } catch (const std::exception& e) {
       return Status::Error(what + ": stored run settings unreadable: " + e.what());
     }
@@ -241,6 +242,22 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   run.device = haptics::DeviceKind::kReplay;
   run.realtime = false;
   run.replay_interpolation = haptics::ReplayInterpolation::kHold;
+  // A governed (real-time) run changed its model settings as that machine's load asked; the
+  // recording kept the rung of each tick, and the replay follows it instead of governing.
+  run.client.adaptive_budget = false;
+  run.client.budget_schedule.clear();
+  bool governed = false;
+  for (const haptics::ServoSample& s : samples) governed = governed || s.budget_level != 0;
+  if (governed && options.instrument_preset.empty()) {
+    const std::int64_t n = samples.back().tick + 1;
+    run.client.budget_schedule.assign(static_cast<std::size_t>(n), 0);
+    std::uint8_t level = 0;
+    std::size_t k = 0;
+    for (std::int64_t t = 0; t < n; ++t) {  // a dropped tick keeps the rung before it
+      if (k < samples.size() && samples[k].tick == t) level = samples[k++].budget_level;
+      run.client.budget_schedule[static_cast<std::size_t>(t)] = level;
+    }
+  }
   run.replay.reserve(samples.size());
   // A virtual-time session's tick k ran at k / rate, and the replay's ticks come at the same times,
   // so holding each recorded pose gives it back bit for bit. A real-time session's ticks came at

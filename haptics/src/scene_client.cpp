@@ -48,6 +48,17 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
     for (int c = 2 * c0; c <= def.max_collide_every; c *= 2) add(c, r);
     add(def.max_collide_every, r);
   }
+  if (!def.budget_schedule.empty()) {
+    if (def.adaptive_budget)
+      return core::Status::Error(scene.spec.source + ": budget: a recorded schedule replaces the governor (adaptive_budget must be off)");
+    for (std::size_t i = 0; i < def.budget_schedule.size(); ++i) {
+      if (def.budget_schedule[i] >= client->num_levels_) {
+        return core::Status::Error(scene.spec.source + ": budget schedule: tick " + std::to_string(i) + " used rung " +
+                                   std::to_string(def.budget_schedule[i]) + " but this scene's ladder has " +
+                                   std::to_string(client->num_levels_) + " (recorded with other settings?)");
+      }
+    }
+  }
   // 1. Materials within what the device renders passively at this rate (safety.h).
   const DeviceLimits& device = scene.spec.device.limits;
   std::vector<core::CollisionObject> objects = scene.objects;
@@ -87,6 +98,19 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
   // business, not a reason to change the contact dampers' dt.
   const core::Pose stylus = sample.pose;
   const core::Pose handle = HandlePose(stylus);
+  if (!def_.budget_schedule.empty()) {
+    // A replay of a governed run: this tick's rung as recorded (set before the step, as the
+    // governor's change after tick k applied from tick k + 1 on).
+    const std::size_t i = std::min(scheduled_tick_, def_.budget_schedule.size() - 1);
+    ++scheduled_tick_;
+    const int want = def_.budget_schedule[i];
+    if (want != level_) {
+      level_ = want;
+      tool_.set_collide_every(levels_[level_].collide_every);
+      tool_.set_refactor_every(levels_[level_].refactor_every);
+    }
+  }
+  out->budget_level = static_cast<std::uint8_t>(level_);
   const auto start = std::chrono::steady_clock::now();
   tool_.Step(handle, &out_);
   if (def_.adaptive_budget) {
@@ -170,6 +194,7 @@ void SceneClient::Reset() {
   collide_every_ = def_.simulation.collide_every;
   refactor_every_ = def_.simulation.refactor_every;
   level_ = 0;
+  scheduled_tick_ = 0;
   window_ticks_ = 0;
   window_max_ns_ = 0.0;
 }

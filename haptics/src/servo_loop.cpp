@@ -240,6 +240,7 @@ void ServoLoop::Tick(double time_s, std::int64_t period_ns, double lateness_s, b
   s.contacts = out.contacts;
   s.max_penetration_m = out.max_penetration_m;
   s.contact = out.contact;
+  s.budget_level = out.budget_level;
   s.full_update = out.full_update;
   s.force_scale = governor_.force_scale() * user_scale_;
   s.safety_events = governor_.tick_events();

@@ -59,6 +59,7 @@ ServoSample RandomSample(std::mt19937_64* rng) {
     c.point_m = Eigen::Vector3f(f(), f(), f());
   }
   s.full_update = (u32() & 1u) != 0;
+  s.budget_level = static_cast<std::uint8_t>(u32() & 0xFFu);
   s.force_scale = d();
   s.safety_events = u32();
   s.device_error = u32();
@@ -88,6 +89,7 @@ void ExpectSameRecord(const ServoSample& a, const ServoSample& b) {
   EXPECT_EQ(Bits(static_cast<double>(static_cast<float>(a.max_penetration_m))), Bits(b.max_penetration_m));
   EXPECT_EQ(Bits(static_cast<double>(static_cast<float>(a.force_scale))), Bits(b.force_scale));
   EXPECT_EQ(a.full_update, b.full_update);
+  EXPECT_EQ(a.budget_level, b.budget_level);
   EXPECT_EQ(a.safety_events, b.safety_events);
   EXPECT_EQ(a.device_error, b.device_error);
   EXPECT_EQ(a.tick_cost_ns, b.tick_cost_ns);
@@ -149,6 +151,7 @@ TEST(Recording, ChunkBytesFollowTheDocumentedLittleEndianLayout) {
   s.buttons = 0xA1B2C3D4u;
   s.contacts = 3;
   s.full_update = false;
+  s.budget_level = 3;
   s.period_ns = -7;
   s.contact[3].point_m = Eigen::Vector3f(0.0f, 0.0f, 2.0f);
   ServoSample two[2] = {s, s};
@@ -170,6 +173,7 @@ TEST(Recording, ChunkBytesFollowTheDocumentedLittleEndianLayout) {
   EXPECT_EQ(ReadLe(b, 12 + 208, 4), 0xA1B2C3D4u);            // buttons
   EXPECT_EQ(ReadLe(b, 12 + 212, 2), 3u);                     // contacts
   EXPECT_EQ(b[12 + 214], 0);                                 // full_update
+  EXPECT_EQ(b[12 + 215], 3);                                 // budget_level
   EXPECT_EQ(ReadLe(b, 12 + 240, 8), static_cast<std::uint64_t>(-7));  // period_ns
   EXPECT_EQ(ReadLe(b, 12 + 248 + 3 * 32, 4), 0xFFFFFFFFu);   // contact[3].object = -1
   EXPECT_EQ(ReadLe(b, 12 + 248 + 3 * 32 + 28, 4), Bits(2.0f));  // contact[3].point_m.z

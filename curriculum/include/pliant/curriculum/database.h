@@ -18,7 +18,7 @@
 /// created), scenarios(id, name, hash UNIQUE, title, type, content, scene_content, source, added),
 /// sessions(id, trainee_id -> trainees, scenario_id -> scenarios, instructor_id NULL ->
 /// instructors, started, ended, status CHECK IN (recording, completed, aborted, interrupted),
-/// device, realtime, rate_hz, script, ticks, duration_s, pid, pid_start, run_json),
+/// device, realtime, rate_hz, script, ticks, duration_s, pid, pid_start, settings, run_json),
 /// scores(session_id PRIMARY KEY -> sessions, total, breakdown_json, quality_json, trustworthy),
 /// events(id, session_id -> sessions, kind, time_s, duration_s, value, detail),
 /// recordings(session_id -> sessions, chunk INTEGER, first_tick, ticks, data BLOB,
@@ -72,6 +72,9 @@ struct SessionStart {
   bool realtime = false;
   double rate_hz = 1000.0;
   std::string script;         ///< stylus script path (empty: a live device).
+  /// The simulation settings of the run (model, elements, budget; JSON), so that a replay of an
+  /// interrupted session runs the same tick.
+  std::string settings_json;
 };
 
 /// A scored event as stored (kind = EventKindName of scoring.h).
@@ -122,6 +125,7 @@ struct SessionRow {
   std::string breakdown_json;
   std::string quality_json;
   std::string run_json;
+  std::string settings_json;  ///< SessionStart::settings_json.
 };
 
 /// Filter of ListSessions (empty / 0: any).

@@ -9,7 +9,7 @@
 /// Record layout v1 (kRecordBytes bytes, little-endian, no padding):
 ///   i64 tick | f64 time_s | f64 position_m[3] | f64 rotation[9] (row-major) |
 ///   f64 client_force_n[3] | f64 force_n[3] | f32 torque_nm[3] | f64 tip_position_m[3] |
-///   f32 velocity_m_per_s[3] | u32 buttons | u16 contacts | u8 full_update | u8 pad |
+///   f32 velocity_m_per_s[3] | u32 buttons | u16 contacts | u8 full_update | u8 budget_level |
 ///   f32 max_penetration_m | f32 force_scale | u32 safety_events | u32 device_error |
 ///   i64 tick_cost_ns | i64 period_ns |
 ///   kMaxSampleContacts x { i32 object | i32 triangle | f32 normal_force_n | f32 penetration_m |

@@ -6,6 +6,7 @@
 /// (safety.h, Colgate and Schenkel 1997) and reports each limit it applied.
 
 #include <atomic>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -38,6 +39,10 @@ struct SceneClientDef {
   /// ticks with the tangent-plane contacts between (their force errors: docs/PERFORMANCE.md). Off by default: a virtual-time run must not
   /// depend on the machine's speed.
   bool adaptive_budget = false;
+  /// A replay of a governed run: the ladder rung (0 = the scene's settings) each tick used, as the
+  /// recording kept it (ServoSample::budget_level); ticks past its end keep the last rung. Not
+  /// empty: the governor is replaced by this schedule (adaptive_budget must be false).
+  std::vector<std::uint8_t> budget_schedule;
   double budget_fraction = 0.5;  ///< of the servo period, (0, 1].
   int budget_window_ticks = 100;  ///< >= 1.
   int max_collide_every = 8;     ///< >= 1.
@@ -82,6 +87,7 @@ class SceneClient : public ServoClient {
   SceneClientDef def_;
   double period_ns_ = 1e6;
   long window_ticks_ = 0;
+  std::size_t scheduled_tick_ = 0;  // next index into def_.budget_schedule
   double window_max_ns_ = 0.0;
   struct Level {
     int collide_every = 1;

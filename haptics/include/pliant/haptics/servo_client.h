@@ -38,6 +38,8 @@ struct ServoClientOutput {
   /// The strongest min(contacts, kMaxSampleContacts) pressing contacts, strongest first.
   std::array<SampleContact, kMaxSampleContacts> contact{};
   bool full_update = true;           ///< false: an approximate (intermediate-model) tick.
+  /// Rung of the budget governor's ladder this tick ran at (0: the scene's own settings).
+  std::uint8_t budget_level = 0;
   std::uint32_t flags = 0;           ///< client warning bits (core flags); non-zero is counted.
   bool ok = true;                    ///< false: the client could not compute a force (zero it).
 };
@@ -67,6 +69,7 @@ struct ServoSample {
   double max_penetration_m = 0.0;
   std::array<SampleContact, kMaxSampleContacts> contact{};  ///< as ServoClientOutput::contact.
   bool full_update = true;
+  std::uint8_t budget_level = 0;     ///< as ServoClientOutput::budget_level.
   double force_scale = 1.0;          ///< safety ramp times the user force scale this tick, [0, 1].
   std::uint32_t safety_events = 0;   ///< SafetyEvent bits raised this tick (safety.h).
   std::uint32_t device_error = 0;    ///< DeviceError bits read this tick.
