@@ -39,7 +39,8 @@ constexpr const char* kRunUsage =
     "instrument against the anatomy and renders the handle force through the safety layer.\n"
     "SCENE is a scene file or the name of a shipped scene (assets/scenes/NAME.json); SCRIPT a\n"
     "script file or the name of a shipped script (assets/scripts/NAME.json). Without --stylus\n"
-    "the scene's demo script of the same name is used.\n"
+    "the scene's demo script of the same name is used (or NAME-good.json for a scene made for a\n"
+    "scenario).\n"
     "\n"
     "A SCENARIO (a scenario file, or the name of a shipped one in assets/scenarios) is a scene\n"
     "with an exercise: the run is scored (the JSON gains \"score\" with \"total\" 0..100 and its\n"
@@ -232,8 +233,11 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   std::string script_path;
   if (a.device != "replay") {
     if (a.stylus.empty()) {
+      // A scenario's good script; a scene's demo script, or the good script of the scenario the
+      // scene was made for.
       const std::string stem = is_scenario ? scenario_spec.name + "-good" : spec.name;
-      const fs::path demo = AssetDir() / "scripts" / (stem + ".json");
+      fs::path demo = AssetDir() / "scripts" / (stem + ".json");
+      if (!is_scenario && !fs::exists(demo)) demo = AssetDir() / "scripts" / (stem + "-good.json");
       if (!fs::exists(demo))
         return Usage("missing --stylus SCRIPT (" + std::string(is_scenario ? "scenario" : "scene") +
                      " \"" + (is_scenario ? scenario_spec.name : spec.name) + "\" has no demo script)");

@@ -5,6 +5,7 @@
 add_library(pliant_anatomy STATIC
   procedural/canal_tooth.cpp
   procedural/molar_crown.cpp
+  procedural/molar_gingiva.cpp
   procedural/ring_mesh.cpp
   procedural/sulcus_scene.cpp
   procedural/tooth_shape.cpp
@@ -21,7 +22,7 @@ pliant_target_defaults(pliant_make_anatomy)
 
 # Generated at build time (part of ALL), again whenever the generator changes.
 set(PLIANT_ANATOMY_DIR "${PROJECT_BINARY_DIR}/assets/anatomy" CACHE INTERNAL "Generated procedural anatomy")
-set(_pliant_anatomy_files molar_crown.stl molar_crown.json canal_tooth.stl canal_tooth.json
+set(_pliant_anatomy_files molar_crown.stl molar_crown.json molar_gingiva.stl molar_gingiva.json canal_tooth.stl canal_tooth.json
     sulcus_tooth.stl sulcus_gingiva.stl sulcus.json vessel.stl vessel.json)
 list(TRANSFORM _pliant_anatomy_files PREPEND "${PLIANT_ANATOMY_DIR}/" OUTPUT_VARIABLE _pliant_anatomy_outputs)
 add_custom_command(

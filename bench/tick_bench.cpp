@@ -35,7 +35,8 @@ std::int64_t Median(std::vector<std::int64_t> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
-// Every scene in assets/scenes with its demo script; the default scene first.
+// Every scene in assets/scenes with its demo script (NAME.json, else the good script NAME-good.json
+// of the scenario it was made for); the default scene first.
 bool LoadShippedScenes(std::vector<ShippedScene>* scenes, std::string* error) {
   const fs::path dir = fs::path(PLIANT_SOURCE_ASSET_DIR) / "scenes";
   std::vector<fs::path> files;
@@ -47,7 +48,10 @@ bool LoadShippedScenes(std::vector<ShippedScene>* scenes, std::string* error) {
     core::Status st = ParseSceneFile(f.string(), &s.spec);
     if (!st.ok()) { *error = st.message(); return false; }
     s.name = s.spec.name;
-    const fs::path script = fs::path(PLIANT_SOURCE_ASSET_DIR) / "scripts" / (f.stem().string() + ".json");
+    // Its demo script, or for a scene made for a scenario the scenario's good script.
+    const fs::path scripts = fs::path(PLIANT_SOURCE_ASSET_DIR) / "scripts";
+    fs::path script = scripts / (f.stem().string() + ".json");
+    if (!fs::exists(script)) script = scripts / (f.stem().string() + "-good.json");
     st = ParseStylusScriptFile(script.string(), &s.script);
     if (!st.ok()) { *error = st.message(); return false; }
     scenes->push_back(std::move(s));

@@ -3,6 +3,9 @@
 // sidecar per anatomy with its geometric data in metres. Run at build time by the
 // pliant_anatomy_assets target; exits non-zero with a one-line reason on any failure.
 //
+// molar_gingiva (a collar around the crown's cervical margin, crown frame) is written after the
+// crown; the other outputs do not depend on it.
+//
 //   pliant_make_anatomy --out DIR [--molar-method boolean|direct]
 
 #include <assimp/Exporter.hpp>
@@ -19,6 +22,7 @@
 #include "pliant/core/triangle_mesh.h"
 #include "procedural/canal_tooth.h"
 #include "procedural/molar_crown.h"
+#include "procedural/molar_gingiva.h"
 #include "procedural/ring_mesh.h"
 #include "procedural/sulcus_scene.h"
 #include "procedural/vessel_scene.h"
@@ -122,6 +126,18 @@ Status Run(const std::filesystem::path& dir, pliant::assets::CavityMethod molar_
           {"cusp_names", {"MB", "DB", "DL", "ML"}}, {"cavity_volume_m3", md.cavity_volume_m3}};
   if (!(s = WriteJson(mj, dir / "molar_crown.json")).ok()) return s;
 
+  // Gingival collar around the molar crown's cervical margin (same frame as the crown).
+  assets::MolarGingiva gingiva;
+  if (!(s = assets::MakeMolarGingiva(assets::MolarGingivaDef(), &gingiva)).ok()) return s;
+  if (!(s = WriteChecked(gingiva.mesh, dir / "molar_gingiva.stl")).ok()) return s;
+  const assets::MolarGingivaData& gd = gingiva.data;
+  json gj{{"anatomy", "molar_gingiva"}, {"units", "m"}, {"mesh", MeshInfo("molar_gingiva.stl", gingiva.mesh)},
+          {"region_names", {"sulcular", "oral", "base"}}, {"region_triangles", Counts(gingiva.regions, 3)},
+          {"regions", gingiva.regions},
+          {"crest_m", Polyline(gd.crest_m)}, {"outer_top_m", Polyline(gd.outer_top_m)}, {"gap_m", gd.gap_m},
+          {"crest_z_m", gd.crest_z_m}, {"base_z_m", gd.base_z_m}, {"outer_z_m", gd.outer_z_m}};
+  if (!(s = WriteJson(gj, dir / "molar_gingiva.json")).ok()) return s;
+
   // Tooth with a curved root canal.
   assets::CanalTooth canal;
   if (!(s = assets::MakeCanalTooth(assets::CanalToothDef(), &canal)).ok()) return s;
@@ -182,7 +198,7 @@ int main(int argc, char** argv) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
       std::printf("usage: pliant_make_anatomy --out DIR [--molar-method boolean|direct]\n"
-                  "Writes molar_crown, canal_tooth, sulcus_tooth + sulcus_gingiva and vessel as binary STL (mm)\n"
+                  "Writes molar_crown + molar_gingiva, canal_tooth, sulcus_tooth + sulcus_gingiva and vessel as binary STL (mm)\n"
                   "with JSON sidecars (m) into DIR.\n");
       return 0;
     } else if (arg == "--out" && i + 1 < argc) {

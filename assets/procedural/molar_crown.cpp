@@ -95,6 +95,12 @@ double CavityVolume(const Cavity& cavity) {
 
 }  // namespace
 
+Eigen::Vector3d MolarCrownSidePoint(double angle_rad, double s) {
+  const double r = Crown::Footprint(angle_rad) * Crown::SideScale(s);
+  const double z_rim = Crown::OnTable(Crown::Footprint(angle_rad) * Crown::kRimScale, angle_rad).z();
+  return Eigen::Vector3d(r * std::cos(angle_rad), r * std::sin(angle_rad), s * z_rim);
+}
+
 Status MakeMolarCrown(const MolarCrownDef& def, MolarCrown* out) {
   auto fail = [](const std::string& field, const std::string& rule) {
     return Status::Error("molar crown: \"" + field + "\" " + rule);

@@ -82,6 +82,11 @@ struct MolarCrown {
   MolarCrownData data;            ///< geometry for scenarios.
 };
 
+/// A point of the crown's side surface (crown frame, m): at polar angle `angle_rad` about the z
+/// axis and fraction `s` in [0, 1] of the way from the cervical base (s = 0, z = 0) to the
+/// occlusal table's rim. The gingiva collar (molar_gingiva.h) follows it.
+Eigen::Vector3d MolarCrownSidePoint(double angle_rad, double s);
+
 /// Builds the crown. Fails, naming the field and the rule, for a bad definition, or with the
 /// boolean's message when MeshDifference fails. Deterministic.
 core::Status MakeMolarCrown(const MolarCrownDef& def, MolarCrown* out);

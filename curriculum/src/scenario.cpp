@@ -532,7 +532,10 @@ class Checker {
       return false;
     }
     if (canal) {
-      const double length = PolylineLength(p->points_m);
+      // The path's length plus 1 µm: points written to a file with 7 decimals (0.1 µm) lose up to
+      // that much of a 100-point centreline's length, and 1 µm is far below any clinical margin.
+      constexpr double kLengthRoundingM = 1e-6;
+      const double length = PolylineLength(p->points_m) + kLengthRoundingM;
       if (!ReadNumber(j["working_length"], f.Key("working_length"),
                       Range{0.0, length, true, false}, &p->working_length_m)) {
         return false;

@@ -11,7 +11,12 @@
 //
 // Smoothness: log dimensionless jerk, LDLJ = -ln( D^3 / v_peak^2 * integral |d^2 v/dt^2|^2 dt )
 // (Hogan & Sternad 2009, J Mot Behav 41(6); Balasubramanian et al. 2012, IEEE TBME 59(8), eq. 2),
-// D the run's duration (last minus first sample time). At 1 kHz the third finite difference of the
+// per movement, D its duration; the run's value is the path-length-weighted mean over its
+// movements. A movement is a stretch of block speed >= 1 mm/s (pauses under 0.25 s included),
+// from the last rest block before it to the first after it, with the jerk of the 0.25 s of rest
+// before and after it (the onset and stopping jerk of a smooth movement come while it is slow). Rejected: one LDLJ over the whole run, which for
+// an exercise of many reaches and holds measures mostly how long the holds were (the shipped
+// good scripts scored -25, their bad ones -23). At 1 kHz the third finite difference of the
 // tip amplifies the rod's contact vibration (hundreds of Hz) by (2 pi f)^3; the tip is therefore
 // averaged over blocks of round(rate / 100) ticks (a 10 ms moving average, zeros at multiples of
 // 100 Hz, sampled at 100 Hz), speed is the central difference of the block means and jerk their
@@ -36,6 +41,14 @@ using core::Status;
 using Json = nlohmann::json;
 
 constexpr int kHistogramBins = 41;
+// Movements for the smoothness measure (design note): moving while the 100 Hz block speed is at
+// least 1 mm/s (about twice what the 0.023 mm encoder step of a PHANToM Desktop makes of a still
+// hand over a 20 ms central difference); the jerk of the 0.25 s of rest before and after a
+// movement belongs to it, and a pause shorter than 0.25 s does not end it (a hesitation is part of
+// the movement it interrupts); movements shorter than 0.5 mm are tremor, not movements.
+constexpr double kMoveSpeedMPerS = 1e-3;
+constexpr int kRestJerkBlocks = 25;
+constexpr double kMinMovementPathM = 0.5e-3;
 constexpr double kHistogramBinUs = 50.0;
 constexpr std::size_t kNoEvent = std::numeric_limits<std::size_t>::max();
 /// Rate of the smoothed tip series (Hz).
@@ -150,9 +163,21 @@ struct Scorer::Impl {
   int block_count = 0;
   std::int64_t blocks = 0;
   std::array<Eigen::Vector3d, 4> last_means{};  // last_means[3] newest
-  double peak_speed_m_per_s = 0.0;
-  double jerk_sq_sum = 0.0;  // sum |jerk|^2 over the third differences (m^2/s^6)
   double path_length_m = 0.0;
+  // Movements (design note, "Smoothness"): the current one and the path-weighted sum of the LDLJ
+  // of those that ended.
+  bool in_move = false;
+  std::int64_t move_start_block = 0;     // block index of the last rest block before it
+  double move_peak_speed = 0.0;          // m/s
+  double move_jerk_sq_sum = 0.0;         // sum |jerk|^2 (m^2/s^6)
+  double move_path_m = 0.0;
+  int move_rest_blocks = 0;              // rest blocks since the movement last moved
+  std::int64_t move_end_block = 0;       // first rest block after it last moved
+  std::array<double, kRestJerkBlocks> rest_jerk{};  // |jerk|^2 of the last rest blocks
+  int rest_jerk_next = 0;
+  double weighted_ldlj_sum = 0.0;        // sum over movements of path x LDLJ
+  double ldlj_weight_sum = 0.0;          // sum of their paths (m)
+  int movements = 0;
 
   std::array<std::int64_t, kHistogramBins> histogram{};
   std::vector<ScoreEvent> events;
@@ -257,17 +282,63 @@ struct Scorer::Impl {
     last_means[3] = mean;
     ++blocks;
     const double h = static_cast<double>(smoothing_block) * period_s;
-    if (blocks >= 2) path_length_m += (last_means[3] - last_means[2]).norm();
-    if (blocks >= 3) {
-      peak_speed_m_per_s =
-          std::max(peak_speed_m_per_s, (last_means[3] - last_means[1]).norm() / (2.0 * h));
+    const double step = blocks >= 2 ? (last_means[3] - last_means[2]).norm() : 0.0;
+    path_length_m += step;
+    if (blocks < 4) return;
+    // Speed at the block of last_means[2] (central difference) and the jerk of the four means.
+    const double speed = (last_means[3] - last_means[1]).norm() / (2.0 * h);
+    const double jerk_sq =
+        ((last_means[3] - 3.0 * last_means[2] + 3.0 * last_means[1] - last_means[0]) / (h * h * h))
+            .squaredNorm();
+    const std::int64_t block = blocks - 2;
+    if (!in_move) {
+      if (speed < kMoveSpeedMPerS) {
+        rest_jerk[static_cast<std::size_t>(rest_jerk_next)] = jerk_sq;
+        rest_jerk_next = (rest_jerk_next + 1) % kRestJerkBlocks;
+        return;
+      }
+      // A movement starts: from the last rest block, with the jerk of the rest just before it
+      // (a movement's onset jerk comes while its speed is still below the threshold).
+      in_move = true;
+      move_start_block = block - 1;
+      move_peak_speed = 0.0;
+      move_jerk_sq_sum = 0.0;
+      for (double j : rest_jerk) move_jerk_sq_sum += j;
+      rest_jerk.fill(0.0);
+      move_path_m = 0.0;
+      move_rest_blocks = 0;
     }
-    if (blocks >= 4) {
-      const Eigen::Vector3d jerk = (last_means[3] - 3.0 * last_means[2] + 3.0 * last_means[1] -
-                                    last_means[0]) /
-                                   (h * h * h);
-      jerk_sq_sum += jerk.squaredNorm();
+    move_jerk_sq_sum += jerk_sq;
+    move_peak_speed = std::max(move_peak_speed, speed);
+    move_path_m += step;
+    if (speed >= kMoveSpeedMPerS) {
+      move_rest_blocks = 0;
+    } else if (move_rest_blocks++ == 0) {
+      move_end_block = block;
     }
+    if (move_rest_blocks >= kRestJerkBlocks) {
+      EndMovement(move_end_block, h);
+      in_move = false;
+    }
+  }
+
+  // LDLJ of the movement from move_start_block to `end_block`, into the weighted sum.
+  void EndMovement(std::int64_t end_block, double h) {
+    double sum = 0.0, weight = 0.0;
+    int count = 0;
+    MovementLdlj(end_block, h, &sum, &weight, &count);
+    weighted_ldlj_sum += sum;
+    ldlj_weight_sum += weight;
+    movements += count;
+  }
+  void MovementLdlj(std::int64_t end_block, double h, double* sum, double* weight, int* count) const {
+    const double duration = static_cast<double>(end_block - move_start_block) * h;
+    if (move_path_m < kMinMovementPathM || !(move_peak_speed > 0.0) || !(duration > 0.0)) return;
+    const double dlj = duration * duration * duration / (move_peak_speed * move_peak_speed) * (move_jerk_sq_sum * h);
+    if (!(dlj > 0.0)) return;
+    *sum += move_path_m * -std::log(dlj);
+    *weight += move_path_m;
+    ++*count;
   }
 
   void Add(const haptics::ServoSample& s) {
@@ -483,12 +554,15 @@ struct Scorer::Impl {
     }
     // Smoothness.
     b.path_length_m = path_length_m;
-    const double duration = samples > 0 ? last_time_s - first_time_s : 0.0;
-    if (blocks >= 4 && peak_speed_m_per_s > 0.0 && duration > 0.0) {
-      const double h = static_cast<double>(smoothing_block) * period_s;
-      const double dlj = duration * duration * duration /
-                         (peak_speed_m_per_s * peak_speed_m_per_s) * (jerk_sq_sum * h);
-      b.log_dimensionless_jerk = dlj > 0.0 ? -std::log(dlj) : 0.0;
+    double ldlj_sum = weighted_ldlj_sum, ldlj_weight = ldlj_weight_sum;
+    int moves = movements;
+    if (in_move) {  // the run ended while moving: that movement counts up to here
+      MovementLdlj(move_rest_blocks > 0 ? move_end_block : blocks - 2,
+                   static_cast<double>(smoothing_block) * period_s, &ldlj_sum, &ldlj_weight, &moves);
+    }
+    b.movements = moves;
+    if (moves > 0 && ldlj_weight > 0.0) {
+      b.log_dimensionless_jerk = ldlj_sum / ldlj_weight;
       b.smoothness = std::clamp((b.log_dimensionless_jerk - sp.smoothness_poor) /
                                     (sp.smoothness_good - sp.smoothness_poor),
                                 0.0, 1.0);
@@ -714,6 +788,7 @@ std::string BreakdownToJson(const ScoreBreakdown& b) {
       {"max_deviation_m", b.max_deviation_m},
       {"reached_length_m", b.reached_length_m},
       {"log_dimensionless_jerk", b.log_dimensionless_jerk},
+      {"movements", b.movements},
       {"sites", sites}};
   return j.dump();
 }

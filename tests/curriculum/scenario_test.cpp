@@ -310,7 +310,7 @@ TEST_F(ScenarioTest, TypeRulesAreChecked) {
   ScenarioSpec spec;
   const Status s = Parse(lines, &spec);
   ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.message(), Where(8) + "path.working_length must be a finite number in (0, 0.01] "
+  EXPECT_EQ(s.message(), Where(8) + "path.working_length must be a finite number in (0, 0.010001] "
                                     "(got 0.02)");
   lines[7] = "  \"path\": {\"object\": \"crown\", \"points\": [[0, 0, 0], [0, 0, -0.01]], "
              "\"working_length\": 0.009},";

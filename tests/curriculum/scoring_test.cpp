@@ -344,25 +344,55 @@ double MinimumJerkLdlj(double duration_s, double rest_s, const Eigen::Vector3d& 
 }
 
 TEST(ScoringTest, LogDimensionlessJerkOfAMinimumJerkMovementMatchesClosedForm) {
-  // x = A (10 s^3 - 15 s^4 + 6 s^5), s = t / T: v_peak = 1.875 A / T and
-  // integral |x'''|^2 dt = 720 A^2 / T^5, so over a run of length D = T + 2 rest
-  // DLJ = D^3 / v_peak^2 x 720 A^2 / T^5 = (720 / 1.875^2) (D / T)^3 = 204.8 (D / T)^3.
-  for (double T : {1.0, 2.0}) {
-    const double rest = 0.25, D = T + 2 * rest;
-    const double closed = -std::log(204.8 * std::pow(D / T, 3));
+  // x = A (10 s^3 - 15 s^4 + 6 s^5), s = t / T: speed v = (A / T) 30 s^2 (1 - s)^2, v_peak =
+  // 1.875 A / T and the integral of |x'''|^2 dt = 720 A^2 / T^5. The movement is measured while
+  // v >= v_m = 1 mm/s, i.e. for s in [s0, 1 - s0] with 30 s0^2 (1 - s0)^2 = v_m T / A, so
+  // D = (1 - 2 s0) T and DLJ = D^3 / v_peak^2 x 720 A^2 / T^5 = 204.8 (1 - 2 s0)^3; the whole
+  // jerk integral counts (the 0.25 s of rest around the movement belong to it).
+  // Amplitudes from 2 mm to 50 mm: the movement's measured extent (s0) depends on A / T, and the
+  // closed form follows it. It holds while the slow start s0 T lasts under the 0.25 s of rest jerk
+  // the movement takes in (s0 T = 0.15 s for 2 mm in 1 s; a 2 mm movement over 2 s, s0 T = 0.48 s,
+  // is outside it).
+  struct Case { Eigen::Vector3d amplitude; double T; };
+  for (const Case& c : {Case{Eigen::Vector3d(0.01, -0.005, 0.002), 1.0}, Case{Eigen::Vector3d(0.01, -0.005, 0.002), 2.0},
+                        Case{Eigen::Vector3d(0.002, 0, 0), 1.0}, Case{Eigen::Vector3d(0, 0.05, 0), 1.0},
+                        Case{Eigen::Vector3d(0, 0.05, 0), 2.0}}) {
+    const Eigen::Vector3d& amplitude = c.amplitude;
+    const double T = c.T;
+    const double A = amplitude.norm(), rest = 0.5;
+    // s0 (1 - s0) = sqrt(v_m T / (30 A)): the smaller root.
+    const double q = std::sqrt(1e-3 * T / (30.0 * A));
+    const double s0 = 0.5 * (1.0 - std::sqrt(1.0 - 4.0 * q));
+    const double closed = -std::log(204.8 * std::pow(1.0 - 2.0 * s0, 3));
     ScoreBreakdown b;
-    const double ldlj = MinimumJerkLdlj(T, rest, Eigen::Vector3d(0.01, -0.005, 0.002), &b);
+    const double ldlj = MinimumJerkLdlj(T, rest, amplitude, &b);
+    EXPECT_EQ(b.movements, 1);
     // Tolerance: the 10 ms block means smear the jerk steps (60 A / T^3) at the start and end of
     // the movement over about one block h each, changing the jerk integral by at most
-    // 2 h (60 A / T^3)^2 / (720 A^2 / T^5) = 10 h / T = 0.1 at T = 1 s, i.e. |dLDLJ| <=
-    // -ln(1 - 0.1) = 0.105. (Measured: 0.03 at T = 1 s, 0.016 at T = 2 s.)
-    EXPECT_NEAR(ldlj, closed, -std::log(1.0 - 10 * 0.01 / T)) << "T = " << T;
+    // 2 h (60 A / T^3)^2 / (720 A^2 / T^5) = 10 h / T = 0.1 at T = 1 s (|dLDLJ| <= 0.105), and the
+    // movement's ends are found to a block each, D within 2 h (|dLDLJ| <= 3 x 2 h / D = 0.07 at
+    // T = 1 s).
+    const double h = 0.01, D = (1.0 - 2.0 * s0) * T;
+    EXPECT_NEAR(ldlj, closed, -std::log(1.0 - 10 * h / T) + 3.0 * 2.0 * h / D) << "T = " << T << ", A = " << A;
     // The path length of a straight movement is its amplitude (block means lie on the line).
-    EXPECT_NEAR(b.path_length_m, Eigen::Vector3d(0.01, -0.005, 0.002).norm(), 1e-12);
+    EXPECT_NEAR(b.path_length_m, A, 1e-12);
   }
-  // Dimensionless: the amplitude does not matter (to rounding).
-  EXPECT_NEAR(MinimumJerkLdlj(1.0, 0.25, Eigen::Vector3d(0.001, 0, 0)),
-              MinimumJerkLdlj(1.0, 0.25, Eigen::Vector3d(0, 0.05, 0)), 1e-6);
+  // Several smooth movements with holds between them are as smooth as one.
+  LoadedScenario s = MakeScenario(ExerciseType::kExploration);
+  s.spec.targets = {Sphere("far", Eigen::Vector3d(1, 1, 1), 1e-3)};
+  auto scorer = MakeScorer(s);
+  for (int k = 0; k <= 6500; ++k) {
+    const double t = k * kDt;
+    double x = 0.0;
+    for (int m = 0; m < 3; ++m) {  // three 1 s movements of 10 mm, each after 1 s of rest, 0.5 s at the end
+      const double tau = std::clamp((t - 1.0 - 2.0 * m) / 1.0, 0.0, 1.0);
+      x += 0.01 * (10 * std::pow(tau, 3) - 15 * std::pow(tau, 4) + 6 * std::pow(tau, 5));
+    }
+    scorer->Add(Sample(k, 0.0, Eigen::Vector3d(x, 0, 0)));
+  }
+  const ScoreBreakdown three = scorer->Score();
+  EXPECT_EQ(three.movements, 3);
+  EXPECT_NEAR(three.log_dimensionless_jerk, MinimumJerkLdlj(1.0, 0.5, Eigen::Vector3d(0.01, 0, 0)), 1e-9);
 }
 
 TEST(ScoringTest, HesitantMovementIsLessSmooth) {

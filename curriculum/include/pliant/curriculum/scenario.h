@@ -150,10 +150,13 @@ struct ScenarioSpec {
   ForceSpec force;
   TimeSpec time;
   ScoringWeights weights;
-  /// Reference values of the smoothness measure (log dimensionless jerk, Hogan & Sternad 2009):
-  /// full credit at or above `good`, none at or below `poor` (both < 0, good > poor).
-  double smoothness_good = -6.0;
-  double smoothness_poor = -14.0;
+  /// Reference values of the smoothness measure (log dimensionless jerk per movement, Hogan &
+  /// Sternad 2009): full credit at or above `good`, none at or below `poor` (both < 0, good > poor).
+  /// A single minimum-jerk reach measures about -6; the defaults fit exercises of compound
+  /// movements (a reach, a press and a slide without a pause are one movement): the shipped
+  /// scripts measure -16 to -23.
+  double smoothness_good = -10.0;
+  double smoothness_poor = -25.0;
   std::map<std::string, std::string> instructions;  ///< language -> text; "en" present.
   /// FNV-1a 64 of the scenario file's bytes followed by the scene file's bytes, 16 hex digits:
   /// changes whenever what the trainee is scored on changes.

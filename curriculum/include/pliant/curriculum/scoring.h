@@ -16,7 +16,8 @@
 /// - path: 1 - (rms tip deviation from the path / deviation_limit), clamped (when a path is given;
 ///   otherwise its weight is ignored);
 /// - smoothness: log dimensionless jerk of the tip path (Hogan & Sternad 2009, J Mot Behav 41(6)),
-///   mapped linearly from smoothness_poor (0) to smoothness_good (1).
+///   mapped linearly from smoothness_poor (0) to smoothness_good (1); per movement (speed >= 1 mm/s)
+///   and weighted by each movement's path length (scoring.cpp's design note).
 /// Deterministic: the same samples give the same score, bit for bit.
 
 #include <cstdint>
@@ -94,7 +95,8 @@ struct ScoreBreakdown {
   double rms_deviation_m = 0.0; ///< rms tip distance from the path (m); 0 without a path.
   double max_deviation_m = 0.0;
   double reached_length_m = 0.0;  ///< kCanal: arc length reached along the path (m).
-  double log_dimensionless_jerk = 0.0;
+  double log_dimensionless_jerk = 0.0;  ///< path-weighted mean over the movements.
+  int movements = 0;                    ///< movements of >= 0.5 mm the smoothness measured.
   std::vector<SiteResult> sites;  ///< kProbing: one per site, in scenario order.
 };
 
