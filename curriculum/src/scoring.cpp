@@ -111,7 +111,13 @@ struct Zone {
 struct Episode {
   bool active = false;
   std::size_t event = kNoEvent;
+  double last_on_s = 0.0;  // time of the last tick it was on
 };
+
+// Episodes of one kind separated by less than this (s) are one episode: a contact at the edge of a
+// zone, or a force at its limit, flickers for a few ticks as the rod vibrates, and the trainee
+// made one mistake, not three.
+constexpr double kEpisodeMergeGapS = 0.05;
 
 }  // namespace
 
@@ -261,9 +267,12 @@ struct Scorer::Impl {
              const std::string& detail, int* count) {
     if (on && !ep->active) {
       ep->active = true;
-      ep->event = Begin(kind, t, value, detail);
-      if (count != nullptr) ++*count;
+      if (ep->event == kNoEvent || t - ep->last_on_s > kEpisodeMergeGapS) {
+        ep->event = Begin(kind, t, value, detail);
+        if (count != nullptr) ++*count;
+      }
     }
+    if (on) ep->last_on_s = t;
     if (!on) ep->active = false;
     if (ep->active) {
       ScoreEvent& e = events[ep->event];

@@ -256,10 +256,11 @@ TEST(ScoringTest, ForbiddenEpisodesAreCountedByRisingEdges) {
     x.contact[0].point_m = World(s, local).cast<float>();
     scorer->Add(x);
   };
-  // Three episodes inside (20, 5 and 1 ticks), separated by contacts outside.
+  // Three episodes inside (20, 5 and 1 ticks), separated by 100 ms of contacts outside (more than
+  // the 50 ms that merges episodes).
   for (int episode_ticks : {20, 5, 1}) {
     for (int k = 0; k < episode_ticks; ++k) contact_at(Eigen::Vector3d(5e-4, 5e-4, 5e-4));
-    for (int k = 0; k < 10; ++k) contact_at(Eigen::Vector3d(5e-4, 5e-4, 2e-3));
+    for (int k = 0; k < 100; ++k) contact_at(Eigen::Vector3d(5e-4, 5e-4, 2e-3));
   }
   const ScoreBreakdown b = scorer->Score();
   EXPECT_EQ(b.forbidden_contacts, 3);
@@ -275,6 +276,25 @@ TEST(ScoringTest, ForbiddenEpisodesAreCountedByRisingEdges) {
   EXPECT_NEAR(durations[0], 20 * kDt, 1e-12);
   EXPECT_NEAR(durations[1], 5 * kDt, 1e-12);
   EXPECT_NEAR(durations[2], 1 * kDt, 1e-12);
+
+  // The same three 10 ms apart are one flickering episode from the first tick in to the last.
+  auto merged = MakeScorer(s);
+  tick = 0;
+  for (int episode_ticks : {20, 5, 1}) {
+    for (int k = 0; k < episode_ticks; ++k) {
+      haptics::ServoSample x = Sample(tick++, 0.2);
+      x.contacts = 1;
+      x.contact[0].object = 0;
+      x.contact[0].normal_force_n = 0.2f;
+      x.contact[0].point_m = World(s, Eigen::Vector3d(5e-4, 5e-4, 5e-4)).cast<float>();
+      merged->Add(x);
+    }
+    for (int k = 0; k < 10; ++k) merged->Add(Sample(tick++, 0.0));
+  }
+  EXPECT_EQ(merged->Score().forbidden_contacts, 1);
+  EXPECT_EQ(merged->Score().forbidden, 1.0 / 2.0);
+  ASSERT_EQ(merged->events().size(), 1u);
+  EXPECT_NEAR(merged->events()[0].duration_s, (20 + 10 + 5 + 10 + 1) * kDt, 1e-12);
 }
 
 // ---- Time --------------------------------------------------------------------------------------

@@ -18,7 +18,9 @@
 /// - smoothness: log dimensionless jerk of the tip path (Hogan & Sternad 2009, J Mot Behav 41(6)),
 ///   mapped linearly from smoothness_poor (0) to smoothness_good (1); per movement (speed >= 1 mm/s)
 ///   and weighted by each movement's path length (scoring.cpp's design note).
-/// Deterministic: the same samples give the same score, bit for bit.
+/// Episodes (overshoots, forbidden contacts, deviations) of one kind less than 50 ms apart are one
+/// episode (flicker at a zone's edge or at the limit). Deterministic: the same samples give the
+/// same score, bit for bit.
 
 #include <cstdint>
 #include <memory>
