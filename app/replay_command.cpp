@@ -1,5 +1,6 @@
 #include "replay_command.h"
 
+#include <charconv>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -26,9 +27,11 @@ constexpr const char* kReplayUsage =
     "\n"
     "options:\n"
     "  --db FILE            the trainee database (default: $XDG_DATA_HOME/pliant/pliant.db)\n"
-    "  --verify             check that the reproduced handle forces equal the recorded ones: bit for\n"
-    "                       bit for a virtual-time session, within 1e-3 N (rms) and 0.05 N (max)\n"
-    "                       for a real-time one (docs/ACCURACY.md); exit 3 otherwise\n"
+    "  --verify             check that the reproduced handle forces equal the recorded ones: the\n"
+    "                       commanded forces bit for bit for a virtual-time session; for a\n"
+    "                       real-time one the forces before safety (its deadline faults zeroed\n"
+    "                       the commanded force) within 1e-9 N (docs/ACCURACY.md); exit 3\n"
+    "                       otherwise\n"
     "  --instrument PRESET  replay with another instrument (\"what if this trainee had used\n"
     "                       another file\"); presets: dental_explorer, periodontal_probe,\n"
     "                       niti_file_25_02, surgical_probe\n"
@@ -39,10 +42,19 @@ constexpr const char* kReplayUsage =
     "exit codes: 0 ok, 2 bad input (command line, database, session), 3 --verify failed or the\n"
     "replay could not run\n";
 
-// Real-time sessions: the governor and the tick cost change what each tick computed, so the
-// replay is compared within a tolerance (docs/ACCURACY.md, "Replay").
-constexpr double kRealtimeRmsToleranceN = 1e-3;
-constexpr double kRealtimeMaxToleranceN = 0.05;
+// Real-time sessions: the replay follows the governor's recorded rungs and compares the forces
+// before safety. The same build reproduces them bit for bit (docs/ACCURACY.md, "Replay": two
+// governed real-time sessions, 12 337 and 12 424 ticks, max error 0); 1e-9 N leaves room for
+// the last bits of another build of the same code and for nothing a trainee could feel.
+constexpr double kRealtimeRmsToleranceN = 1e-9;
+constexpr double kRealtimeMaxToleranceN = 1e-9;
+
+// Locale-independent (std::to_chars), 3 significant digits.
+std::string FormatNewtons(double value) {
+  char text[32];
+  const auto r = std::to_chars(text, text + sizeof(text), value, std::chars_format::general, 3);
+  return std::string(text, r.ptr) + " N";
+}
 
 int Usage(const std::string& message) {
   std::cerr << "pliant replay: " << message << " (see pliant replay --help)\n";
@@ -125,8 +137,10 @@ int RunReplayCommand(const std::vector<std::string>& args) {
     } else {
       verified = r.ticks == r.recorded_ticks && r.rms_force_error_n <= kRealtimeRmsToleranceN &&
                  r.max_force_error_n <= kRealtimeMaxToleranceN;
-      verdict = std::string(verified ? "within" : "outside") + " the real-time tolerance (rms <= " +
-                std::to_string(kRealtimeRmsToleranceN) + " N, max <= " + std::to_string(kRealtimeMaxToleranceN) + " N)";
+      verdict = r.bit_identical ? std::string("forces before safety bit-identical to the recording")
+                                : std::string(verified ? "within" : "outside") +
+                                      " the real-time tolerance of 1e-9 N on the forces before safety (max " +
+                                      FormatNewtons(r.max_force_error_n) + ")";
     }
   }
 

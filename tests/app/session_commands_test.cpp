@@ -94,6 +94,21 @@ TEST_F(SessionCommands, ReplayVerifyReproducesAVirtualTimeSessionBitForBit) {
   EXPECT_TRUE(fs::exists(dir_ / "replay.csv"));
 }
 
+TEST_F(SessionCommands, ReplayVerifyReproducesARealTimeSessionBeforeSafety) {
+  // Real time on this loaded machine: deadline misses zero the commanded force and the governor
+  // may change the model; the replay follows the recorded rungs and compares the forces before
+  // safety, which the same build reproduces exactly.
+  const RunResult run = Pliant({"run", kScenario, "--realtime", "--max-ticks", "2500", "--trainee", "T", "--db", "t.db", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--verify", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const json rep = json::parse(r.out);
+  EXPECT_EQ(rep["mode"], "realtime");
+  EXPECT_EQ(rep["ticks"], json::parse(run.out)["ticks"]);
+  EXPECT_TRUE(rep["bit_identical"].get<bool>());
+  EXPECT_TRUE(rep["verify"]["ok"].get<bool>());
+}
+
 TEST_F(SessionCommands, ReplayVerifyFailsWhenTheRecordedForcesDiffer) {
   RecordOne("t.db", "trainee");
   // Change one recorded force of chunk 3 in place: the first record's force_n.x (layout in
@@ -243,7 +258,8 @@ TEST_F(SessionCommands, DefaultDatabaseLivesInTheXdgDataDirectory) {
   EXPECT_EQ(json::parse(r.out)["db"], (dir_ / "xdg" / "pliant" / "pliant.db").string());
 }
 
-TEST_F(SessionCommands, KillNineDuringARealTimeSessionLosesAtMostTheLastChunk) {
+TEST_F(SessionCommands, KillNineDuringARealTimeSessionLeavesItInterruptedWholeAndReplayable) {
+  // (The bound on what is lost, at most the last chunk, is RecorderTest's kill -9 test.)
   // A real-time session of a real process, killed with SIGKILL once a few chunks are committed.
   const pid_t child = fork();
   ASSERT_GE(child, 0);
