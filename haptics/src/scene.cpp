@@ -32,6 +32,7 @@
 #include <set>
 #include <sstream>
 
+#include "pliant/haptics/json_fields.h"
 #include "pliant/haptics/json_source_map.h"
 #include "pliant/core/baked_mesh.h"
 #include "pliant/core/instrument_preset.h"
@@ -45,11 +46,18 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using core::Status;
+using internal::DuplicateKeyTracker;
+using internal::Field;
 using internal::JsonSourceMap;
+using internal::kAnyFinite;
+using internal::kInf;
+using internal::kNonNegative;
+using internal::kPositive;
+using internal::Num;
+using internal::Range;
+using internal::Shown;
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
-constexpr size_t kMaxShownValueChars = 60;
 constexpr const char* kAnatomyPrefix = "@anatomy/";
 
 // ---- Search paths ------------------------------------------------------------------------------
@@ -65,20 +73,6 @@ std::vector<std::string>& AddedSearchPaths() {
 
 // ---- Text of values ----------------------------------------------------------------------------
 
-std::string Num(double v) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
-  return std::string(buf, res.ptr);
-}
-
-std::string Shown(const Json& j) {
-  std::string s = j.dump();
-  if (s.size() > kMaxShownValueChars) s = s.substr(0, kMaxShownValueChars - 3) + "...";
-  return s;
-}
-
 std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
 
 std::string ChoiceList(std::initializer_list<const char*> choices) {
@@ -86,93 +80,6 @@ std::string ChoiceList(std::initializer_list<const char*> choices) {
   for (const char* c : choices) list += std::string(list.empty() ? "" : ", ") + Quoted(c);
   return list;
 }
-
-// A field: its JSON pointer (for the line) and its name in messages (`objects[0].contact`).
-struct Field {
-  std::string pointer;
-  std::string name;
-  Field Key(const std::string& key) const {
-    return {pointer + "/" + internal::EscapePointerToken(key), name.empty() ? key : name + "." + key};
-  }
-  Field At(size_t i) const {
-    return {pointer + "/" + std::to_string(i), name + "[" + std::to_string(i) + "]"};
-  }
-};
-
-// A closed, open or half-open interval with the text of its rule.
-struct Range {
-  double lo = -kInf;
-  double hi = kInf;
-  bool lo_open = true;
-  bool hi_open = true;
-  bool Contains(double v) const {
-    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  }
-  std::string Rule() const {
-    if (hi == kInf && lo == -kInf) return "";
-    if (hi == kInf) return std::string(lo_open ? " > " : " >= ") + Num(lo);
-    if (lo == -kInf) return std::string(hi_open ? " < " : " <= ") + Num(hi);
-    return std::string(" in ") + (lo_open ? "(" : "[") + Num(lo) + ", " + Num(hi) +
-           (hi_open ? ")" : "]");
-  }
-};
-constexpr Range kPositive{0.0, kInf, true, true};
-constexpr Range kNonNegative{0.0, kInf, false, true};
-constexpr Range kAnyFinite{-kInf, kInf, true, true};
-
-// Records the first duplicate key during parsing, by JSON pointer and field name.
-class DuplicateKeyTracker {
- public:
-  bool operator()(int /*depth*/, Json::parse_event_t event, const Json& parsed) {
-    switch (event) {
-      case Json::parse_event_t::object_start:
-        frames_.push_back(Frame{false, 0, "", {}});
-        break;
-      case Json::parse_event_t::array_start:
-        frames_.push_back(Frame{true, 0, "", {}});
-        break;
-      case Json::parse_event_t::key: {
-        Frame& top = frames_.back();
-        top.key = parsed.get<std::string>();
-        if (!top.keys.insert(top.key).second && !found_) {
-          found_ = true;
-          duplicate_ = Path();
-        }
-        break;
-      }
-      case Json::parse_event_t::value:
-        Advance();
-        break;
-      case Json::parse_event_t::object_end:
-      case Json::parse_event_t::array_end:
-        if (!frames_.empty()) frames_.pop_back();
-        Advance();
-        break;
-    }
-    return true;
-  }
-  bool found() const { return found_; }
-  const Field& duplicate() const { return duplicate_; }
-
- private:
-  struct Frame {
-    bool is_array;
-    size_t index;
-    std::string key;
-    std::set<std::string> keys;
-  };
-  void Advance() {
-    if (!frames_.empty() && frames_.back().is_array) ++frames_.back().index;
-  }
-  Field Path() const {
-    Field f;
-    for (const Frame& fr : frames_) f = fr.is_array ? f.At(fr.index) : f.Key(fr.key);
-    return f;
-  }
-  std::vector<Frame> frames_;
-  bool found_ = false;
-  Field duplicate_;
-};
 
 bool ReadFile(const std::string& path, std::string* out) {
   std::error_code ec;

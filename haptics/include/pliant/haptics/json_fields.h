@@ -1,0 +1,134 @@
+#pragma once
+/// \file json_fields.h
+/// The small pieces every JSON input parser of Pliant uses to name what is wrong (scene files in
+/// haptics/src/scene.cpp, scenario files in curriculum/src/scenario.cpp): a field's JSON pointer
+/// and its name in messages, numeric ranges with the text of their rule, locale-independent
+/// number text, and the duplicate-key check nlohmann::json does not make. Header-only and
+/// internal: it needs nlohmann::json, which the including target links (haptics and curriculum
+/// do, privately). The rod config parser in core keeps its own (core cannot include haptics).
+
+#include <charconv>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "pliant/haptics/json_source_map.h"
+
+namespace pliant::haptics::internal {
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+/// Longest value text quoted in a message; longer values end in "...".
+inline constexpr std::size_t kMaxShownValueChars = 60;
+
+/// Shortest round-trip text of `v` (std::to_chars: locale-independent); "nan", "inf", "-inf".
+inline std::string Num(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, res.ptr);
+}
+
+/// A value as the file wrote it, shortened to kMaxShownValueChars.
+inline std::string Shown(const nlohmann::json& j) {
+  std::string s = j.dump();
+  if (s.size() > kMaxShownValueChars) s = s.substr(0, kMaxShownValueChars - 3) + "...";
+  return s;
+}
+
+/// A field: its JSON pointer (for the line) and its name in messages (`objects[0].contact`).
+struct Field {
+  std::string pointer;
+  std::string name;
+  Field Key(const std::string& key) const {
+    return {pointer + "/" + EscapePointerToken(key), name.empty() ? key : name + "." + key};
+  }
+  Field At(std::size_t i) const {
+    return {pointer + "/" + std::to_string(i), name + "[" + std::to_string(i) + "]"};
+  }
+};
+
+/// A closed, open or half-open interval with the text of its rule (" > 0", " in [1, 5]").
+struct Range {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_open = true;
+  bool hi_open = true;
+  bool Contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  std::string Rule() const {
+    if (hi == kInf && lo == -kInf) return "";
+    if (hi == kInf) return std::string(lo_open ? " > " : " >= ") + Num(lo);
+    if (lo == -kInf) return std::string(hi_open ? " < " : " <= ") + Num(hi);
+    return std::string(" in ") + (lo_open ? "(" : "[") + Num(lo) + ", " + Num(hi) +
+           (hi_open ? ")" : "]");
+  }
+};
+inline constexpr Range kPositive{0.0, kInf, true, true};
+inline constexpr Range kNonNegative{0.0, kInf, false, true};
+inline constexpr Range kNegative{-kInf, 0.0, true, true};
+inline constexpr Range kAnyFinite{-kInf, kInf, true, true};
+
+/// Parser callback of nlohmann::json::parse that records the first duplicate key of any object
+/// (nlohmann keeps the last one silently).
+class DuplicateKeyTracker {
+ public:
+  bool operator()(int /*depth*/, nlohmann::json::parse_event_t event, const nlohmann::json& parsed) {
+    using Event = nlohmann::json::parse_event_t;
+    switch (event) {
+      case Event::object_start:
+        frames_.push_back(Frame{false, 0, "", {}});
+        break;
+      case Event::array_start:
+        frames_.push_back(Frame{true, 0, "", {}});
+        break;
+      case Event::key: {
+        Frame& top = frames_.back();
+        top.key = parsed.get<std::string>();
+        if (!top.keys.insert(top.key).second && !found_) {
+          found_ = true;
+          duplicate_ = Path();
+        }
+        break;
+      }
+      case Event::value:
+        Advance();
+        break;
+      case Event::object_end:
+      case Event::array_end:
+        if (!frames_.empty()) frames_.pop_back();
+        Advance();
+        break;
+    }
+    return true;
+  }
+  bool found() const { return found_; }
+  /// The first duplicated key's field.
+  const Field& duplicate() const { return duplicate_; }
+
+ private:
+  struct Frame {
+    bool is_array;
+    std::size_t index;
+    std::string key;
+    std::set<std::string> keys;
+  };
+  void Advance() {
+    if (!frames_.empty() && frames_.back().is_array) ++frames_.back().index;
+  }
+  Field Path() const {
+    Field f;
+    for (const Frame& fr : frames_) f = fr.is_array ? f.At(fr.index) : f.Key(fr.key);
+    return f;
+  }
+  std::vector<Frame> frames_;
+  bool found_ = false;
+  Field duplicate_;
+};
+
+}  // namespace pliant::haptics::internal
