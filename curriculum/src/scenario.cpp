@@ -50,7 +50,10 @@ using Json = nlohmann::json;
 using core::Status;
 using haptics::internal::DuplicateKeyTracker;
 using haptics::internal::Field;
+using haptics::internal::ChoiceList;
+using haptics::internal::JsonChecker;
 using haptics::internal::JsonSourceMap;
+using haptics::internal::Quoted;
 using haptics::internal::kAnyFinite;
 using haptics::internal::kInf;
 using haptics::internal::kNegative;
@@ -67,14 +70,6 @@ constexpr const char* kScenariosPrefix = "@scenarios/";
 constexpr double kSidecarMatchFraction = 0.01;
 
 // ---- Text of values ----------------------------------------------------------------------------
-
-std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
-
-std::string ChoiceList(std::initializer_list<const char*> choices) {
-  std::string list;
-  for (const char* c : choices) list += std::string(list.empty() ? "" : ", ") + Quoted(c);
-  return list;
-}
 
 std::string NameList(const std::vector<std::string>& names) {
   std::string list;
@@ -146,50 +141,13 @@ using SceneFetcher = std::function<bool(const std::string& ref, std::string* pat
 
 // ---- The checker -------------------------------------------------------------------------------
 
-class Checker {
+class Checker : public JsonChecker {
  public:
-  Checker(const std::string& source, const JsonSourceMap& map) : source_(source), map_(map) {}
-  const std::string& error() const { return error_; }
+  Checker(const std::string& source, const JsonSourceMap& map) : JsonChecker(source, map) {}
 
-  bool FailAt(const std::string& pointer, const std::string& text) {
-    if (error_.empty()) error_ = haptics::internal::Where(source_, map_, pointer) + text;
-    return false;
-  }
-  bool Fail(const Field& f, const std::string& rule, const Json& got) {
-    return FailAt(f.pointer, f.name + " " + rule + " (got " + Shown(got) + ")");
-  }
-  bool FailText(const Field& f, const std::string& text) {
-    return FailAt(f.pointer, f.name + " " + text);
-  }
 
-  // `j` must be an object holding only `allowed` keys.
-  bool CheckObject(const Json& j, const Field& f, std::initializer_list<const char*> allowed) {
-    if (!j.is_object()) return Fail(f, "must be an object", j);
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      bool known = false;
-      for (const char* a : allowed) known = known || it.key() == a;
-      if (!known) {
-        const Field k = f.Key(it.key());
-        return FailAt(k.pointer, "unknown key " + k.name + " (expected one of: " +
-                                     ChoiceList(allowed) + ")");
-      }
-    }
-    return true;
-  }
 
-  bool Require(const Json& obj, const Field& f, const char* key) {
-    if (obj.contains(key)) return true;
-    return FailAt(f.pointer, f.Key(key).name + " is required");
-  }
 
-  bool ReadNumber(const Json& j, const Field& f, const Range& range, double* out) {
-    const std::string rule = "must be a finite number" + range.Rule();
-    if (!j.is_number()) return Fail(f, rule, j);
-    const double v = j.get<double>();
-    if (!std::isfinite(v) || !range.Contains(v)) return Fail(f, rule, j);
-    *out = v;
-    return true;
-  }
 
   bool ReadInt(const Json& j, const Field& f, long lo, long hi, int* out) {
     const std::string rule =
@@ -205,21 +163,7 @@ class Checker {
     return true;
   }
 
-  bool ReadString(const Json& j, const Field& f, std::string* out) {
-    if (!j.is_string()) return Fail(f, "must be a string", j);
-    *out = j.get<std::string>();
-    return true;
-  }
 
-  bool ReadVec3(const Json& j, const Field& f, Eigen::Vector3d* out) {
-    if (!j.is_array() || j.size() != 3) return Fail(f, "must be an array of 3 numbers", j);
-    for (size_t i = 0; i < 3; ++i) {
-      if (!ReadNumber(j[i], f.At(i), kAnyFinite, &(*out)[static_cast<Eigen::Index>(i)])) {
-        return false;
-      }
-    }
-    return true;
-  }
 
   // An array of >= 2 points, no two consecutive ones equal.
   bool ReadPolyline(const Json& j, const Field& f, std::vector<Eigen::Vector3d>* out) {
@@ -236,18 +180,6 @@ class Checker {
     return true;
   }
 
-  bool ReadChoice(const Json& j, const Field& f, std::initializer_list<const char*> choices,
-                  int* index) {
-    int k = 0;
-    for (const char* c : choices) {
-      if (j.is_string() && j.get<std::string>() == c) {
-        *index = k;
-        return true;
-      }
-      ++k;
-    }
-    return Fail(f, "must be one of " + ChoiceList(choices), j);
-  }
 
   // Optional number member.
   bool Optional(const Json& obj, const Field& f, const char* key, const Range& range,
@@ -680,9 +612,6 @@ class Checker {
   }
 
  private:
-  std::string source_;
-  const JsonSourceMap& map_;
-  std::string error_;
 };
 
 // The scenario parser shared by the file and text entry points.

@@ -48,7 +48,10 @@ using Json = nlohmann::json;
 using core::Status;
 using internal::DuplicateKeyTracker;
 using internal::Field;
+using internal::ChoiceList;
+using internal::JsonChecker;
 using internal::JsonSourceMap;
+using internal::Quoted;
 using internal::kAnyFinite;
 using internal::kInf;
 using internal::kNonNegative;
@@ -72,14 +75,6 @@ std::vector<std::string>& AddedSearchPaths() {
 }
 
 // ---- Text of values ----------------------------------------------------------------------------
-
-std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
-
-std::string ChoiceList(std::initializer_list<const char*> choices) {
-  std::string list;
-  for (const char* c : choices) list += std::string(list.empty() ? "" : ", ") + Quoted(c);
-  return list;
-}
 
 bool ReadFile(const std::string& path, std::string* out) {
   std::error_code ec;
@@ -122,51 +117,14 @@ std::string DottedToPointer(const std::string& dotted) {
 
 // ---- The checker -------------------------------------------------------------------------------
 
-class Checker {
+class Checker : public JsonChecker {
  public:
   Checker(const std::string& source, const std::string& base_dir, const JsonSourceMap& map)
-      : source_(source), base_dir_(base_dir), map_(map) {}
-  const std::string& error() const { return error_; }
+      : JsonChecker(source, map), base_dir_(base_dir) {}
 
-  bool FailAt(const std::string& pointer, const std::string& text) {
-    if (error_.empty()) error_ = internal::Where(source_, map_, pointer) + text;
-    return false;
-  }
-  bool Fail(const Field& f, const std::string& rule, const Json& got) {
-    return FailAt(f.pointer, f.name + " " + rule + " (got " + Shown(got) + ")");
-  }
-  bool FailText(const Field& f, const std::string& text) {
-    return FailAt(f.pointer, f.name + " " + text);
-  }
 
-  // `j` must be an object holding only `allowed` keys.
-  bool CheckObject(const Json& j, const Field& f, std::initializer_list<const char*> allowed) {
-    if (!j.is_object()) return Fail(f, "must be an object", j);
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      bool known = false;
-      for (const char* a : allowed) known = known || it.key() == a;
-      if (!known) {
-        const Field k = f.Key(it.key());
-        return FailAt(k.pointer, "unknown key " + k.name + " (expected one of: " +
-                                     ChoiceList(allowed) + ")");
-      }
-    }
-    return true;
-  }
 
-  bool Require(const Json& obj, const Field& f, const char* key) {
-    if (obj.contains(key)) return true;
-    return FailAt(f.pointer, f.Key(key).name + " is required");
-  }
 
-  bool ReadNumber(const Json& j, const Field& f, const Range& range, double* out) {
-    const std::string rule = "must be a finite number" + range.Rule();
-    if (!j.is_number()) return Fail(f, rule, j);
-    const double v = j.get<double>();
-    if (!std::isfinite(v) || !range.Contains(v)) return Fail(f, rule, j);
-    *out = v;
-    return true;
-  }
 
   bool ReadInt(const Json& j, const Field& f, long lo, long hi, int* out) {
     const std::string rule = "must be an integer in " + std::to_string(lo) + ".." + std::to_string(hi);
@@ -186,34 +144,8 @@ class Checker {
     return true;
   }
 
-  bool ReadString(const Json& j, const Field& f, std::string* out) {
-    if (!j.is_string()) return Fail(f, "must be a string", j);
-    *out = j.get<std::string>();
-    return true;
-  }
 
-  bool ReadVec3(const Json& j, const Field& f, Eigen::Vector3d* out) {
-    if (!j.is_array() || j.size() != 3) return Fail(f, "must be an array of 3 numbers", j);
-    for (size_t i = 0; i < 3; ++i) {
-      if (!ReadNumber(j[i], f.At(i), kAnyFinite, &(*out)[static_cast<Eigen::Index>(i)])) {
-        return false;
-      }
-    }
-    return true;
-  }
 
-  bool ReadChoice(const Json& j, const Field& f, std::initializer_list<const char*> choices,
-                  int* index) {
-    int k = 0;
-    for (const char* c : choices) {
-      if (j.is_string() && j.get<std::string>() == c) {
-        *index = k;
-        return true;
-      }
-      ++k;
-    }
-    return Fail(f, "must be one of " + ChoiceList(choices), j);
-  }
 
   // {"position": [x, y, z] (m), "rotation": [w, x, y, z]} (normalised; zero is an error).
   bool ReadPose(const Json& j, const Field& f, core::Pose* pose) {
@@ -689,10 +621,7 @@ class Checker {
   }
 
  private:
-  std::string source_;
   std::string base_dir_;
-  const JsonSourceMap& map_;
-  std::string error_;
 };
 
 std::string ParseErrorReason(const std::string& what) {

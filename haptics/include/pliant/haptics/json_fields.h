@@ -3,13 +3,16 @@
 /// The small pieces every JSON input parser of Pliant uses to name what is wrong (scene files in
 /// haptics/src/scene.cpp, scenario files in curriculum/src/scenario.cpp): a field's JSON pointer
 /// and its name in messages, numeric ranges with the text of their rule, locale-independent
-/// number text, and the duplicate-key check nlohmann::json does not make. Header-only and
+/// number text, the duplicate-key check nlohmann::json does not make, and the checks every
+/// parser makes (JsonChecker). Header-only and
 /// internal: it needs nlohmann::json, which the including target links (haptics and curriculum
 /// do, privately). The rod config parser in core keeps its own (core cannot include haptics).
 
 #include <charconv>
 #include <cmath>
+#include <Eigen/Core>
 #include <cstddef>
+#include <initializer_list>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -129,6 +132,100 @@ class DuplicateKeyTracker {
   std::vector<Frame> frames_;
   bool found_ = false;
   Field duplicate_;
+};
+
+inline std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
+
+/// "\"a\", \"b\", \"c\"".
+inline std::string ChoiceList(std::initializer_list<const char*> choices) {
+  std::string list;
+  for (const char* c : choices) list += std::string(list.empty() ? "" : ", ") + Quoted(c);
+  return list;
+}
+
+/// The checks every parser makes, each failing with the first error kept as
+/// `SOURCE:LINE: field rule (got value)`; a parser's own checker derives from it.
+class JsonChecker {
+ public:
+  JsonChecker(const std::string& source, const JsonSourceMap& map) : source_(source), map_(map) {}
+  /// The first error ("" while none).
+  const std::string& error() const { return error_; }
+
+  bool FailAt(const std::string& pointer, const std::string& text) {
+    if (error_.empty()) error_ = Where(source_, map_, pointer) + text;
+    return false;
+  }
+
+  bool Fail(const Field& f, const std::string& rule, const nlohmann::json& got) {
+    return FailAt(f.pointer, f.name + " " + rule + " (got " + Shown(got) + ")");
+  }
+
+  bool FailText(const Field& f, const std::string& text) {
+    return FailAt(f.pointer, f.name + " " + text);
+  }
+
+  // `j` must be an object holding only `allowed` keys.
+  bool CheckObject(const nlohmann::json& j, const Field& f, std::initializer_list<const char*> allowed) {
+    if (!j.is_object()) return Fail(f, "must be an object", j);
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      bool known = false;
+      for (const char* a : allowed) known = known || it.key() == a;
+      if (!known) {
+        const Field k = f.Key(it.key());
+        return FailAt(k.pointer, "unknown key " + k.name + " (expected one of: " +
+                                     ChoiceList(allowed) + ")");
+      }
+    }
+    return true;
+  }
+
+  bool Require(const nlohmann::json& obj, const Field& f, const char* key) {
+    if (obj.contains(key)) return true;
+    return FailAt(f.pointer, f.Key(key).name + " is required");
+  }
+
+  bool ReadNumber(const nlohmann::json& j, const Field& f, const Range& range, double* out) {
+    const std::string rule = "must be a finite number" + range.Rule();
+    if (!j.is_number()) return Fail(f, rule, j);
+    const double v = j.get<double>();
+    if (!std::isfinite(v) || !range.Contains(v)) return Fail(f, rule, j);
+    *out = v;
+    return true;
+  }
+
+  bool ReadString(const nlohmann::json& j, const Field& f, std::string* out) {
+    if (!j.is_string()) return Fail(f, "must be a string", j);
+    *out = j.get<std::string>();
+    return true;
+  }
+
+  bool ReadVec3(const nlohmann::json& j, const Field& f, Eigen::Vector3d* out) {
+    if (!j.is_array() || j.size() != 3) return Fail(f, "must be an array of 3 numbers", j);
+    for (size_t i = 0; i < 3; ++i) {
+      if (!ReadNumber(j[i], f.At(i), kAnyFinite, &(*out)[static_cast<Eigen::Index>(i)])) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  bool ReadChoice(const nlohmann::json& j, const Field& f, std::initializer_list<const char*> choices,
+                  int* index) {
+    int k = 0;
+    for (const char* c : choices) {
+      if (j.is_string() && j.get<std::string>() == c) {
+        *index = k;
+        return true;
+      }
+      ++k;
+    }
+    return Fail(f, "must be one of " + ChoiceList(choices), j);
+  }
+
+ protected:
+  std::string source_;
+  const JsonSourceMap& map_;
+  std::string error_;
 };
 
 }  // namespace pliant::haptics::internal
