@@ -60,6 +60,8 @@ using haptics::internal::kNegative;
 using haptics::internal::kNonNegative;
 using haptics::internal::kPositive;
 using haptics::internal::Num;
+using haptics::internal::ParseErrorReason;
+using haptics::internal::ReadFile;
 using haptics::internal::Range;
 using haptics::internal::Shown;
 
@@ -84,28 +86,7 @@ size_t Utf8Length(const std::string& s) {
   return n;
 }
 
-bool ReadFile(const std::string& path, std::string* out) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return false;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return false;
-  *out = ss.str();
-  return true;
-}
 
-std::string ParseErrorReason(const std::string& what) {
-  std::string reason = what;
-  const size_t bracket = what.find("] ");
-  const size_t colon = what.find(": ", bracket == std::string::npos ? 0 : bracket);
-  if (colon != std::string::npos) reason = what.substr(colon + 2);
-  for (char& c : reason) {
-    if (c == '\n' || c == '\r') c = ' ';
-  }
-  return reason;
-}
 
 // FNV-1a 64 (Fowler, Noll, Vo), continued over several byte strings.
 std::uint64_t Fnv1a64(const std::string& bytes, std::uint64_t hash) {

@@ -57,6 +57,8 @@ using internal::kInf;
 using internal::kNonNegative;
 using internal::kPositive;
 using internal::Num;
+using internal::ParseErrorReason;
+using internal::ReadFile;
 using internal::Range;
 using internal::Shown;
 
@@ -76,17 +78,6 @@ std::vector<std::string>& AddedSearchPaths() {
 
 // ---- Text of values ----------------------------------------------------------------------------
 
-bool ReadFile(const std::string& path, std::string* out) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return false;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return false;
-  *out = ss.str();
-  return true;
-}
 
 // True when the file starts with the baked mesh magic.
 bool HasBakedMagic(const std::string& path) {
@@ -624,16 +615,6 @@ class Checker : public JsonChecker {
   std::string base_dir_;
 };
 
-std::string ParseErrorReason(const std::string& what) {
-  std::string reason = what;
-  const size_t bracket = what.find("] ");
-  const size_t colon = what.find(": ", bracket == std::string::npos ? 0 : bracket);
-  if (colon != std::string::npos) reason = what.substr(colon + 2);
-  for (char& c : reason) {
-    if (c == '\n' || c == '\r') c = ' ';
-  }
-  return reason;
-}
 
 }  // namespace
 

@@ -12,6 +12,9 @@
 #include <cmath>
 #include <Eigen/Core>
 #include <cstddef>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <initializer_list>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -26,6 +29,32 @@ namespace pliant::haptics::internal {
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 /// Longest value text quoted in a message; longer values end in "...".
 inline constexpr std::size_t kMaxShownValueChars = 60;
+
+/// The whole regular file at `path` into `out`; false when it is missing or unreadable.
+inline bool ReadFile(const std::string& path, std::string* out) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return false;
+  *out = ss.str();
+  return true;
+}
+
+/// The reason of an nlohmann::json parse error without its "[json.exception...] " prefix and
+/// position (the caller names the line), on one line.
+inline std::string ParseErrorReason(const std::string& what) {
+  std::string reason = what;
+  const size_t bracket = what.find("] ");
+  const size_t colon = what.find(": ", bracket == std::string::npos ? 0 : bracket);
+  if (colon != std::string::npos) reason = what.substr(colon + 2);
+  for (char& c : reason) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return reason;
+}
 
 /// Shortest round-trip text of `v` (std::to_chars: locale-independent); "nan", "inf", "-inf".
 inline std::string Num(double v) {
