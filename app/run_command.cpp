@@ -324,6 +324,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
     std::cerr << "pliant run: " << st.message() << "\n";
     if (session.session_id > 0)
       std::cerr << "pliant run: session " << session.session_id << " recorded as aborted in " << db_path << "\n";
+    if (is_scenario && session.failed_before_run) return kExitBadInput;  // database, trainee name
     return options.device == DeviceKind::kPhantom ? kExitDeviceUnavailable : kExitSolveFailed;
   }
 

@@ -475,10 +475,14 @@ core::Status Database::FindTrainee(const std::string& name, TraineeRow* out, boo
   return core::Status::Ok();
 }
 
-core::Status Database::FindOrAddTrainee(const std::string& name, const std::string& cohort, TraineeRow* out) {
+core::Status ValidateTraineeName(const std::string& name, const std::string& cohort) {
   core::Status s = ValidateText("trainee name \"" + name + "\"", name, 1);
   if (!s.ok()) return s;
-  s = ValidateText("cohort \"" + cohort + "\"", cohort, 0);
+  return ValidateText("cohort \"" + cohort + "\"", cohort, 0);
+}
+
+core::Status Database::FindOrAddTrainee(const std::string& name, const std::string& cohort, TraineeRow* out) {
+  core::Status s = ValidateTraineeName(name, cohort);
   if (!s.ok()) return s;
   Transaction tx(impl_->db);
   s = tx.Begin(impl_->path + ": adding trainee");

@@ -74,12 +74,14 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
     return Status::Error("a recorded session needs a trainee (--trainee NAME)");
 
   // 1. Scorer; the database rows only once every input is known good.
+  result->failed_before_run = true;
   std::unique_ptr<Scorer> scorer;
   if (Status s = Scorer::Create(scenario, &scorer); !s.ok()) return s;
   std::unique_ptr<Database> db;
   std::unique_ptr<Recorder> recorder;
   std::int64_t session_id = 0;
   if (record) {
+    if (Status s = ValidateTraineeName(options.trainee, options.cohort); !s.ok()) return s;
     if (Status s = Database::Open(options.db_path, true, &db); !s.ok()) return s;
     TraineeRow trainee;
     if (Status s = db->FindOrAddTrainee(options.trainee, options.cohort, &trainee); !s.ok()) return s;
@@ -113,6 +115,7 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   // 2. The run: every sample scored, and recorded by the recorder thread. In virtual time the run
   // waits for the recorder rather than drop a sample (nothing is real-time there); in real time a
   // full queue drops and counts it (the consumer must keep draining the servo's queue).
+  result->failed_before_run = false;
   haptics::SceneRunOptions run = options.run;
   const std::int64_t limit_ticks =
       static_cast<std::int64_t>(std::ceil(scenario.spec.time.limit_s * run.rate_hz));

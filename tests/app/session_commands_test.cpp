@@ -242,6 +242,16 @@ TEST_F(SessionCommands, CommandLineRulesForSessions) {
   r = Pliant({"run", kScenario, "--trainee", "", "--db", "t.db"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_FALSE(fs::exists(dir_ / "t.db"));
+  // A name with a control character is refused before the database is even created.
+  r = Pliant({"run", kScenario, "--trainee", "Ada\x01", "--db", "t.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("control characters"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "t.db"));
+  // A database path that cannot be a file names it and exits 2.
+  fs::create_directories(dir_ / "adir");
+  r = Pliant({"run", kScenario, "--trainee", "Ada", "--db", "adir"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("adir"), std::string::npos) << r.err;
   // A scored run without --trainee records nothing but still scores.
   r = Pliant({"run", kScenario, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -144,6 +144,10 @@ struct LearningPoint {
   bool trustworthy = true;
 };
 
+/// Checks a trainee's name (1..100 characters) and cohort (0..100) as FindOrAddTrainee does:
+/// valid UTF-8, no control characters. The error names the text and the rule.
+core::Status ValidateTraineeName(const std::string& name, const std::string& cohort);
+
 /// One open database connection. Not thread-safe: one per thread.
 class Database {
  public:

@@ -37,6 +37,9 @@ struct SessionRunResult {
   std::vector<ScoreEvent> events;
   RecorderStats recorder;
   SessionStatus status = SessionStatus::kCompleted;
+  /// RunSession failed before the run began (the database, the trainee's name, the scorer): the
+  /// caller's input was at fault and nothing was recorded.
+  bool failed_before_run = false;
 };
 
 /// Runs `scenario` with `script`, at most until the scenario's time limit. With a database: the trainee and the scenario rows, a session in
