@@ -302,11 +302,11 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
     return 0;
   }
   out << "Full tick (scripted stylus, virtual time; medians of " << runs << " runs of each demo script)\n";
-  out << std::left << std::setw(16) << "scene" << std::setw(14) << "model" << std::right << std::setw(9)
+  out << std::left << std::setw(21) << "scene" << std::setw(14) << "model" << std::right << std::setw(9)
       << "elements" << std::setw(11) << "p50 (us)" << std::setw(11) << "p99 (us)" << std::setw(11)
       << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << "\n";
   for (const TickCase& c : cases) {
-    out << std::left << std::setw(16) << c.scene << std::setw(14) << c.model << std::right << std::setw(9)
+    out << std::left << std::setw(21) << c.scene << std::setw(14) << c.model << std::right << std::setw(9)
         << c.elements;
     if (!c.error.empty()) { out << "  error: " << c.error << "\n"; continue; }
     out << std::fixed << std::setprecision(1) << std::setw(11) << c.p50_ns / 1e3 << std::setw(11)
@@ -317,11 +317,11 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
     out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3
         << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";
   out << "\nBudget approximations against a full update every tick, same poses (replayed)\n";
-  out << std::left << std::setw(16) << "scene" << std::setw(20) << "knob" << std::right << std::setw(14)
+  out << std::left << std::setw(21) << "scene" << std::setw(20) << "knob" << std::right << std::setw(14)
       << "max |dF| (mN)" << std::setw(14) << "rms |dF| (mN)" << std::setw(12) << "peak (mN)" << std::setw(11)
       << "p50 (us)" << std::setw(11) << "p99 (us)" << "\n";
   for (const BudgetCase& b : budget) {
-    out << std::left << std::setw(16) << b.scene << std::setw(20) << (b.knob + " " + std::to_string(b.value));
+    out << std::left << std::setw(21) << b.scene << std::setw(20) << (b.knob + " " + std::to_string(b.value));
     if (!b.error.empty()) { out << "  error: " << b.error << "\n"; continue; }
     out << std::right << std::fixed << std::setprecision(3) << std::setw(14) << 1e3 * b.max_error_n
         << std::setw(14) << 1e3 * b.rms_error_n << std::setprecision(1) << std::setw(12) << 1e3 * b.peak_force_n
