@@ -95,6 +95,13 @@ Projection Project(const std::vector<Eigen::Vector3d>& points, const Eigen::Vect
 }
 
 // A zone with its object and region resolved.
+// An episode whose event is kept up to date while it lasts.
+struct Episode {
+  bool active = false;
+  std::size_t event = kNoEvent;
+  double last_on_s = 0.0;  // time of the last tick it was on
+};
+
 struct Zone {
   const ZoneSpec* spec = nullptr;
   int object = -1;  // -1: world frame
@@ -103,16 +110,9 @@ struct Zone {
   double inside_since_s = std::numeric_limits<double>::quiet_NaN();
   bool reached = false;
   // Forbidden state.
-  bool inside = false;
-  std::size_t event = kNoEvent;
+  Episode contact;
 };
 
-// An episode whose event is kept up to date while it lasts.
-struct Episode {
-  bool active = false;
-  std::size_t event = kNoEvent;
-  double last_on_s = 0.0;  // time of the last tick it was on
-};
 
 // Episodes of one kind separated by less than this (s) are one episode: a contact at the edge of a
 // zone, or a force at its limit, flickers for a few ticks as the rod vibrates, and the trainee
@@ -388,11 +388,8 @@ struct Scorer::Impl {
     }
     // Forbidden zones: episodes of being inside.
     for (Zone& z : forbidden) {
-      Episode ep{z.inside, z.event};
-      Track(&ep, InZone(z, s), EventKind::kForbiddenContact, t, 0.0, z.spec->name,
+      Track(&z.contact, InZone(z, s), EventKind::kForbiddenContact, t, 0.0, z.spec->name,
             &forbidden_episodes);
-      z.inside = ep.active;
-      z.event = ep.event;
     }
 
     // Probing sites.

@@ -277,9 +277,11 @@ TEST(ScoringTest, ForbiddenEpisodesAreCountedByRisingEdges) {
   EXPECT_NEAR(durations[1], 5 * kDt, 1e-12);
   EXPECT_NEAR(durations[2], 1 * kDt, 1e-12);
 
-  // The same three 10 ms apart are one flickering episode from the first tick in to the last.
+  // The same three 10 ms apart are one flickering episode from the first tick in to the last
+  // (after 1 s of nothing: the merge must follow the episode's own last tick, not time 0).
   auto merged = MakeScorer(s);
   tick = 0;
+  for (int k = 0; k < 1000; ++k) merged->Add(Sample(tick++, 0.0));
   for (int episode_ticks : {20, 5, 1}) {
     for (int k = 0; k < episode_ticks; ++k) {
       haptics::ServoSample x = Sample(tick++, 0.2);
