@@ -32,8 +32,8 @@ nlohmann::json SettingsJson(const haptics::SceneRunOptions& o) {
           {"realtime", o.realtime}};
 }
 
-// The run summary stored with a session (the core of `pliant run --json`).
-std::string RunJson(const haptics::SceneRunOptions& o, const haptics::SceneRunResult& r) {
+// The run summary stored with a session at its end (its settings are stored at its start).
+std::string RunJson(const haptics::SceneRunResult& r) {
   const haptics::RunSummary& s = r.summary;
   const haptics::DurationPercentiles cost = s.tick_cost();
   nlohmann::json j = {
@@ -47,7 +47,6 @@ std::string RunJson(const haptics::SceneRunOptions& o, const haptics::SceneRunRe
       {"peak_force_n", s.peak_force_n()},
       {"contact_ticks", s.contact_ticks()},
       {"trace_hash", haptics::HashHex(s.trace_hash())},
-      {"settings", SettingsJson(o)},
       {"warnings", r.warnings}};
   return j.dump();
 }
@@ -167,7 +166,7 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
       end.breakdown_json = BreakdownToJson(result->score);
       end.quality_json = QualityStampToJson(result->quality);
       end.trustworthy = result->quality.trustworthy;
-      end.run_json = RunJson(run, result->run);
+      end.run_json = RunJson(result->run);
       end.events = ToRows(result->events);
     }
     if (Status s = db->FinishSession(session_id, end); !s.ok()) return s;

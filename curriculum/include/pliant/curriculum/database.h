@@ -96,7 +96,7 @@ struct SessionEnd {
   std::string breakdown_json;   ///< BreakdownToJson.
   std::string quality_json;     ///< QualityStampToJson.
   bool trustworthy = true;
-  std::string run_json;         ///< the run summary `pliant run --json` printed.
+  std::string run_json;         ///< RunSession's summary: device, mode, rate, ticks, tick cost, overruns, peak force, trace hash.
   std::vector<EventRow> events;
 };
 
