@@ -94,8 +94,16 @@ void RunShipped(const std::string& name, const std::string& script_kind, Shipped
   const std::string golden = GoldenFor(name, script_kind);
   ASSERT_FALSE(golden.empty()) << name << "-" << script_kind << ": no golden hash (this run's is " << hash << ")";
   EXPECT_EQ(hash, golden) << name << "-" << script_kind << ": the trace changed";
-  // A virtual-time run of a fault-free script has no deadline misses.
+  // A virtual-time run of a fault-free script has no deadline misses (an invariant: the deadline
+  // watchdog is off in virtual time). What can fail: the stamp describes this run and trusts it
+  // (no safety fault, no lost sample).
   EXPECT_EQ(run->result.quality.overruns, 0);
+  const QualityStamp& q = run->result.quality;
+  EXPECT_EQ(q.scenario_hash, run->scenario.spec.content_hash);
+  EXPECT_EQ(q.ticks, run->result.run.summary.ticks());
+  EXPECT_EQ(q.device, "simulated");
+  EXPECT_FALSE(q.realtime);
+  EXPECT_TRUE(q.trustworthy) << (q.reasons.empty() ? "" : q.reasons.front());
 }
 
 /// The good-script expectations every scenario shares.
