@@ -152,7 +152,7 @@ struct ScenarioSpec {
   ScoringWeights weights;
   /// Reference values of the smoothness measure (log dimensionless jerk per movement, Hogan &
   /// Sternad 2009): full credit at or above `good`, none at or below `poor` (both < 0, good > poor).
-  /// A single minimum-jerk reach measures about -6; the defaults fit exercises of compound
+  /// A single minimum-jerk reach measures -4.2 to -5.2 (2-50 mm in 1-2 s); the defaults fit exercises of compound
   /// movements (a reach, a press and a slide without a pause are one movement): the shipped
   /// scripts measure -16 to -23.
   double smoothness_good = -10.0;
