@@ -17,6 +17,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "number_text.h"
 #include "pliant/core/baked_mesh.h"
 #include "pliant/core/bounding_sphere.h"
 #include "pliant/core/mesh_bake.h"
@@ -227,12 +228,7 @@ class ProgressBar {
 
 // ---- Reports ----------------------------------------------------------------------------------
 
-std::string Num(double v, int digits = 4) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::general, digits);
-  return std::string(buf, res.ptr);
-}
+std::string Num(double v, int digits = 4) { return Significant(v, digits); }
 
 std::string Hex32(std::uint32_t v) {
   char buf[16];

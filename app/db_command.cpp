@@ -14,6 +14,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "number_text.h"
 #include "pliant/curriculum/database.h"
 
 namespace pliant::app {
@@ -68,13 +69,6 @@ struct DbArgs {
   bool json = false;
 };
 
-// Fixed-point text with `decimals` decimals, locale-independent.
-std::string Fixed(double v, int decimals) {
-  if (!std::isfinite(v)) return "-";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof(buf), v + 0.0, std::chars_format::fixed, decimals);
-  return r.ec == std::errc() ? std::string(buf, r.ptr) : std::string("?");
-}
 
 // "2026-12-14T05:01:02.123Z" -> "2026-12-14 05:01:02".
 std::string ShortTime(const std::string& iso) {

@@ -1,6 +1,5 @@
 #include "replay_command.h"
 
-#include <charconv>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -8,6 +7,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "number_text.h"
 #include "pliant/core/instrument_preset.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scoring.h"
@@ -48,13 +48,6 @@ constexpr const char* kReplayUsage =
 // the last bits of another build of the same code and for nothing a trainee could feel.
 constexpr double kRealtimeRmsToleranceN = 1e-9;
 constexpr double kRealtimeMaxToleranceN = 1e-9;
-
-// Locale-independent (std::to_chars), 3 significant digits.
-std::string FormatNewtons(double value) {
-  char text[32];
-  const auto r = std::to_chars(text, text + sizeof(text), value, std::chars_format::general, 3);
-  return std::string(text, r.ptr) + " N";
-}
 
 int Usage(const std::string& message) {
   std::cerr << "pliant replay: " << message << " (see pliant replay --help)\n";
@@ -140,7 +133,7 @@ int RunReplayCommand(const std::vector<std::string>& args) {
       verdict = r.bit_identical ? std::string("forces before safety bit-identical to the recording")
                                 : std::string(verified ? "within" : "outside") +
                                       " the real-time tolerance of 1e-9 N on the forces before safety (max " +
-                                      FormatNewtons(r.max_force_error_n) + ")";
+                                      Significant(r.max_force_error_n, 3) + " N)";
     }
   }
 

@@ -15,6 +15,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "number_text.h"
 #include "plot.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
@@ -96,13 +97,6 @@ int ParseArgs(const std::vector<std::string>& args, ReportArgs* a) {
   return -1;
 }
 
-// Fixed-point text, locale-independent.
-std::string Fixed(double v, int decimals) {
-  if (!std::isfinite(v)) return "-";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof(buf), v + 0.0, std::chars_format::fixed, decimals);
-  return r.ec == std::errc() ? std::string(buf, r.ptr) : std::string("?");
-}
 
 std::string ShortTime(const std::string& iso) {
   if (iso.size() < 19) return iso.empty() ? "-" : iso;

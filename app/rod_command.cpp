@@ -12,6 +12,7 @@
 
 #include "app_paths.h"
 #include "exit_codes.h"
+#include "number_text.h"
 #include "json_output.h"
 #include "pliant/core/rod_config.h"
 #include "pliant/core/rod_problem.h"
@@ -116,12 +117,7 @@ int SolveConfigFile(const std::string& path, RodRun* run) {
 }
 
 // Locale-independent number text: `digits` significant digits.
-std::string Num(double v, int digits = 6) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::general, digits);
-  return std::string(buf, res.ptr);
-}
+std::string Num(double v, int digits = 6) { return Significant(v, digits); }
 
 std::string Vec(const Eigen::Vector3d& v, double scale) {
   // + 0.0 prints a negated zero as 0.
