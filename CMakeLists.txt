@@ -41,6 +41,7 @@ add_subdirectory(core)
 add_subdirectory(assets)
 add_subdirectory(haptics)
 add_subdirectory(curriculum)
+add_subdirectory(i18n)
 add_subdirectory(app)
 
 if(PLIANT_BUILD_BENCHMARKS)

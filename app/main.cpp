@@ -10,6 +10,7 @@
 #include "bench_command.h"
 #include "db_command.h"
 #include "exit_codes.h"
+#include "gui/gui_app.h"
 #include "replay_command.h"
 #include "report_command.h"
 #include "rod_command.h"
@@ -22,10 +23,12 @@ constexpr const char* kUsage =
     "       pliant <command> [options]\n"
     "\n"
     "Pliant is a haptic training simulator for flexible instruments (a rod of 3D beam elements).\n"
-    "Without a command it runs the default scene headless with its demo stylus script (the\n"
-    "training app arrives with a later issue).\n"
+    "Without a command it opens the training app (trainee, instructor and review screens) on the\n"
+    "trainee database; where there is no display it runs the default scene headless instead.\n"
     "\n"
     "commands:\n"
+    "  gui      the training app: pliant gui [--db F] [--lang en|de|es|fr|zh_CN] [--size WxH]\n"
+    "  --screenshot DIR [--frames N] [--script FILE]: run the app under a UI script, save PNGs\n"
     "  rod      solve one static rod problem: pliant rod --config FILE.json [--json]\n"
     "  bake     import, repair and bake a mesh for collision: pliant bake MESH --out FILE\n"
     "           [--units mm|cm|m|in|um] [--json]; check a baked file: pliant bake --verify FILE\n"
@@ -38,13 +41,19 @@ constexpr const char* kUsage =
     "  bench    run benchmarks: pliant bench rod|contact|tick|record [--json]\n"
     "\n"
     "The trainee database is $XDG_DATA_HOME/pliant/pliant.db (or ~/.local/share/pliant/pliant.db)\n"
-    "unless --db FILE names another. The GUI arrives with a later issue.\n"
+    "unless --db FILE names another.\n"
     "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve, bake or run failed,\n"
     "4 device not available.\n";
 
 int Run(const std::vector<std::string>& args) {
   using namespace pliant::app;
-  if (args.empty()) return RunDefaultScene();
+  if (args.empty()) {
+    // The training app where there is a display; the default scene's headless run where not.
+    if (gui::DisplayAvailable()) return gui::RunGui(gui::GuiOptions());
+    std::cerr << "pliant: no display (DISPLAY is not set): running the default scene headless; "
+                 "the training app needs a display (or xvfb-run)\n";
+    return RunDefaultScene();
+  }
   const std::string& command = args[0];
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (command == "-h" || command == "--help") {
@@ -55,6 +64,8 @@ int Run(const std::vector<std::string>& args) {
     std::cout << "pliant " << PLIANT_VERSION << "\n";
     return kExitOk;
   }
+  if (command == "gui") return gui::RunGuiCommand(rest, false);
+  if (command == "--screenshot") return gui::RunGuiCommand(args, true);
   if (command == "rod") return RunRodCommand(rest);
   if (command == "bake") return RunBakeCommand(rest);
   if (command == "run") return RunRunCommand(rest);

@@ -5,6 +5,7 @@ find_package(Threads REQUIRED)
 add_library(pliant_haptics STATIC
   src/device.cpp
   src/json_source_map.cpp
+  src/live_run.cpp
   src/replay_device.cpp
   src/run_trace.cpp
   src/safety.cpp

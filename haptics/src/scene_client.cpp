@@ -113,6 +113,10 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
   out->budget_level = static_cast<std::uint8_t>(level_);
   const auto start = std::chrono::steady_clock::now();
   tool_.Step(handle, &out_);
+  if (def_.shape_out != nullptr) {
+    FillShapeFrame(tool_.ticks(), handle, out_.solve.rod, &shape_frame_);
+    def_.shape_out->Store(shape_frame_);
+  }
   if (def_.adaptive_budget) {
     // The budget governor: the worst tick of each window decides the next window's interval.
     const double cost_ns =

@@ -33,10 +33,12 @@ core::Status MakeDevice(const LoadedScene& scene, const StylusScript& script,
       def.backdrive_friction_n = d.backdrive_friction_n;
       const core::Status st = ValidateSimulatedDeviceDef(def);
       if (!st.ok()) return core::Status::Error(scene.spec.source + ": device: " + st.message());
-      *out = std::make_unique<SimulatedDevice>(def, script);
+      if (options.live.target != nullptr) *out = std::make_unique<SimulatedDevice>(def, options.live.target);
+      else *out = std::make_unique<SimulatedDevice>(def, script);
       return core::Status::Ok();
     }
     case DeviceKind::kScripted:
+      if (options.live.target != nullptr) return core::Status::Error("a live run needs the simulated or phantom device");
       *out = std::make_unique<ScriptedDevice>(script, d.limits);
       return core::Status::Ok();
     case DeviceKind::kReplay:
@@ -67,6 +69,7 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
   if (!st.ok()) return st;
   SceneClientDef client_def = options.client;
   client_def.rate_hz = options.rate_hz;
+  if (options.live.shape != nullptr) client_def.shape_out = options.live.shape;
   std::unique_ptr<SceneClient> client;
   st = SceneClient::Create(scene, client_def, &client);
   if (!st.ok()) return st;
@@ -104,7 +107,7 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
   if (!options.realtime) {
     st = loop->RunVirtual(options.max_ticks, [&](const ServoSample& s) {
       consume(s);
-      return true;
+      return options.live.stop == nullptr || !options.live.stop->load(std::memory_order_acquire);
     });
     if (!st.ok()) {
       trace.Abandon();
@@ -118,7 +121,13 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
     }
     ServoSample s;
     std::int64_t seen = 0;
+    bool stop_sent = false;
     while (loop->running()) {
+      if (!stop_sent && options.live.stop != nullptr && options.live.stop->load(std::memory_order_acquire)) {
+        ServoCommand stop;
+        stop.kind = ServoCommandKind::kStop;
+        stop_sent = loop->commands().TryPush(stop);
+      }
       bool any = false;
       while (loop->samples().TryPop(&s)) {
         consume(s);

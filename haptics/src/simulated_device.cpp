@@ -46,12 +46,37 @@ SimulatedDevice::SimulatedDevice(const SimulatedDeviceDef& def, const StylusScri
   rotation_ = start.rotation;
 }
 
+SimulatedDevice::SimulatedDevice(const SimulatedDeviceDef& def, const LatestValue<LiveTarget>* live_target)
+    : def_(def), damping_(SimulatedDeviceDamping(def)), live_(live_target) {
+  const LiveTarget start = live_->Load();
+  x_ = start.pose.position_m;
+  target_m_ = start.pose.position_m;
+  rotation_ = start.pose.rotation;
+}
+
+double SimulatedDevice::duration_s() const noexcept {
+  return live_ != nullptr ? std::numeric_limits<double>::infinity() : player_.end_time_s();
+}
+
 void SimulatedDevice::Read(double time_s, DeviceSample* out) noexcept {
   const double t1 = std::isfinite(time_s) ? time_s : t_s_;
   const double dt = t1 > t_s_ ? t1 - t_s_ : 0.0;
   // The hand's target at t1, from the script fed with the force the hand feels.
   core::Pose target;
-  player_.Update(t1, force_n_, &target, &fault_);
+  if (live_ != nullptr) {
+    // A live hand: the newest target, whole (seqlock copy); a torn write is retried, never waited on.
+    LiveTarget live;
+    if (live_->TryLoad(&live) && live.pose.position_m.allFinite() && live.pose.rotation.allFinite()) {
+      target = live.pose;
+      live_buttons_ = live.buttons;
+    } else {
+      target.position_m = target_m_;
+      target.rotation = rotation_;
+    }
+    fault_ = ScriptFault::kNone;
+  } else {
+    player_.Update(t1, force_n_, &target, &fault_);
+  }
   if (dt > 0) {
     // Fixed substeps: n = ceil(dt / h), the 1e-9 absorbs the rounding of dt = t1 - t0.
     constexpr double kMaxSubsteps = 1e6;
@@ -102,7 +127,7 @@ void SimulatedDevice::Read(double time_s, DeviceSample* out) noexcept {
   out->pose.rotation = rotation_;
   out->velocity_m_per_s = v_;
   out->angular_velocity_rad_per_s = angular_velocity_;
-  out->buttons = 0;
+  out->buttons = live_buttons_;
   out->error = fault_ == ScriptFault::kDeviceError ? kDeviceErrorInjected : kDeviceErrorNone;
   if (fault_ == ScriptFault::kNanPose) {
     const double nan = std::numeric_limits<double>::quiet_NaN();

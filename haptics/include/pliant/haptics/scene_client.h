@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "pliant/core/tool_step.h"
+#include "pliant/haptics/live_run.h"
 #include "pliant/haptics/scene.h"
 #include "pliant/haptics/servo_client.h"
 
@@ -43,6 +44,8 @@ struct SceneClientDef {
   /// recording kept it (ServoSample::budget_level); ticks past its end keep the last rung. Not
   /// empty: the governor is replaced by this schedule (adaptive_budget must be false).
   std::vector<std::uint8_t> budget_schedule;
+  /// Optional (not owned): every tick stores the rod's shape here for a renderer (wait-free).
+  LatestValue<RodShapeFrame>* shape_out = nullptr;
   double budget_fraction = 0.5;  ///< of the servo period, (0, 1].
   int budget_window_ticks = 100;  ///< >= 1.
   int max_collide_every = 8;     ///< >= 1.
@@ -81,6 +84,7 @@ class SceneClient : public ServoClient {
   SceneClient() = default;
   core::ToolStep tool_;
   core::RodContactStepOutput out_;
+  RodShapeFrame shape_frame_;  // staging copy for def_.shape_out
   core::Pose mount_;
   bool torque_output_ = false;
   std::vector<MaterialLimit> limits_;

@@ -13,6 +13,7 @@
 
 #include "pliant/core/status.h"
 #include "pliant/haptics/device.h"
+#include "pliant/haptics/live_run.h"
 #include "pliant/haptics/replay_device.h"
 #include "pliant/haptics/run_trace.h"
 #include "pliant/haptics/safety.h"
@@ -40,6 +41,9 @@ struct SceneRunOptions {
   std::function<void(const ServoSample&)> consumer;
   SafetyDef safety;               ///< the safety layer's settings.
   bool try_fifo = true;           ///< real time: ask for SCHED_FIFO.
+  /// A live run (a GUI): the virtual hand's target, the stop request and the rod shape slot. With
+  /// live.target the script is not used (kSimulated only); live.shape is written every tick.
+  LiveRun live;
 };
 
 /// Options of a scene with its own device kind, rate and simulation settings.

@@ -38,6 +38,7 @@
 /// allocate nothing.
 
 #include "pliant/haptics/device.h"
+#include "pliant/haptics/live_run.h"
 #include "pliant/haptics/stylus_script.h"
 
 namespace pliant::haptics {
@@ -67,6 +68,9 @@ class SimulatedDevice final : public HapticDevice {
   /// The device starts at rest at the script's start pose at t = 0. `def` must be valid
   /// (ValidateSimulatedDeviceDef).
   SimulatedDevice(const SimulatedDeviceDef& def, const StylusScript& script);
+  /// A device whose hand follows `live_target` (a GUI's virtual stylus; must outlive the device),
+  /// read at every Read. It starts at rest at the target's pose and never finishes.
+  SimulatedDevice(const SimulatedDeviceDef& def, const LatestValue<LiveTarget>* live_target);
 
   const DeviceLimits& limits() const override { return def_.limits; }
   DeviceKind kind() const override { return DeviceKind::kSimulated; }
@@ -78,8 +82,8 @@ class SimulatedDevice final : public HapticDevice {
   /// A non-finite force is taken as zero (counted in rejected_forces()).
   void Write(const Eigen::Vector3d& force_n, const Eigen::Vector3d& torque_nm) noexcept override;
 
-  bool finished() const noexcept override { return player_.finished(); }
-  double duration_s() const noexcept override { return player_.end_time_s(); }
+  bool finished() const noexcept override { return live_ == nullptr && player_.finished(); }
+  double duration_s() const noexcept override;
 
   const SimulatedDeviceDef& def() const noexcept { return def_; }
   /// Damping b in use (N s/m).
@@ -104,6 +108,8 @@ class SimulatedDevice final : public HapticDevice {
   SimulatedDeviceDef def_;
   double damping_ = 0.0;
   StylusScriptPlayer player_;
+  const LatestValue<LiveTarget>* live_ = nullptr;
+  std::uint32_t live_buttons_ = 0;
   double t_s_ = 0.0;
   Eigen::Vector3d x_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_ = Eigen::Vector3d::Zero();

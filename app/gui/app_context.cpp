@@ -1,0 +1,53 @@
+#include "app_context.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <system_error>
+
+#include "../app_paths.h"
+
+namespace pliant::app::gui {
+namespace fs = std::filesystem;
+
+namespace {
+
+void ScanFolder(const fs::path& dir, bool shipped, AppContext& ctx) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  std::vector<fs::path> files;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  for (const fs::path& p : files) {
+    ScenarioEntry entry;
+    entry.name = p.stem().string();
+    entry.path = fs::absolute(p).string();
+    entry.shipped = shipped;
+    if (core::Status s = curriculum::ParseScenarioFile(entry.path, &entry.spec); !s.ok()) {
+      ctx.scenario_load_errors += s.message() + "\n";
+      continue;
+    }
+    // A user's scenario may not shadow a shipped one of the same name.
+    if (!shipped && ctx.FindScenario(entry.name) != nullptr) {
+      ctx.scenario_load_errors += entry.path + ": a shipped scenario is already named \"" + entry.name + "\"\n";
+      continue;
+    }
+    ctx.scenarios.push_back(std::move(entry));
+  }
+}
+
+}  // namespace
+
+std::string ScenarioUserDir(const AppContext& ctx) {
+  return (fs::path(ctx.db_path).parent_path() / "scenarios").string();
+}
+
+void ReloadScenarios(AppContext& ctx) {
+  ctx.scenarios.clear();
+  ctx.scenario_load_errors.clear();
+  ScanFolder(AssetDir() / "scenarios", true, ctx);
+  ScanFolder(ScenarioUserDir(ctx), false, ctx);
+}
+
+}  // namespace pliant::app::gui

@@ -1,0 +1,22 @@
+#pragma once
+/// \file fonts.h
+/// The app's fonts: Noto Sans (Latin) with Noto Sans CJK SC merged in (Debian's fonts-noto-core
+/// and fonts-noto-cjk), with glyph ranges built from the strings actually used (every msgstr of
+/// every catalog plus `extra`), so the atlas holds the Chinese glyphs the UI shows and not all
+/// 20 000 (which would need a 4096^2 atlas). Built once: switching the language needs no rebuild.
+#include <string>
+
+#include "pliant/core/status.h"
+
+namespace pliant::app::gui {
+
+/// Adds the fonts to ImGui's atlas (before the backend builds its texture). `locale_dir` is the
+/// compiled catalogs' folder (i18n.h). Missing font files are an error naming the file and the
+/// Debian package that ships it.
+core::Status LoadAppFonts(const std::string& locale_dir, float size_px, const std::string& extra = "");
+
+/// The font files used (for --help and the error messages).
+const char* LatinFontPath();
+const char* CjkFontPath();
+
+}  // namespace pliant::app::gui

@@ -1,0 +1,127 @@
+#pragma once
+/// \file view3d.h
+/// The 3D view: lit anatomy meshes, the deformed rod as a tube, the stylus handle, contact points
+/// and force arrows, target and forbidden zones shaded; an orbit / pan / zoom camera. OpenGL 3.3
+/// core ("#version 330 core"), rendered into an offscreen framebuffer of any size, so the same
+/// picture goes into an ImGui window (ImGui::Image of texture()), a video frame or a PNG.
+///
+/// UI thread only; needs the GL context current. The view reads what it draws from plain data
+/// the caller copies out of the servo's wait-free slots (haptics/live_run.h): it never touches the
+/// servo loop.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "pliant/core/status.h"
+#include "pliant/haptics/live_run.h"
+#include "pliant/haptics/scene.h"
+#include "pliant/haptics/servo_client.h"
+
+namespace pliant::curriculum {
+struct LoadedScenario;
+}
+
+namespace pliant::app::gui {
+
+/// Orbit camera about a target point. Angles in radians, distances in metres.
+struct Camera {
+  Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< orbit centre (world, m).
+  double distance_m = 0.06;                           ///< eye to target (m), > 0.
+  double yaw_rad = 0.6;                               ///< about world +z.
+  double pitch_rad = 0.4;                             ///< above the xy plane, in (-pi/2, pi/2).
+  double fov_y_rad = 0.7;                             ///< vertical field of view.
+  Eigen::Vector3d Eye() const;                        ///< eye position (world, m).
+  /// View (world -> eye) and projection (eye -> clip) for an aspect ratio width / height.
+  Eigen::Matrix4f ViewMatrix() const;
+  Eigen::Matrix4f ProjectionMatrix(double aspect) const;
+  /// Camera axes in the world: right, up and forward (towards the target).
+  Eigen::Vector3d Right() const;
+  Eigen::Vector3d Up() const;
+  Eigen::Vector3d Forward() const;
+};
+
+/// What one frame shows besides the static scene (all optional; copied by the caller).
+struct ViewFrame {
+  bool has_rod = false;
+  haptics::RodShapeFrame rod;                 ///< deformed rod (world) and handle pose.
+  bool has_stylus = false;
+  core::Pose stylus;                          ///< world <- stylus (drawn as the handle).
+  int contacts = 0;                           ///< valid entries of contact (<= kMaxSampleContacts).
+  std::array<haptics::SampleContact, haptics::kMaxSampleContacts> contact{};
+  Eigen::Vector3d handle_force_n = Eigen::Vector3d::Zero();  ///< drawn as an arrow at the handle.
+  bool has_target = false;                    ///< the virtual stylus's target, drawn as a ghost.
+  core::Pose target;
+  double force_arrow_m_per_n = 0.01;          ///< arrow length per newton (m/N).
+};
+
+/// A surface point under the mouse (View3D::Pick).
+struct SurfaceHit {
+  int object = -1;                      ///< scene object index.
+  int triangle = -1;                    ///< triangle of that object's baked mesh.
+  Eigen::Vector3d point_m = Eigen::Vector3d::Zero();   ///< world (m).
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();   ///< unit, world.
+  double distance_m = 0.0;              ///< from the eye.
+};
+
+class View3D {
+ public:
+  View3D();
+  ~View3D();
+  View3D(const View3D&) = delete;
+  View3D& operator=(const View3D&) = delete;
+
+  /// Compiles the shaders; needs a current 3.3 core context. Errors carry the GL info log.
+  core::Status Init();
+
+  /// Shows `scene` (uploads its meshes; the rod radius per node from its instrument). The scene
+  /// must outlive the view or the next SetScene. Resets the camera to frame the scene.
+  void SetScene(const haptics::LoadedScene& scene);
+  /// Shows a scenario's scene with its zones: surface regions tinted per triangle (target green,
+  /// forbidden red), spheres, boxes and tubes drawn translucent.
+  void SetScenario(const curriculum::LoadedScenario& scenario);
+  /// Removes the scene (an empty view).
+  void Clear();
+
+  /// Highlights the triangles of `object` whose region is `labels[t] == highlight` (editor picks);
+  /// empty to clear.
+  void SetHighlight(int object, const std::vector<int>& triangles);
+
+  /// Renders a frame of `width` x `height` pixels into the offscreen target.
+  void Render(const ViewFrame& frame, int width, int height);
+  /// The colour texture of the last Render (an OpenGL texture name, for ImGui::Image; flip v).
+  unsigned texture() const;
+  int width() const;
+  int height() const;
+  /// The last Render's pixels, top row first, 8-bit BGR (OpenCV's order).
+  cv::Mat ReadPixels() const;
+
+  /// Draws the last Render into the current ImGui window at the cursor, `size` pixels, and handles
+  /// the camera's mouse input when hovered: right drag orbits, middle drag (or Ctrl + right drag)
+  /// pans, Ctrl + wheel zooms. Returns true when the image is hovered.
+  bool DrawImGui(float width_px, float height_px);
+  /// Screen rectangle (ImGui pixels) of the image drawn by the last DrawImGui: x, y, w, h.
+  std::array<float, 4> image_rect() const;
+
+  /// World point to pixel of the last Render (x right, y down, origin top left); nullopt behind
+  /// the eye.
+  std::optional<Eigen::Vector2d> Project(const Eigen::Vector3d& world_m) const;
+  /// The surface under pixel (x, y) of the last Render (same pixel convention), nearest first.
+  std::optional<SurfaceHit> Pick(double x_px, double y_px) const;
+
+  Camera& camera();
+  const Camera& camera() const;
+  /// Frames the scene's bounding box.
+  void ResetCamera();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pliant::app::gui
