@@ -2,6 +2,7 @@
 add_executable(pliant_haptics_tests
   ../common/allocation_counter.cpp
   json_source_map_test.cpp
+  live_run_test.cpp
   replay_device_test.cpp
   safety_test.cpp
   scene_run_test.cpp
