@@ -12,6 +12,7 @@ add_library(pliant_gui STATIC
   plot.cpp
   gui/app_context.cpp
   gui/fonts.cpp
+  gui/gl_geometry.cpp
   gui/gui_app.cpp
   gui/i18n.cpp
   gui/instructor_screen.cpp

@@ -8,6 +8,28 @@
 /// UI thread only; needs the GL context current. The view reads what it draws from plain data
 /// the caller copies out of the servo's wait-free slots (haptics/live_run.h): it never touches the
 /// servo loop.
+///
+/// What it draws, and in which colours (view3d.cpp, section "Colours", holds the numbers):
+///  - Scene objects, lit by a headlight and a key light (above left of the camera), Blinn-Phong,
+///    smooth per-vertex normals (the mesh's angle-weighted normals; a corner sharper than 60
+///    degrees keeps its face normal). Colour by object name: "gingiva", "gum", "soft" -> gingiva
+///    pink; "vessel", "lumen", "artery", "vein" -> vessel red, translucent; "crown", "tooth",
+///    "enamel", "molar", "dentin" -> enamel ivory; otherwise by material: contact stiffness below
+///    1000 N/m soft tissue (pink), else enamel ivory. A canal or navigation scenario draws every
+///    object translucent (the instrument works inside it); translucent anatomy never hides the
+///    instrument (it is drawn before the rod, without depth writes).
+///  - Zones (SetScenario): a surface zone tints its object's triangles whose loaded-triangle region
+///    label is the zone's region (every triangle when the zone names none) and whose centroid lies
+///    in the zone's clip box (as the scorer clips contact points): target green, forbidden red.
+///    Sphere, box and tube zones are translucent solids of the same colours; the exercise path
+///    (canal, vessel) is a thin translucent blue tube.
+///  - The rod: a tube through RodShapeFrame::node_position_m with the instrument's section radius
+///    at each node's arc length (a tapered file is thinner at the tip), steel blue, a rounded tip.
+///    The stylus handle: a grey cylinder of kHandleRadiusM x kHandleLengthM from the clamp
+///    backwards (against the rod's rest direction at the clamp). Contacts: yellow spheres; force
+///    arrows: per contact along its triangle's face normal (orange, |F| force_arrow_m_per_n long),
+///    the handle force at the clamp (magenta). The virtual stylus's target: the rest rod and
+///    handle as a translucent ghost.
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -29,13 +51,17 @@ struct LoadedScenario;
 
 namespace pliant::app::gui {
 
-/// Orbit camera about a target point. Angles in radians, distances in metres.
+/// Orbit camera about a target point. Angles in radians, distances in metres. The world's up is
+/// `world_up` (+y: the OpenHaptics device frame the scenes use, y up, z toward the user). Yaw 0
+/// looks from the axis after the up axis (+z for +y up, +x for +z up) toward the target; positive
+/// yaw turns the eye toward up x that axis (+x for +y up).
 struct Camera {
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< orbit centre (world, m).
   double distance_m = 0.06;                           ///< eye to target (m), > 0.
-  double yaw_rad = 0.6;                               ///< about world +z.
-  double pitch_rad = 0.4;                             ///< above the xy plane, in (-pi/2, pi/2).
+  double yaw_rad = 0.6;                               ///< about world_up.
+  double pitch_rad = 0.4;                             ///< above the plane normal to world_up, in (-pi/2, pi/2).
   double fov_y_rad = 0.7;                             ///< vertical field of view.
+  Eigen::Vector3d world_up = Eigen::Vector3d::UnitY();  ///< unit, world.
   Eigen::Vector3d Eye() const;                        ///< eye position (world, m).
   /// View (world -> eye) and projection (eye -> clip) for an aspect ratio width / height.
   Eigen::Matrix4f ViewMatrix() const;
@@ -49,9 +75,11 @@ struct Camera {
 /// What one frame shows besides the static scene (all optional; copied by the caller).
 struct ViewFrame {
   bool has_rod = false;
-  haptics::RodShapeFrame rod;                 ///< deformed rod (world) and handle pose.
+  haptics::RodShapeFrame rod;                 ///< deformed rod (world) and handle pose (the clamp).
   bool has_stylus = false;
-  core::Pose stylus;                          ///< world <- stylus (drawn as the handle).
+  /// world <- stylus; without has_rod drawn as the handle and the rest rod at stylus x mount
+  /// (the scene's InstrumentSpec::mount), e.g. before a run starts.
+  core::Pose stylus;
   int contacts = 0;                           ///< valid entries of contact (<= kMaxSampleContacts).
   std::array<haptics::SampleContact, haptics::kMaxSampleContacts> contact{};
   Eigen::Vector3d handle_force_n = Eigen::Vector3d::Zero();  ///< drawn as an arrow at the handle.
@@ -59,6 +87,10 @@ struct ViewFrame {
   core::Pose target;
   double force_arrow_m_per_n = 0.01;          ///< arrow length per newton (m/N).
 };
+
+/// Handle (stylus body) drawn from the clamp backwards: radius and length (m).
+inline constexpr double kHandleRadiusM = 0.005;
+inline constexpr double kHandleLengthM = 0.08;
 
 /// A surface point under the mouse (View3D::Pick).
 struct SurfaceHit {
@@ -80,16 +112,18 @@ class View3D {
   core::Status Init();
 
   /// Shows `scene` (uploads its meshes; the rod radius per node from its instrument). The scene
-  /// must outlive the view or the next SetScene. Resets the camera to frame the scene.
+  /// must outlive the view or the next SetScene. Resets the camera to frame the scene. Call it
+  /// once per scene change, not per frame (it uploads every triangle).
   void SetScene(const haptics::LoadedScene& scene);
   /// Shows a scenario's scene with its zones: surface regions tinted per triangle (target green,
-  /// forbidden red), spheres, boxes and tubes drawn translucent.
+  /// forbidden red), spheres, boxes and tubes drawn translucent. The scenario must outlive the view
+  /// or the next SetScene / SetScenario.
   void SetScenario(const curriculum::LoadedScenario& scenario);
   /// Removes the scene (an empty view).
   void Clear();
 
-  /// Highlights the triangles of `object` whose region is `labels[t] == highlight` (editor picks);
-  /// empty to clear.
+  /// Highlights `triangles` (loaded-mesh indices) of scene object `object` in yellow (editor picks);
+  /// an empty list (or an object out of range) clears the highlight. Indices out of range are ignored.
   void SetHighlight(int object, const std::vector<int>& triangles);
 
   /// Renders a frame of `width` x `height` pixels into the offscreen target.
@@ -113,6 +147,15 @@ class View3D {
   std::optional<Eigen::Vector2d> Project(const Eigen::Vector3d& world_m) const;
   /// The surface under pixel (x, y) of the last Render (same pixel convention), nearest first.
   std::optional<SurfaceHit> Pick(double x_px, double y_px) const;
+
+  /// Radius (m) the rod is drawn with at rest arc length `arc_length_m` from the clamp: the
+  /// scene instrument's section radius there (linear between the compiled rod's nodes, as
+  /// core::MakeRodCapsules); 0.5 mm without a scene or when its rod does not compile.
+  double RodRadiusM(double arc_length_m) const;
+
+  /// Multisampling of the offscreen target (samples per pixel, 0 or 1: none); default 4. Falls
+  /// back to none when the driver refuses. Takes effect at the next Render.
+  void SetSamples(int samples);
 
   Camera& camera();
   const Camera& camera() const;
