@@ -18,6 +18,8 @@ add_library(pliant_gui STATIC
   gui/instructor_screen.cpp
   gui/live_session.cpp
   gui/review_screen.cpp
+  gui/scenario_editor.cpp
+  gui/speed_accuracy.cpp
   gui/trainee_screen.cpp
   gui/ui_script.cpp
   gui/view3d.cpp

@@ -8,6 +8,7 @@ add_library(pliant_curriculum STATIC
   src/recorder.cpp
   src/recording.cpp
   src/scenario.cpp
+  src/scenario_writer.cpp
   src/scoring.cpp
   src/session_run.cpp
 )

@@ -1,25 +1,912 @@
-// Placeholder: the instructor screen (replaced by its implementation).
-#include "app_context.h"
-#include "i18n.h"
-#include "screen.h"
+// The instructor screen (instructor_screen.h): the scenario editor and the speed/accuracy panel.
+//
+// [SECTION] Worker job
+// [SECTION] Screen state
+// [SECTION] Actions
+// [SECTION] Drawing
+// [SECTION] Annotations
+
+#include "instructor_screen.h"
 
 #include <imgui.h>
 
+#include <algorithm>
+#include <array>
+#include <optional>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "../app_paths.h"
+#include "app_context.h"
+#include "i18n.h"
+#include "live_session.h"
+#include "pliant/core/instrument_preset.h"
+#include "pliant/haptics/stylus_script.h"
+#include "scenario_editor.h"
+#include "screen.h"
+#include "speed_accuracy.h"
+#include "view3d.h"
+#include "virtual_stylus.h"
+
 namespace pliant::app::gui {
 namespace {
+
+namespace fs = std::filesystem;
+using core::Status;
+
+// ---- [SECTION] Worker job -----------------------------------------------------------------------
+
+// One slow step on a worker thread. The UI thread polls finished() and then runs the step's
+// completion (which may touch the AppContext); the work itself touches only what it was given.
+class Job {
+ public:
+  Job(std::string mode, std::function<Status(Job&)> work) : mode_(std::move(mode)) {
+    thread_ = std::thread([this, work = std::move(work)]() {
+      Status s = Status::Error("job: not run");
+      try {
+        s = work(*this);
+      } catch (const std::exception& e) {
+        s = Status::Error(mode_ + ": " + e.what());
+      }
+      status_ = s;
+      finished_.store(true);
+    });
+  }
+  ~Job() {
+    cancel_.store(true);
+    if (thread_.joinable()) thread_.join();
+  }
+  bool finished() const { return finished_.load(); }
+  const Status& status() const { return status_; }  // after finished()
+  const std::string& mode() const { return mode_; }
+  void set_progress(double f) { progress_.store(f); }
+  double progress() const { return progress_.load(); }
+  void set_stage(const std::string& s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stage_ = s;
+  }
+  std::string stage() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stage_;
+  }
+  const std::atomic<bool>* cancel() const { return &cancel_; }
+
+ private:
+  std::string mode_;
+  std::thread thread_;
+  std::atomic<bool> finished_{false};
+  std::atomic<bool> cancel_{false};
+  std::atomic<double> progress_{0.0};
+  mutable std::mutex mutex_;
+  std::string stage_;
+  Status status_;
+};
+
+const char* ModelName(core::ToolModelKind k) {
+  return k == core::ToolModelKind::kCorotational ? "corotational" : "linear";
+}
+
+nlohmann::json OptionJson(const ModelOption& o) {
+  return {{"elements", o.elements}, {"model", ModelName(o.model)}, {"refactor_every", o.refactor_every}};
+}
+
+// ---- [SECTION] Screen state ---------------------------------------------------------------------
+
 class InstructorScreen final : public Screen {
  public:
   const char* id() const override { return "instructor"; }
   const char* title() const override { return _("Instructor"); }
-  void Draw(AppContext&) override {
-    ImGui::Begin("Instructor");
-    ImGui::TextUnformatted("instructor");
-    ImGui::End();
-  }
-  core::Status Act(AppContext&, const std::string& action, const nlohmann::json&) override {
-    return core::Status::Error("instructor screen: unknown action \"" + action + "\"");
-  }
+  void Enter(AppContext& ctx) override { ShowScenario(ctx); }
+  void Draw(AppContext& ctx) override;
+  Status Act(AppContext& ctx, const std::string& action, const nlohmann::json& args) override;
+  bool Busy(const AppContext&) const override { return job_ != nullptr && !job_->finished(); }
+  void Annotate(const AppContext& ctx, nlohmann::json* out) const override;
+
+ private:
+  void Poll(AppContext& ctx);
+  Status StartJob(const std::string& mode, std::function<Status(Job&)> work,
+                  std::function<void(AppContext&, const Status&)> done);
+  Status StartValidate(const std::string& mode);
+  void ShowScenario(AppContext& ctx);
+  void HighlightZone(AppContext& ctx, int index);
+  Status AddZoneAt(AppContext& ctx, bool target, curriculum::ZoneShape shape,
+                   const ZonePlacement& at, double radius_m);
+  std::optional<ZonePlacement> PickAt(const AppContext& ctx, double x_px, double y_px) const;
+  void StopPreview();
+  void DrawEditor(AppContext& ctx);
+  void DrawView(AppContext& ctx, float w, float h);
+  void DrawSpeedAccuracy(AppContext& ctx);
+
+  std::unique_ptr<ScenarioEditor> editor_ = std::make_unique<ScenarioEditor>();
+  std::unique_ptr<Job> job_;
+  std::function<void(AppContext&, const Status&)> job_done_;
+  std::shared_ptr<const curriculum::LoadedScenario> shown_;  // what the view shows
+  bool shown_dirty_ = false;
+  std::string validation_;   // "" | "ok" | the parser's message
+  std::string saved_path_;
+  double bake_progress_ = 0.0;
+  bool has_table_ = false;
+  SpeedAccuracyResult table_;
+  std::string table_error_;
+  std::unique_ptr<LiveSession> preview_;
+  VirtualStylus stylus_;
+  int highlight_object_ = -1;
+  std::vector<int> highlight_;
+  // New-scenario form and zone tool.
+  char form_name_[65] = "my_scenario";
+  char form_mesh_[512] = "";
+  int form_units_ = 1;  // mm
+  int form_instrument_ = 0;
+  bool place_target_ = true;
+  bool place_surface_ = false;
+  float place_radius_mm_ = 1.0f;
+  char save_as_[65] = "";
+  std::array<float, 4> view_rect_{0, 0, 0, 0};
+  std::array<float, 4> table_rect_{0, 0, 0, 0};
+  std::array<float, 4> plot_rect_{0, 0, 0, 0};
 };
+
+void InstructorScreen::Poll(AppContext& ctx) {
+  if (job_ == nullptr || !job_->finished()) return;
+  const Status st = job_->status();
+  auto done = std::move(job_done_);
+  job_.reset();
+  if (done) done(ctx, st);
+  if (!st.ok()) ctx.Error(st.message());
+}
+
+Status InstructorScreen::StartJob(const std::string& mode, std::function<Status(Job&)> work,
+                                  std::function<void(AppContext&, const Status&)> done) {
+  if (job_ != nullptr) {
+    return Status::Error("instructor: \"" + job_->mode() + "\" is still running (wait for idle)");
+  }
+  job_done_ = std::move(done);
+  job_ = std::make_unique<Job>(mode, std::move(work));
+  return Status::Ok();
+}
+
+// Validates on the worker; the loaded scenario (also a scene-only one after a failed parse) is
+// shown when done.
+Status InstructorScreen::StartValidate(const std::string& mode) {
+  ScenarioEditor* editor = editor_.get();
+  return StartJob(
+      mode, [editor](Job&) { editor->Validate(); return Status::Ok(); },
+      [this](AppContext& ctx, const Status&) {
+        validation_ = editor_->validation().ok() ? (editor_->validated() ? "ok" : "")
+                                                 : editor_->validation().message();
+        if (auto loaded = editor_->TakeLoaded()) {
+          shown_ = std::move(loaded);
+          shown_dirty_ = true;
+        }
+        ShowScenario(ctx);
+      });
+}
+
+void InstructorScreen::ShowScenario(AppContext& ctx) {
+  if (ctx.view == nullptr) return;
+  if (shown_ == nullptr) {
+    ctx.view->Clear();
+    return;
+  }
+  // The view keeps a reference: shown_ stays alive until the next SetScenario.
+  ctx.view->SetScenario(*shown_);
+  ctx.view->SetHighlight(highlight_object_, highlight_);
+  shown_dirty_ = false;
+}
+
+void InstructorScreen::HighlightZone(AppContext& ctx, int index) {
+  editor_->ZoneTriangles(index, &highlight_object_, &highlight_);
+  if (ctx.view != nullptr) ctx.view->SetHighlight(highlight_object_, highlight_);
+}
+
+void InstructorScreen::StopPreview() { preview_.reset(); }
+
+std::optional<ZonePlacement> InstructorScreen::PickAt(const AppContext& ctx, double x_px,
+                                                      double y_px) const {
+  if (ctx.view == nullptr) return std::nullopt;
+  const std::optional<SurfaceHit> hit = ctx.view->Pick(x_px, y_px);
+  if (!hit || hit->object < 0) return std::nullopt;
+  ZonePlacement at;
+  at.object = hit->object;
+  at.triangle = hit->triangle;
+  at.point_m = hit->point_m;
+  return at;
+}
+
+Status InstructorScreen::AddZoneAt(AppContext& ctx, bool target, curriculum::ZoneShape shape,
+                                   const ZonePlacement& at, double radius_m) {
+  if (Status s = editor_->AddZone(target, shape, at, radius_m); !s.ok()) return s;
+  validation_.clear();
+  HighlightZone(ctx, target ? static_cast<int>(editor_->spec().targets.size()) - 1
+                            : editor_->zone_count() - 1);
+  return Status::Ok();
+}
+
+// ---- [SECTION] Actions --------------------------------------------------------------------------
+
+Status ArgError(const std::string& action, const std::string& arg, const std::string& rule) {
+  return Status::Error("instructor: " + action + ": \"" + arg + "\" " + rule);
+}
+
+bool ReadPoint(const nlohmann::json& j, int n, double* out) {
+  if (!j.is_array() || static_cast<int>(j.size()) != n) return false;
+  for (int i = 0; i < n; ++i) {
+    if (!j[static_cast<size_t>(i)].is_number()) return false;
+    out[i] = j[static_cast<size_t>(i)].get<double>();
+    if (!std::isfinite(out[i])) return false;
+  }
+  return true;
+}
+
+Status CheckKeys(const std::string& action, const nlohmann::json& args,
+                 std::initializer_list<const char*> allowed) {
+  if (args.is_null()) return Status::Ok();
+  if (!args.is_object()) return Status::Error("instructor: " + action + ": args must be an object");
+  for (auto it = args.begin(); it != args.end(); ++it) {
+    bool ok = false;
+    for (const char* k : allowed) ok = ok || it.key() == k;
+    if (!ok) {
+      std::string list;
+      for (const char* k : allowed) list += (list.empty() ? "" : ", ") + std::string(k);
+      return ArgError(action, it.key(), "is not an argument (arguments: " +
+                                            (list.empty() ? std::string("none") : list) + ")");
+    }
+  }
+  return Status::Ok();
+}
+
+Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const nlohmann::json& args) {
+  Poll(ctx);
+  if (job_ != nullptr) {
+    return Status::Error("instructor: " + action + ": \"" + job_->mode() +
+                         "\" is still running (wait for idle first)");
+  }
+  const auto str = [&](const char* key, std::string* out, bool required) -> Status {
+    if (!args.is_object() || !args.contains(key)) {
+      return required ? ArgError(action, key, "is required") : Status::Ok();
+    }
+    if (!args[key].is_string()) return ArgError(action, key, "must be a string");
+    *out = args[key].get<std::string>();
+    return Status::Ok();
+  };
+  if (action == "new_scenario") {
+    if (Status s = CheckKeys(action, args, {"name", "mesh", "units", "instrument", "type"}); !s.ok()) return s;
+    std::string name, mesh, units, instrument, type = "exploration";
+    for (Status s : {str("name", &name, true), str("mesh", &mesh, true), str("units", &units, false),
+                     str("instrument", &instrument, false), str("type", &type, false)}) {
+      if (!s.ok()) return s;
+    }
+    const char* types[] = {"exploration", "probing", "canal", "navigation"};
+    int t = -1;
+    for (int i = 0; i < 4; ++i) if (type == types[i]) t = i;
+    if (t < 0) return ArgError(action, "type", "must be exploration, probing, canal or navigation");
+    if (!units.empty() && MeshUnitScale(units) <= 0.0) {
+      return ArgError(action, "units", "must be m, mm, cm, um or in (got \"" + units + "\")");
+    }
+    if (ctx.FindScenario(name) != nullptr && ctx.FindScenario(name)->shipped) {
+      return ArgError(action, "name", "must not be a shipped scenario's name (\"" + name + "\")");
+    }
+    StopPreview();
+    has_table_ = false;
+    saved_path_.clear();
+    validation_.clear();
+    bake_progress_ = 0.0;
+    highlight_.clear();
+    highlight_object_ = -1;
+    auto fresh = std::make_shared<std::unique_ptr<ScenarioEditor>>(std::make_unique<ScenarioEditor>());
+    const auto kind = static_cast<curriculum::ExerciseType>(t);
+    return StartJob(
+        "baking",
+        [fresh, mesh, units, instrument, name, kind](Job& job) {
+          core::BakedMesh baked;
+          if (Status s = ImportAndBakeMesh(mesh, units, [&job](double f, const char* stage) {
+                job.set_progress(0.9 * f);
+                job.set_stage(stage);
+              }, &baked); !s.ok()) {
+            return s;
+          }
+          if (Status s = (*fresh)->CreateNew(name, baked, instrument, kind); !s.ok()) return s;
+          job.set_stage("load");
+          (*fresh)->Validate();  // loads the scene for the view (no zone yet: not valid)
+          job.set_progress(1.0);
+          return Status::Ok();
+        },
+        [this, fresh](AppContext& c, const Status& st) {
+          bake_progress_ = 1.0;
+          if (!st.ok()) return;
+          editor_ = std::move(*fresh);
+          validation_ = editor_->validation().ok() ? "" : editor_->validation().message();
+          shown_ = editor_->TakeLoaded();
+          ShowScenario(c);
+          c.Info(_("Mesh imported and baked."));
+        });
+  }
+  if (action == "open_scenario") {
+    if (Status s = CheckKeys(action, args, {"name"}); !s.ok()) return s;
+    std::string name;
+    if (Status s = str("name", &name, true); !s.ok()) return s;
+    const ScenarioEntry* e = ctx.FindScenario(name);
+    if (e == nullptr) return ArgError(action, "name", "names no scenario of the catalogue (\"" + name + "\")");
+    StopPreview();
+    auto fresh = std::make_unique<ScenarioEditor>();
+    if (Status s = fresh->Open(e->path, e->shipped); !s.ok()) return s;
+    editor_ = std::move(fresh);
+    has_table_ = false;
+    saved_path_.clear();
+    validation_.clear();
+    highlight_.clear();
+    highlight_object_ = -1;
+    return StartValidate("loading");
+  }
+  if (!editor_->has_scenario()) {
+    const char* known[] = {"add_zone", "remove_zone", "set", "validate", "save", "save_as", "preview",
+                           "stop_preview", "measure", "choose"};
+    for (const char* k : known) {
+      if (action == k) return Status::Error("instructor: " + action + ": no scenario is open (new_scenario or open_scenario first)");
+    }
+  }
+  if (action == "add_zone") {
+    if (Status s = CheckKeys(action, args, {"kind", "shape", "pick_px", "at_m", "radius_m"}); !s.ok()) return s;
+    std::string kind, shape = "sphere";
+    if (Status s = str("kind", &kind, true); !s.ok()) return s;
+    if (Status s = str("shape", &shape, false); !s.ok()) return s;
+    if (kind != "target" && kind != "forbidden") return ArgError(action, "kind", "must be \"target\" or \"forbidden\"");
+    if (shape != "sphere" && shape != "surface") return ArgError(action, "shape", "must be \"sphere\" or \"surface\"");
+    double radius = 1e-3;
+    if (args.contains("radius_m")) {
+      if (!args["radius_m"].is_number() || !(args["radius_m"].get<double>() > 0.0)) {
+        return ArgError(action, "radius_m", "must be a number > 0 (m)");
+      }
+      radius = args["radius_m"].get<double>();
+    }
+    if (shown_ == nullptr) return Status::Error("instructor: add_zone: the scene is not loaded");
+    ZonePlacement at;
+    if (args.contains("pick_px")) {
+      double p[2];
+      if (!ReadPoint(args["pick_px"], 2, p)) return ArgError(action, "pick_px", "must be [x, y] (ImGui px)");
+      const auto picked = PickAt(ctx, p[0] - view_rect_[0], p[1] - view_rect_[1]);
+      if (!picked) return ArgError(action, "pick_px", "is not on the anatomy's surface");
+      at = *picked;
+    } else if (args.contains("at_m")) {
+      double p[3];
+      if (!ReadPoint(args["at_m"], 3, p)) return ArgError(action, "at_m", "must be [x, y, z] (m)");
+      if (!editor_->NearestSurface(Eigen::Vector3d(p[0], p[1], p[2]), &at)) {
+        return ArgError(action, "at_m", "found no surface (the scene has no triangles)");
+      }
+      if (shape == "sphere") at.point_m = Eigen::Vector3d(p[0], p[1], p[2]);
+    } else {
+      return ArgError(action, "pick_px", "or \"at_m\" is required");
+    }
+    return AddZoneAt(ctx, kind == "target",
+                     shape == "surface" ? curriculum::ZoneShape::kSurface : curriculum::ZoneShape::kSphere,
+                     at, radius);
+  }
+  if (action == "remove_zone") {
+    if (Status s = CheckKeys(action, args, {"index"}); !s.ok()) return s;
+    if (!args.contains("index") || !args["index"].is_number_integer()) {
+      return ArgError(action, "index", "must be an integer");
+    }
+    if (Status s = editor_->RemoveZone(args["index"].get<int>()); !s.ok()) return s;
+    validation_.clear();
+    highlight_.clear();
+    if (ctx.view != nullptr) ctx.view->SetHighlight(-1, {});
+    return Status::Ok();
+  }
+  if (action == "set") {
+    if (Status s = CheckKeys(action, args, {"field", "value"}); !s.ok()) return s;
+    std::string field;
+    if (Status s = str("field", &field, true); !s.ok()) return s;
+    if (!args.contains("value")) return ArgError(action, "value", "is required");
+    if (Status s = editor_->Set(field, args["value"]); !s.ok()) return Status::Error("instructor: " + s.message());
+    validation_.clear();
+    return Status::Ok();
+  }
+  if (action == "validate") {
+    if (Status s = CheckKeys(action, args, {}); !s.ok()) return s;
+    return StartValidate("validating");
+  }
+  if (action == "save" || action == "save_as") {
+    if (Status s = CheckKeys(action, args, action == "save" ? std::initializer_list<const char*>{}
+                                                            : std::initializer_list<const char*>{"name"});
+        !s.ok()) {
+      return s;
+    }
+    std::string name;
+    if (action == "save_as") {
+      if (Status s = str("name", &name, true); !s.ok()) return s;
+    }
+    const std::string target = name.empty() ? editor_->name() : name;
+    if (const ScenarioEntry* e = ctx.FindScenario(target); e != nullptr && e->shipped) {
+      return ArgError(action, "name", "must not be a shipped scenario's name (\"" + target +
+                                          "\"; shipped scenarios are read-only: save_as a new name)");
+    }
+    const std::string dir = ScenarioUserDir(ctx);
+    ScenarioEditor* editor = editor_.get();
+    auto path = std::make_shared<std::string>();
+    return StartJob(
+        "saving", [editor, dir, name, path](Job&) { return editor->Save(dir, name, path.get()); },
+        [this, path](AppContext& c, const Status& st) {
+          validation_ = editor_->validation().ok() ? (editor_->validated() ? "ok" : "")
+                                                   : editor_->validation().message();
+          if (auto loaded = editor_->TakeLoaded()) {
+            shown_ = std::move(loaded);
+            ShowScenario(c);
+          }
+          if (!st.ok()) return;
+          saved_path_ = *path;
+          ReloadScenarios(c);
+          c.Info(std::string(_("Saved")) + ": " + saved_path_);
+        });
+  }
+  if (action == "preview") {
+    if (Status s = CheckKeys(action, args, {}); !s.ok()) return s;
+    if (shown_ == nullptr || !editor_->validated()) {
+      return Status::Error("instructor: preview: the scenario must validate first (validation: " +
+                           (validation_.empty() ? std::string("not run") : validation_) + ")");
+    }
+    StopPreview();
+    LiveSessionOptions o;  // no db_path: a preview, nothing recorded
+    o.pliant_version = ctx.pliant_version;
+    o.prefer_phantom = false;
+    if (Status s = LiveSession::Start(*shown_, o, &preview_); !s.ok()) {
+      return Status::Error("instructor: preview: " + s.message());
+    }
+    stylus_.Reset(preview_->start_pose(), shown_->scene.spec.device.limits);
+    return Status::Ok();
+  }
+  if (action == "stop_preview") {
+    if (Status s = CheckKeys(action, args, {}); !s.ok()) return s;
+    StopPreview();
+    return Status::Ok();
+  }
+  if (action == "measure") {
+    if (Status s = CheckKeys(action, args, {"max_ticks"}); !s.ok()) return s;
+    std::int64_t max_ticks = 2000;
+    if (args.contains("max_ticks")) {
+      if (!args["max_ticks"].is_number_integer() || args["max_ticks"].get<std::int64_t>() < 100) {
+        return ArgError(action, "max_ticks", "must be an integer >= 100");
+      }
+      max_ticks = args["max_ticks"].get<std::int64_t>();
+    }
+    if (shown_ == nullptr) return Status::Error("instructor: measure: the scene is not loaded");
+    StopPreview();
+    // The scenario's good script when there is one (the shipped ones), else the standard probe.
+    auto script = std::make_shared<haptics::StylusScript>();
+    bool has_script = false;
+    const fs::path good = AssetDir() / "scripts" / (editor_->name() + "-good.json");
+    std::error_code ec;
+    if (fs::is_regular_file(good, ec)) {
+      has_script = haptics::ParseStylusScriptFile(good.string(), script.get()).ok();
+    }
+    auto scenario = shown_;
+    auto result = std::make_shared<SpeedAccuracyResult>();
+    // The standard options for this instrument, and the scene's current one when it is not among them.
+    std::vector<ModelOption> options = StandardModelOptions(MinimumElements(scenario->scene.spec.instrument.rod));
+    const ModelOption current = editor_->CurrentModelOption();
+    if (std::find(options.begin(), options.end(), current) == options.end()) options.push_back(current);
+    return StartJob(
+        "measuring",
+        [scenario, script, has_script, result, max_ticks, options](Job& job) {
+          SpeedAccuracyOptions o;
+          o.options = options;
+          o.script = has_script ? script.get() : nullptr;
+          o.max_ticks = max_ticks;
+          return MeasureSpeedAccuracy(scenario->scene, o, result.get(),
+                                      [&job](double f) { job.set_progress(f); }, job.cancel());
+        },
+        [this, result](AppContext&, const Status& st) {
+          table_ = std::move(*result);
+          has_table_ = st.ok();
+          table_error_ = st.ok() ? "" : st.message();
+        });
+  }
+  if (action == "choose") {
+    if (Status s = CheckKeys(action, args, {"row"}); !s.ok()) return s;
+    if (!has_table_) return Status::Error("instructor: choose: measure first (no table)");
+    if (!args.contains("row") || !args["row"].is_number_integer() || args["row"].get<int>() < 0 ||
+        args["row"].get<int>() >= static_cast<int>(table_.rows.size())) {
+      return ArgError(action, "row", "must be an integer in 0.." + std::to_string(table_.rows.size() - 1));
+    }
+    editor_->ApplyModelOption(table_.rows[static_cast<size_t>(args["row"].get<int>())].option);
+    return StartValidate("validating");
+  }
+  return Status::Error("instructor: unknown action \"" + action +
+                       "\" (actions: new_scenario, open_scenario, add_zone, remove_zone, set, validate, "
+                       "save, save_as, preview, stop_preview, measure, choose)");
+}
+
+// ---- [SECTION] Drawing --------------------------------------------------------------------------
+
+void InstructorScreen::Draw(AppContext& ctx) {
+  Poll(ctx);
+  if (shown_dirty_) ShowScenario(ctx);
+  const float left_w = std::max(340.0f, ctx.content_w * 0.32f);
+  ImGui::SetNextWindowPos(ImVec2(ctx.content_x, ctx.content_y));
+  ImGui::SetNextWindowSize(ImVec2(left_w, ctx.content_h));
+  ImGui::Begin(_("Scenario editor"), nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  if (job_ != nullptr) {
+    // The editor belongs to the worker until it is done: only the progress is drawn.
+    const std::string mode = job_->mode();
+    ImGui::TextUnformatted(mode == "baking"       ? _("Importing and baking the mesh...")
+                           : mode == "measuring"  ? _("Measuring every model option...")
+                           : mode == "saving"     ? _("Saving...")
+                                                  : _("Loading and validating..."));
+    const double f = job_->progress();
+    if (mode == "baking") bake_progress_ = f;
+    ImGui::ProgressBar(static_cast<float>(f), ImVec2(-1, 0));
+    const std::string stage = job_->stage();
+    if (!stage.empty()) ImGui::TextDisabled("%s", stage.c_str());
+  } else {
+    DrawEditor(ctx);
+  }
+  ImGui::End();
+  // The 3D view and the speed/accuracy panel on the right.
+  const float right_x = ctx.content_x + left_w;
+  const float right_w = ctx.content_w - left_w;
+  const float panel_h = std::min(300.0f, ctx.content_h * 0.4f);
+  ImGui::SetNextWindowPos(ImVec2(right_x, ctx.content_y));
+  ImGui::SetNextWindowSize(ImVec2(right_w, ctx.content_h - panel_h));
+  ImGui::Begin(_("Scene"), nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  const ImVec2 avail = ImGui::GetContentRegionAvail();
+  DrawView(ctx, std::max(16.0f, avail.x), std::max(16.0f, avail.y));
+  ImGui::End();
+  ImGui::SetNextWindowPos(ImVec2(right_x, ctx.content_y + ctx.content_h - panel_h));
+  ImGui::SetNextWindowSize(ImVec2(right_w, panel_h));
+  ImGui::Begin(_("Speed and accuracy"), nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  DrawSpeedAccuracy(ctx);
+  ImGui::End();
+}
+
+void InstructorScreen::DrawView(AppContext& ctx, float w, float h) {
+  if (ctx.view == nullptr) return;
+  ViewFrame frame;
+  if (preview_ != nullptr) {
+    frame.has_rod = true;
+    frame.rod = preview_->shape();
+    const haptics::ServoSample s = preview_->latest();
+    frame.has_stylus = true;
+    frame.stylus = s.pose;
+    frame.handle_force_n = s.force_n;
+    frame.contacts = std::min<int>(s.contacts, haptics::kMaxSampleContacts);
+    frame.contact = s.contact;
+    frame.has_target = true;
+    frame.target = stylus_.target();
+  }
+  ctx.view->Render(frame, static_cast<int>(w), static_cast<int>(h));
+  const bool hovered = ctx.view->DrawImGui(w, h);
+  view_rect_ = ctx.view->image_rect();
+  if (preview_ != nullptr) {
+    stylus_.Update(ctx.view->camera(), hovered, ImGui::GetIO().DeltaTime);
+    preview_->SetTarget(stylus_.target());
+    if (preview_->finished()) StopPreview();
+    return;
+  }
+  // Zone placement: a left click on the surface (not a camera drag).
+  if (hovered && job_ == nullptr && editor_->has_scenario() && ImGui::IsMouseClicked(ImGuiMouseButton_Left)) {
+    const ImVec2 m = ImGui::GetIO().MousePos;
+    if (const auto at = PickAt(ctx, m.x - view_rect_[0], m.y - view_rect_[1])) {
+      const Status s = AddZoneAt(ctx, place_target_,
+                                 place_surface_ ? curriculum::ZoneShape::kSurface : curriculum::ZoneShape::kSphere,
+                                 *at, place_radius_mm_ * 1e-3);
+      if (!s.ok()) ctx.Error(s.message());
+    }
+  }
+}
+
+void InstructorScreen::DrawEditor(AppContext& ctx) {
+  // New scenario / open.
+  if (ImGui::CollapsingHeader(_("New scenario from a mesh"), editor_->has_scenario() ? 0 : ImGuiTreeNodeFlags_DefaultOpen)) {
+    ImGui::InputText(_("Name"), form_name_, sizeof(form_name_));
+    ImGui::InputText(_("Mesh file"), form_mesh_, sizeof(form_mesh_));
+    const char* units[] = {"m", "mm", "cm", "um", "in"};
+    ImGui::Combo(_("Units"), &form_units_, units, 5);
+    const std::vector<std::string> presets = core::InstrumentPresetNames();
+    if (form_instrument_ >= static_cast<int>(presets.size())) form_instrument_ = 0;
+    if (!presets.empty() && ImGui::BeginCombo(_("Instrument"), presets[static_cast<size_t>(form_instrument_)].c_str())) {
+      for (size_t i = 0; i < presets.size(); ++i) {
+        if (ImGui::Selectable(presets[i].c_str(), static_cast<int>(i) == form_instrument_)) form_instrument_ = static_cast<int>(i);
+      }
+      ImGui::EndCombo();
+    }
+    if (ImGui::Button(_("Import and bake"))) {
+      nlohmann::json a = {{"name", form_name_}, {"mesh", form_mesh_}, {"units", units[form_units_]}};
+      if (!presets.empty()) a["instrument"] = presets[static_cast<size_t>(form_instrument_)];
+      if (Status s = Act(ctx, "new_scenario", a); !s.ok()) ctx.Error(s.message());
+      return;
+    }
+  }
+  if (ImGui::CollapsingHeader(_("Open a scenario"))) {
+    for (const ScenarioEntry& e : ctx.scenarios) {
+      const std::string label = e.name + (e.shipped ? std::string(" (") + _("shipped") + ")" : std::string());
+      if (ImGui::Selectable(label.c_str(), e.name == editor_->name())) {
+        if (Status s = Act(ctx, "open_scenario", {{"name", e.name}}); !s.ok()) ctx.Error(s.message());
+        return;
+      }
+    }
+  }
+  if (!editor_->has_scenario()) {
+    ImGui::TextWrapped("%s", _("Import a mesh or open a scenario to edit it."));
+    return;
+  }
+  curriculum::ScenarioSpec& spec = editor_->spec();
+  ImGui::Separator();
+  ImGui::Text("%s: %s%s", _("Scenario"), spec.name.c_str(), editor_->read_only() ? _(" (read-only)") : "");
+  const auto set = [&](const char* field, const nlohmann::json& v) {
+    if (Status s = editor_->Set(field, v); !s.ok()) ctx.Error(s.message());
+    validation_.clear();
+  };
+  // Title and instructions per language.
+  {
+    char buf[256];
+    std::snprintf(buf, sizeof(buf), "%s", spec.title.c_str());
+    if (ImGui::InputText(_("Title"), buf, sizeof(buf))) set("title", std::string(buf));
+  }
+  if (ImGui::TreeNode(_("Instructions"))) {
+    for (const char* lang : curriculum::kScenarioLanguages) {
+      auto it = spec.instructions.find(lang);
+      char buf[2048];
+      std::snprintf(buf, sizeof(buf), "%s", it == spec.instructions.end() ? "" : it->second.c_str());
+      if (ImGui::InputTextMultiline(lang, buf, sizeof(buf), ImVec2(-1, 60))) {
+        set((std::string("instructions.") + lang).c_str(), std::string(buf));
+      }
+    }
+    ImGui::TreePop();
+  }
+  // Instrument and model.
+  {
+    const std::vector<std::string> presets = core::InstrumentPresetNames();
+    const std::string current = editor_->scene_document().contains("instrument") &&
+                                        editor_->scene_document()["instrument"].contains("preset")
+                                    ? editor_->scene_document()["instrument"]["preset"].get<std::string>()
+                                    : std::string(_("(explicit rod)"));
+    if (ImGui::BeginCombo(_("Instrument"), current.c_str())) {
+      for (const std::string& p : presets) {
+        if (ImGui::Selectable(p.c_str(), p == current)) set("instrument", p);
+      }
+      ImGui::EndCombo();
+    }
+    const ModelOption m = editor_->CurrentModelOption();
+    ImGui::Text("%s: %d %s, %s%s", _("Model"), m.elements, _("elements"),
+                m.model == core::ToolModelKind::kCorotational ? _("co-rotational") : _("linear"),
+                m.model == core::ToolModelKind::kCorotational
+                    ? (std::string(", ") + _("refactor every") + " " + std::to_string(m.refactor_every)).c_str()
+                    : "");
+  }
+  // Thresholds and weights.
+  if (ImGui::TreeNodeEx(_("Thresholds"), ImGuiTreeNodeFlags_DefaultOpen)) {
+    float band[2] = {static_cast<float>(spec.force.band_min_n), static_cast<float>(spec.force.band_max_n)};
+    if (ImGui::InputFloat2(_("Force band (N)"), band)) set("force.band_n", {band[0], band[1]});
+    float limit = static_cast<float>(spec.force.limit_n);
+    if (ImGui::InputFloat(_("Force limit (N)"), &limit)) set("force.limit_n", limit);
+    float target = static_cast<float>(spec.time.target_s), tl = static_cast<float>(spec.time.limit_s);
+    if (ImGui::InputFloat(_("Time target (s)"), &target)) set("time.target_s", target);
+    if (ImGui::InputFloat(_("Time limit (s)"), &tl)) set("time.limit_s", tl);
+    ImGui::TreePop();
+  }
+  if (ImGui::TreeNode(_("Scoring weights"))) {
+    curriculum::ScoringWeights& w = spec.weights;
+    struct W { const char* label; const char* key; double v; };
+    for (const W& k : {W{N_("coverage"), "coverage", w.coverage}, W{N_("force band"), "force_band", w.force_band},
+                       W{N_("overshoot"), "overshoot", w.overshoot}, W{N_("forbidden"), "forbidden", w.forbidden},
+                       W{N_("time"), "time", w.time}, W{N_("path"), "path", w.path},
+                       W{N_("smoothness"), "smoothness", w.smoothness}}) {
+      float v = static_cast<float>(k.v);
+      if (ImGui::InputFloat(_(k.label), &v)) set((std::string("weights.") + k.key).c_str(), v);
+    }
+    ImGui::TreePop();
+  }
+  // Zones.
+  if (ImGui::TreeNodeEx(_("Zones"), ImGuiTreeNodeFlags_DefaultOpen)) {
+    ImGui::TextWrapped("%s", _("Click on the surface in the 3D view to place a zone."));
+    if (ImGui::RadioButton(_("target"), place_target_)) place_target_ = true;
+    ImGui::SameLine();
+    if (ImGui::RadioButton(_("forbidden"), !place_target_)) place_target_ = false;
+    ImGui::Checkbox(_("surface region (else a sphere)"), &place_surface_);
+    ImGui::InputFloat(_("Radius (mm)"), &place_radius_mm_);
+    int index = 0;
+    int remove = -1;
+    for (const auto* list : {&spec.targets, &spec.forbidden}) {
+      for (const curriculum::ZoneSpec& z : *list) {
+        ImGui::PushID(index);
+        const std::string label = z.name + " (" + curriculum::ZoneShapeName(z.shape) +
+                                  (z.region.empty() ? "" : ": " + z.region) + ")";
+        if (ImGui::Selectable(label.c_str(), false, 0, ImVec2(std::max(60.0f, ImGui::GetContentRegionAvail().x - 70.0f), 0))) HighlightZone(ctx, index);
+        ImGui::SameLine();
+        if (ImGui::SmallButton(_("remove"))) remove = index;
+        ImGui::PopID();
+        ++index;
+      }
+    }
+    if (remove >= 0) {
+      if (Status s = Act(ctx, "remove_zone", {{"index", remove}}); !s.ok()) ctx.Error(s.message());
+    }
+    ImGui::TreePop();
+  }
+  // Validate, preview, save.
+  ImGui::Separator();
+  if (ImGui::Button(_("Validate"))) {
+    if (Status s = Act(ctx, "validate", nlohmann::json::object()); !s.ok()) ctx.Error(s.message());
+    return;
+  }
+  ImGui::SameLine();
+  if (preview_ == nullptr) {
+    if (ImGui::Button(_("Preview"))) {
+      if (Status s = Act(ctx, "preview", nlohmann::json::object()); !s.ok()) ctx.Error(s.message());
+    }
+  } else if (ImGui::Button(_("Stop preview"))) {
+    StopPreview();
+  }
+  if (!editor_->read_only()) {
+    ImGui::SameLine();
+    if (ImGui::Button(_("Save"))) {
+      if (Status s = Act(ctx, "save", nlohmann::json::object()); !s.ok()) ctx.Error(s.message());
+      return;
+    }
+  }
+  ImGui::InputText(_("Save as"), save_as_, sizeof(save_as_));
+  ImGui::SameLine();
+  if (ImGui::Button(_("Save as..."))) {
+    if (Status s = Act(ctx, "save_as", {{"name", save_as_}}); !s.ok()) ctx.Error(s.message());
+    return;
+  }
+  if (validation_ == "ok") {
+    ImGui::TextColored(ImVec4(0.3f, 0.8f, 0.3f, 1), "%s", _("Valid."));
+  } else if (!validation_.empty()) {
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(0.95f, 0.4f, 0.3f, 1));
+    ImGui::TextWrapped("%s", validation_.c_str());  // the parser's own message
+    ImGui::PopStyleColor();
+  }
+  if (!saved_path_.empty()) ImGui::TextWrapped("%s: %s", _("Saved"), saved_path_.c_str());
+}
+
+void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
+  const bool can = job_ == nullptr && shown_ != nullptr;
+  if (!can) ImGui::BeginDisabled();
+  if (ImGui::Button(_("Measure"))) {
+    if (Status s = Act(ctx, "measure", nlohmann::json::object()); !s.ok()) ctx.Error(s.message());
+  }
+  if (!can) ImGui::EndDisabled();
+  ImGui::SameLine();
+  ImGui::TextDisabled("%s", _("Tick cost is wall time measured on this machine."));
+  if (!table_error_.empty()) ImGui::TextWrapped("%s", table_error_.c_str());
+  if (!has_table_) return;
+  ImGui::Text("%s: %s, %lld %s, %s %.0f mN", _("Probe"), table_.probe.c_str(),
+              static_cast<long long>(table_.ticks), _("ticks"), _("reference peak force"),
+              1e3 * table_.reference_peak_force_n);
+  const float plot_w = 220.0f;
+  const ImVec2 origin = ImGui::GetCursorScreenPos();
+  const float avail_w = ImGui::GetContentRegionAvail().x;
+  const float avail_h = ImGui::GetContentRegionAvail().y;
+  // The table.
+  ImGui::BeginChild("table", ImVec2(std::max(100.0f, avail_w - plot_w - 8), avail_h), false);
+  table_rect_ = {origin.x, origin.y, std::max(100.0f, avail_w - plot_w - 8), avail_h};
+  if (ImGui::BeginTable("options", 7, ImGuiTableFlags_Borders | ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_SizingFixedFit)) {
+    ImGui::TableSetupColumn(_("elements"));
+    ImGui::TableSetupColumn(_("model"));
+    ImGui::TableSetupColumn(_("refactor"));
+    ImGui::TableSetupColumn(_("p50 (us)"));
+    ImGui::TableSetupColumn(_("of tick"));
+    ImGui::TableSetupColumn(_("force error (mN)"));
+    ImGui::TableSetupColumn("");
+    ImGui::TableHeadersRow();
+    const ModelOption current = editor_->CurrentModelOption();
+    for (size_t i = 0; i < table_.rows.size(); ++i) {
+      const SpeedAccuracyRow& r = table_.rows[i];
+      ImGui::TableNextRow();
+      ImGui::PushID(static_cast<int>(i));
+      ImGui::TableNextColumn();
+      ImGui::Text("%d", r.option.elements);
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(r.option.model == core::ToolModelKind::kCorotational ? _("co-rotational") : _("linear"));
+      ImGui::TableNextColumn();
+      if (r.option.model == core::ToolModelKind::kCorotational) ImGui::Text("%d", r.option.refactor_every);
+      if (!r.error.empty()) {
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(r.error.c_str());
+        ImGui::PopID();
+        continue;
+      }
+      ImGui::TableNextColumn();
+      ImGui::Text("%.1f", 1e-3 * static_cast<double>(r.tick_cost_p50_ns));
+      ImGui::TableNextColumn();
+      ImGui::Text("%.1f %%", 100.0 * r.fraction_of_tick);
+      ImGui::TableNextColumn();
+      if (r.reference) ImGui::TextUnformatted(_("reference"));
+      else ImGui::Text("%.2f", 1e3 * r.force_error_n);
+      ImGui::TableNextColumn();
+      const bool is_current = r.option == current;
+      if (is_current) {
+        ImGui::TextDisabled("%s", _("current"));
+      } else if (job_ == nullptr && ImGui::SmallButton(_("choose"))) {
+        if (Status s = Act(ctx, "choose", {{"row", static_cast<int>(i)}}); !s.ok()) ctx.Error(s.message());
+      }
+      ImGui::PopID();
+    }
+    ImGui::EndTable();
+  }
+  ImGui::EndChild();
+  ImGui::SameLine();
+  // The cost-vs-error plot: x tick cost (us, linear from 0), y force error (mN, linear from 0).
+  const ImVec2 p0 = ImGui::GetCursorScreenPos();
+  const ImVec2 size(plot_w, std::max(80.0f, avail_h));
+  plot_rect_ = {p0.x, p0.y, size.x, size.y};
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(30, 30, 34, 255));
+  dl->AddRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(110, 110, 120, 255));
+  double max_cost = 1.0, max_err = 1e-6;
+  for (const SpeedAccuracyRow& r : table_.rows) {
+    if (!r.error.empty()) continue;
+    max_cost = std::max(max_cost, 1e-3 * static_cast<double>(r.tick_cost_p50_ns));
+    if (std::isfinite(r.force_error_n)) max_err = std::max(max_err, 1e3 * r.force_error_n);
+  }
+  const float pad = 18.0f;
+  for (const SpeedAccuracyRow& r : table_.rows) {
+    if (!r.error.empty() || !std::isfinite(r.force_error_n)) continue;
+    const float x = p0.x + pad + static_cast<float>(1e-3 * r.tick_cost_p50_ns / max_cost) * (size.x - 2 * pad);
+    const float y = p0.y + size.y - pad - static_cast<float>(1e3 * r.force_error_n / max_err) * (size.y - 2 * pad);
+    const ImU32 col = r.reference ? IM_COL32(240, 200, 60, 255)
+                      : r.option.model == core::ToolModelKind::kCorotational ? IM_COL32(90, 170, 250, 255)
+                                                                              : IM_COL32(120, 220, 120, 255);
+    dl->AddCircleFilled(ImVec2(x, y), 3.5f, col);
+  }
+  dl->AddText(ImVec2(p0.x + pad, p0.y + size.y - 16), IM_COL32(160, 160, 160, 255), _("tick cost"));
+  dl->AddText(ImVec2(p0.x + 4, p0.y + 16), IM_COL32(160, 160, 160, 255), _("force error"));
+  char label[64];
+  std::snprintf(label, sizeof(label), "%.0f us", max_cost);
+  dl->AddText(ImVec2(p0.x + size.x - 60, p0.y + size.y - 16), IM_COL32(200, 200, 200, 255), label);
+  std::snprintf(label, sizeof(label), "%.1f mN", max_err);
+  dl->AddText(ImVec2(p0.x + 4, p0.y + 2), IM_COL32(200, 200, 200, 255), label);
+  ImGui::Dummy(size);
+}
+
+// ---- [SECTION] Annotations ----------------------------------------------------------------------
+
+void InstructorScreen::Annotate(const AppContext&, nlohmann::json* out) const {
+  nlohmann::json& j = *out;
+  std::string mode = editor_->has_scenario() ? "editing" : "empty";
+  if (job_ != nullptr) mode = job_->mode();
+  else if (preview_ != nullptr) mode = "preview";
+  j["mode"] = mode;
+  j["scenario"] = editor_->has_scenario() ? editor_->name() : "";
+  j["read_only"] = editor_->read_only();
+  j["zones"] = editor_->zone_count();
+  j["validation"] = validation_;
+  j["bake_progress"] = job_ != nullptr && job_->mode() == "baking" ? job_->progress() : bake_progress_;
+  j["busy_progress"] = job_ != nullptr ? job_->progress() : 0.0;
+  if (editor_->has_scenario()) j["model"] = OptionJson(editor_->CurrentModelOption());
+  nlohmann::json rows = nlohmann::json::array();
+  if (has_table_) {
+    for (const SpeedAccuracyRow& r : table_.rows) {
+      nlohmann::json row = OptionJson(r.option);
+      row["tick_cost_us_p50"] = 1e-3 * static_cast<double>(r.tick_cost_p50_ns);
+      row["fraction_of_tick"] = r.fraction_of_tick;
+      row["force_error_n"] = r.force_error_n;
+      row["max_force_error_n"] = r.max_force_error_n;
+      row["reference"] = r.reference;
+      if (!r.error.empty()) row["error"] = r.error;
+      rows.push_back(row);
+    }
+    j["table_probe"] = table_.probe;
+  }
+  j["table"] = rows;
+  j["table_rect"] = table_rect_;
+  j["plot_rect"] = plot_rect_;
+  j["view_rect"] = view_rect_;
+  j["saved_path"] = saved_path_;
+  j["highlight_triangles"] = highlight_.size();
+}
+
 }  // namespace
+
 std::unique_ptr<Screen> MakeInstructorScreen() { return std::make_unique<InstructorScreen>(); }
+
 }  // namespace pliant::app::gui

@@ -1,1 +1,105 @@
-// Placeholder: tests arrive with the file's owner.
+// The speed/accuracy measurement (app/gui/speed_accuracy.h) on a real scanned molar crown with
+// the standard probe: the reference reproduces itself exactly, the other options' errors are
+// finite, non-negative and not below the reference's, and every option costs time.
+
+#include "gui/speed_accuracy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "gui/scenario_editor.h"
+#include "pliant/curriculum/scenario.h"
+
+namespace pliant::app::gui {
+namespace {
+
+TEST(SpeedAccuracyTest, StandardOptionsAndTheirReference) {
+  const std::vector<ModelOption> options = StandardModelOptions();
+  EXPECT_EQ(options.size(), 16u);  // 4 element counts x (linear + 3 co-rotational intervals)
+  const ModelOption ref = ReferenceOption(options);
+  EXPECT_EQ(ref.elements, 40);
+  EXPECT_EQ(ref.model, core::ToolModelKind::kCorotational);
+  EXPECT_EQ(ref.refactor_every, 1);
+  // Without a co-rotational option the reference is still co-rotational at the most elements.
+  // A rod that needs 16 elements.
+  const std::vector<ModelOption> bent = StandardModelOptions(16);
+  ASSERT_EQ(bent.size(), 16u);
+  EXPECT_EQ(bent.front().elements, 16);
+  EXPECT_EQ(bent.back().elements, 80);
+  const ModelOption lin = ReferenceOption({{5, core::ToolModelKind::kLinear, 1}, {20, core::ToolModelKind::kLinear, 1}});
+  EXPECT_EQ(lin.elements, 20);
+  EXPECT_EQ(lin.model, core::ToolModelKind::kCorotational);
+}
+
+TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
+  // molar_crown_fdi36.obj: MIT, SJTUzhou/3D-Teeth-Reconstruction-from-Five-Intra-oral-Images.
+  core::BakedMesh baked;
+  ASSERT_TRUE(ImportAndBakeMesh(std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj", "mm",
+                                {}, &baked).ok());
+  ScenarioEditor editor;
+  ASSERT_TRUE(editor.CreateNew("speed", baked, "dental_explorer", curriculum::ExerciseType::kExploration).ok());
+  editor.Validate();  // no target yet: not valid, but the scene loads
+  const auto loaded = editor.TakeLoaded();
+  ASSERT_NE(loaded, nullptr);
+
+  SpeedAccuracyOptions o;
+  o.max_ticks = 1500;
+  std::vector<double> progress;
+  SpeedAccuracyResult r;
+  const core::Status s = MeasureSpeedAccuracy(loaded->scene, o, &r, [&](double f) { progress.push_back(f); });
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(r.probe, "standard probe");
+  ASSERT_EQ(r.rows.size(), 16u);  // the reference is one of the standard options
+  ASSERT_EQ(progress.size(), r.rows.size());
+  EXPECT_EQ(progress.back(), 1.0);
+  EXPECT_GT(r.ticks, 800);  // the probe: ~0.3 s down, the press, 0.5 s hold, 0.3 s up
+  EXPECT_LE(r.ticks, 1500);
+  // The probe pressed: otherwise every error would be zero whatever the models do.
+  EXPECT_GT(r.reference_contact_ticks, 100);
+  EXPECT_GT(r.reference_peak_force_n, 0.1);
+  ASSERT_GE(r.reference_row, 0);
+  const SpeedAccuracyRow& ref = r.rows[static_cast<size_t>(r.reference_row)];
+  EXPECT_TRUE(ref.reference);
+  // The explorer's bent polyline needs 16 elements: the counts are 16, 20, 40, 80.
+  EXPECT_EQ(MinimumElements(loaded->scene.spec.instrument.rod), 16);
+  EXPECT_EQ(r.rows.front().option.elements, 16);
+  EXPECT_EQ(ref.option.elements, 80);
+  EXPECT_EQ(ref.option.model, core::ToolModelKind::kCorotational);
+  EXPECT_EQ(ref.option.refactor_every, 1);
+  // The reference replaying its own poses reproduces its forces bit for bit.
+  EXPECT_EQ(ref.force_error_n, 0.0);
+  EXPECT_EQ(ref.max_force_error_n, 0.0);
+  // The table, for the record (tick cost is this machine's wall time).
+  for (const SpeedAccuracyRow& row : r.rows) {
+    std::printf("  %3d %-12s refactor %2d  p50 %8.1f us  rms error %9.3f mN  max %9.3f mN\n",
+                row.option.elements, core::ToolModelKindName(row.option.model), row.option.refactor_every,
+                1e-3 * static_cast<double>(row.tick_cost_p50_ns), 1e3 * row.force_error_n,
+                1e3 * row.max_force_error_n);
+  }
+  std::printf("  reference peak %.3f N over %lld ticks (%lld in contact)\n", r.reference_peak_force_n,
+              static_cast<long long>(r.ticks), static_cast<long long>(r.reference_contact_ticks));
+  int inexact = 0;
+  for (const SpeedAccuracyRow& row : r.rows) {
+    SCOPED_TRACE(std::to_string(row.option.elements) + " " +
+                 core::ToolModelKindName(row.option.model) + " " + std::to_string(row.option.refactor_every));
+    ASSERT_TRUE(row.error.empty()) << row.error;
+    EXPECT_TRUE(std::isfinite(row.force_error_n));
+    EXPECT_TRUE(std::isfinite(row.max_force_error_n));
+    EXPECT_GE(row.force_error_n, ref.force_error_n);
+    EXPECT_GE(row.max_force_error_n, row.force_error_n);  // max >= rms
+    EXPECT_GT(row.tick_cost_p50_ns, 0);
+    EXPECT_GE(row.tick_cost_p99_ns, row.tick_cost_p50_ns);
+    EXPECT_NEAR(row.fraction_of_tick, row.tick_cost_p50_ns * 1e-9 * r.rate_hz, 1e-12);
+    // A coarse option's error is far below the force itself (the same physics, discretised).
+    EXPECT_LT(row.force_error_n, r.reference_peak_force_n);
+    if (row.force_error_n > 0.0) ++inexact;
+  }
+  // The 16-element linear rod is not the 80-element co-rotational one: the errors measure something.
+  EXPECT_GE(inexact, 10);
+}
+
+}  // namespace
+}  // namespace pliant::app::gui
