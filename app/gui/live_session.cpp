@@ -1,28 +1,371 @@
-// Placeholder: the live session (replaced by its implementation).
 #include "live_session.h"
 
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+#include "../app_paths.h"
+#include "app_context.h"
+#include "pliant/core/rod_model.h"
+#include "pliant/haptics/phantom_device.h"
+#include "pliant/haptics/stylus_script.h"
+
 namespace pliant::app::gui {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Jitter histogram: 1 us bins up to 10 ms plus an overflow bin (as ServoLoop's).
+constexpr int kJitterBins = 10001;
+// Force history: one point per this much run time (the largest |F| in it).
+constexpr double kForceBucketS = 0.005;
+// Progress: published at most this often (wall time).
+constexpr double kProgressPeriodS = 0.05;
+
+// True when a thread of this process runs under SCHED_FIFO (policy, field 41 of
+// /proc/self/task/TID/stat, is 1). Not on the servo thread.
+bool AnyThreadFifo() {
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator("/proc/self/task", ec)) {
+    std::ifstream in(e.path() / "stat");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::size_t close = text.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream fields(text.substr(close + 1));
+    std::string field;
+    // After the ')' comes field 3 (state); the policy is field 41.
+    for (int i = 3; i <= 41 && (fields >> field); ++i) {
+      if (i == 41 && field == "1") return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+std::string ResolveStylusScriptPath(const std::string& reference) {
+  const std::string prefix = "@scripts/";
+  if (reference.rfind(prefix, 0) == 0) return (AssetDir() / "scripts" / reference.substr(prefix.size())).string();
+  std::error_code ec;
+  if (fs::exists(reference, ec)) return reference;
+  if (reference.find('/') == std::string::npos) {
+    const std::string file = fs::path(reference).extension() == ".json" ? reference : reference + ".json";
+    const fs::path shipped = AssetDir() / "scripts" / file;
+    if (fs::exists(shipped, ec)) return shipped.string();
+  }
+  return reference;  // the parser names the missing file
+}
+
 struct LiveSession::Impl {
+  const curriculum::LoadedScenario* scenario = nullptr;
+  LiveSessionOptions options;
+  bool interactive = true;
+  haptics::DeviceKind device = haptics::DeviceKind::kSimulated;
+  haptics::StylusScript script;
+  std::string script_path;
+  core::Pose start;
+  Eigen::Vector3d rest_tip_handle_m = Eigen::Vector3d::Zero();
+  double rate_hz = 1000.0;
+
+  // Slots shared with the servo thread and the worker.
+  haptics::LatestValue<haptics::LiveTarget> target;
+  std::atomic<bool> stop{false};
+  haptics::LatestValue<haptics::RodShapeFrame> shape;
+  haptics::LatestValue<haptics::ServoSample> latest;
+  haptics::LatestValue<LiveProgress> progress;
+  haptics::LatestValue<LiveServoStats> servo;
+  haptics::SpscQueue<ForcePoint> forces{8192};
+
+  // Worker-only state.
+  std::unique_ptr<curriculum::Scorer> scorer;
+  Clock::time_point wall_start;
+  Clock::time_point last_progress;
+  double bucket_start_s = 0.0;
+  float bucket_max_n = 0.0f;
+  bool bucket_open = false;
+  std::vector<std::int64_t> jitter_hist = std::vector<std::int64_t>(kJitterBins, 0);
+  std::int64_t window_ticks = 0;
+  std::int64_t window_ns = 0;
+  LiveServoStats servo_now;
+  std::array<double, 32> last_fault_s{};  // per SafetyEvent bit: when it was last raised (s)
+
+  // The result, written by the worker before `done` is set.
   curriculum::SessionRunResult result;
   core::Status status;
-  core::Pose start;
+  std::atomic<bool> done{false};
+  std::thread worker;
+
+  void Consume(const haptics::ServoSample& s);
+  void PublishProgress(const haptics::ServoSample& s);
+  void Run();
 };
-LiveSession::LiveSession() : impl_(std::make_unique<Impl>()) {}
-LiveSession::~LiveSession() = default;
-core::Status LiveSession::Start(const curriculum::LoadedScenario&, const LiveSessionOptions&,
-                                std::unique_ptr<LiveSession>*) {
-  return core::Status::Error("live sessions are not implemented yet");
+
+void LiveSession::Impl::PublishProgress(const haptics::ServoSample& s) {
+  const curriculum::ScoreBreakdown b = scorer->Score();
+  LiveProgress p;
+  p.elapsed_s = s.time_s;
+  p.time_target_s = scenario->spec.time.target_s;
+  p.time_limit_s = scenario->spec.time.limit_s;
+  p.force_n = s.force_n.norm();
+  p.targets_touched = b.targets_reached;
+  p.targets_total = b.targets_total;
+  p.depth_reached_m = b.reached_length_m;
+  p.working_length_m = scenario->spec.has_path ? scenario->spec.path.working_length_m : 0.0;
+  p.forbidden_contacts = b.forbidden_contacts;
+  p.overshoots = b.overshoot_count;
+  p.done = b.completed;
+  progress.Store(p);
 }
-void LiveSession::SetTarget(const core::Pose&, std::uint32_t) {}
+
+// On the worker (RunScene's consumer): newest sample, force history, own score, servo status,
+// pacing of scripted runs.
+void LiveSession::Impl::Consume(const haptics::ServoSample& s) {
+  latest.Store(s);
+  scorer->Add(s);
+
+  // 1. Force history: the largest |F| per bucket of run time.
+  const float f = static_cast<float>(s.force_n.norm());
+  if (!bucket_open) {
+    bucket_open = true;
+    bucket_start_s = s.time_s;
+    bucket_max_n = f;
+  } else if (s.time_s - bucket_start_s >= kForceBucketS - 1e-9) {
+    forces.TryPush(ForcePoint{bucket_start_s, bucket_max_n});
+    bucket_start_s = s.time_s;
+    bucket_max_n = f;
+  } else {
+    bucket_max_n = std::max(bucket_max_n, f);
+  }
+
+  // 2. Servo status from the samples (design note in the header).
+  const std::int64_t period_target_ns = static_cast<std::int64_t>(std::llround(1e9 / rate_hz));
+  servo_now.running = true;
+  servo_now.realtime = interactive;
+  servo_now.force_scale = s.force_scale;
+  if ((s.safety_events & haptics::kSafetyDeadlineMiss) != 0) ++servo_now.overruns;
+  for (int b = 0; b < haptics::kSafetyEventKinds; ++b)
+    if ((s.safety_events & (1u << b)) != 0) last_fault_s[static_cast<std::size_t>(b)] = s.time_s;
+  std::uint32_t recent = 0;
+  for (int b = 0; b < haptics::kSafetyEventKinds; ++b) {
+    const std::uint32_t bit = 1u << b;
+    if ((bit & haptics::kSafetyFaultMask) != 0 && last_fault_s[static_cast<std::size_t>(b)] > 0.0 &&
+        s.time_s - last_fault_s[static_cast<std::size_t>(b)] < 1.0)
+      recent |= bit;
+  }
+  servo_now.recent_faults = recent;
+  if (s.period_ns > 0) {
+    const std::int64_t dev_ns = std::llabs(s.period_ns - period_target_ns);
+    const std::int64_t bin = std::min<std::int64_t>(dev_ns / 1000, kJitterBins - 1);
+    ++jitter_hist[static_cast<std::size_t>(bin)];
+    ++window_ticks;
+    window_ns += s.period_ns;
+    if (window_ns >= 1000000000) {
+      servo_now.rate_hz = static_cast<double>(window_ticks) * 1e9 / static_cast<double>(window_ns);
+      const std::int64_t rank = static_cast<std::int64_t>(std::ceil(0.99 * static_cast<double>(window_ticks)));
+      std::int64_t seen = 0;
+      for (int b = 0; b < kJitterBins; ++b) {
+        seen += jitter_hist[static_cast<std::size_t>(b)];
+        if (seen >= rank) {
+          servo_now.jitter_p99_s = (b + 0.5) * 1e-6;
+          break;
+        }
+      }
+      servo_now.fifo = AnyThreadFifo();
+      std::fill(jitter_hist.begin(), jitter_hist.end(), 0);
+      window_ticks = 0;
+      window_ns = 0;
+    }
+  } else if (!interactive) {
+    servo_now.rate_hz = rate_hz;  // virtual time: the nominal rate, no jitter
+    servo_now.jitter_p99_s = 0.0;
+  }
+  servo.Store(servo_now);
+
+  // 3. Progress at 20 Hz (wall time).
+  const Clock::time_point now = Clock::now();
+  if (std::chrono::duration<double>(now - last_progress).count() >= kProgressPeriodS) {
+    last_progress = now;
+    PublishProgress(s);
+  }
+
+  // 4. Scripted runs: sim time advances at `speed` x wall time (sleep when ahead by > 2 ms).
+  if (!interactive && std::isfinite(options.speed)) {
+    const double wall_s = std::chrono::duration<double>(now - wall_start).count();
+    const double due_s = s.time_s / options.speed;
+    // In slices of at most 10 ms, so that a stop request (or the destructor) is seen at any pace.
+    double ahead_s = due_s - wall_s;
+    while (ahead_s > 0.002 && !stop.load(std::memory_order_acquire)) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(std::min(ahead_s, 0.01)));
+      ahead_s = due_s - std::chrono::duration<double>(Clock::now() - wall_start).count();
+    }
+  }
+}
+
+void LiveSession::Impl::Run() {
+  curriculum::SessionRunOptions so;
+  so.run = haptics::DefaultRunOptions(scenario->spec.scene);
+  so.db_path = options.db_path;
+  so.trainee = options.trainee;
+  so.cohort = options.cohort;
+  so.pliant_version = options.pliant_version;
+  so.script_path = script_path;
+  so.run.device = device;
+  so.run.realtime = interactive;
+  // As `pliant run`: the budget governor in real time only (virtual time stays machine-independent).
+  so.run.client.adaptive_budget = interactive;
+  so.run.live.stop = &stop;
+  so.run.live.shape = &shape;
+  if (interactive && device == haptics::DeviceKind::kSimulated) so.run.live.target = &target;
+  so.run.consumer = [this](const haptics::ServoSample& s) { Consume(s); };
+  wall_start = Clock::now();
+  last_progress = wall_start;
+  core::Status st;
+  try {
+    st = curriculum::RunSession(*scenario, script, so, &result);
+  } catch (const std::exception& e) {
+    st = core::Status::Error(std::string("live session: ") + e.what());
+  }
+  // The last partial force bucket and the final progress (from the final score when there is one).
+  if (bucket_open) forces.TryPush(ForcePoint{bucket_start_s, bucket_max_n});
+  haptics::ServoSample last = latest.Load();
+  PublishProgress(last);
+  servo_now.running = false;
+  servo.Store(servo_now);
+  status = st;
+  done.store(true, std::memory_order_release);
+}
+
+LiveSession::LiveSession() : impl_(std::make_unique<Impl>()) {}
+
+LiveSession::~LiveSession() {
+  if (impl_ && impl_->worker.joinable()) {
+    impl_->stop.store(true, std::memory_order_release);
+    impl_->worker.join();
+  }
+}
+
+core::Status LiveSession::Start(const curriculum::LoadedScenario& scenario, const LiveSessionOptions& options,
+                                std::unique_ptr<LiveSession>* out) {
+  if (out == nullptr) return core::Status::Error("LiveSession::Start: out is null");
+  std::unique_ptr<LiveSession> session(new LiveSession());
+  Impl& m = *session->impl_;
+  m.scenario = &scenario;
+  m.options = options;
+  m.interactive = options.script_path.empty();
+  m.rate_hz = scenario.spec.scene.servo_rate_hz;
+  if (!m.interactive && (!(options.speed > 0.0) || std::isnan(options.speed)))
+    return core::Status::Error("live session: \"speed\" must be > 0 (inf: as fast as possible), got " +
+                               std::to_string(options.speed));
+  if (!options.db_path.empty()) {
+    if (core::Status s = curriculum::ValidateTraineeName(options.trainee, options.cohort); !s.ok()) return s;
+  }
+  if (core::Status s = curriculum::Scorer::Create(scenario, &m.scorer); !s.ok()) return s;
+
+  // 1. The rest tip (handle frame) for the deflection shown and annotated.
+  core::RodModel rod;
+  if (core::CompileRod(scenario.spec.scene.instrument.rod, &rod).ok() && !rod.rest_position_m.empty())
+    m.rest_tip_handle_m = rod.rest_position_m.back();
+
+  // 2. The stylus: a script (virtual time), or the live target starting at the scenario's good
+  // script's start pose (else the middle of the device workspace).
+  if (!m.interactive) {
+    m.script_path = ResolveStylusScriptPath(options.script_path);
+    if (core::Status s = haptics::ParseStylusScriptFile(m.script_path, &m.script); !s.ok()) return s;
+    // A scene made for a PHANToM still plays a script on the simulated device in virtual time.
+    m.device = scenario.spec.scene.device.kind == haptics::DeviceKind::kPhantom ? haptics::DeviceKind::kSimulated
+                                                                               : scenario.spec.scene.device.kind;
+    m.start.position_m = m.script.start_position_m;
+    m.start.rotation = m.script.start_rotation.normalized().toRotationMatrix();
+  } else {
+    const haptics::DeviceLimits& limits = scenario.spec.scene.device.limits;
+    m.start.position_m = 0.5 * (limits.workspace_min_m + limits.workspace_max_m);
+    haptics::StylusScript good;
+    const fs::path good_path = AssetDir() / "scripts" / (scenario.spec.name + "-good.json");
+    std::error_code ec;
+    if (fs::exists(good_path, ec) && haptics::ParseStylusScriptFile(good_path.string(), &good).ok()) {
+      m.start.position_m = good.start_position_m;
+      m.start.rotation = good.start_rotation.normalized().toRotationMatrix();
+    }
+    m.device = haptics::DeviceKind::kSimulated;
+    if (options.prefer_phantom) {
+      // Probe: a device that answers is closed again here and opened by the run.
+      core::Status probe;
+      if (std::unique_ptr<haptics::HapticDevice> d = haptics::MakePhantomDevice(&probe); d != nullptr)
+        m.device = haptics::DeviceKind::kPhantom;
+    }
+    haptics::LiveTarget t;
+    t.pose = m.start;
+    m.target.Store(t);
+  }
+  LiveProgress p;
+  p.time_target_s = scenario.spec.time.target_s;
+  p.time_limit_s = scenario.spec.time.limit_s;
+  p.working_length_m = scenario.spec.has_path ? scenario.spec.path.working_length_m : 0.0;
+  m.progress.Store(p);
+
+  // 3. The worker.
+  Impl* impl = session->impl_.get();
+  impl->worker = std::thread([impl]() { impl->Run(); });
+  *out = std::move(session);
+  return core::Status::Ok();
+}
+
+void LiveSession::SetTarget(const core::Pose& target, std::uint32_t buttons) {
+  haptics::LiveTarget t;
+  t.pose = target;
+  t.buttons = buttons;
+  impl_->target.Store(t);
+}
 const core::Pose& LiveSession::start_pose() const { return impl_->start; }
-void LiveSession::RequestStop() {}
-bool LiveSession::finished() const { return true; }
+void LiveSession::RequestStop() { impl_->stop.store(true, std::memory_order_release); }
+bool LiveSession::finished() const { return impl_->done.load(std::memory_order_acquire); }
 const curriculum::SessionRunResult& LiveSession::result() const { return impl_->result; }
 const core::Status& LiveSession::status() const { return impl_->status; }
-haptics::RodShapeFrame LiveSession::shape() const { return haptics::RodShapeFrame(); }
-haptics::ServoSample LiveSession::latest() const { return haptics::ServoSample(); }
-LiveProgress LiveSession::progress() const { return LiveProgress(); }
-void LiveSession::DrainForces(std::vector<ForcePoint>*) {}
-haptics::DeviceKind LiveSession::device() const { return haptics::DeviceKind::kSimulated; }
-bool LiveSession::interactive() const { return true; }
+haptics::RodShapeFrame LiveSession::shape() const { return impl_->shape.Load(); }
+haptics::ServoSample LiveSession::latest() const { return impl_->latest.Load(); }
+LiveProgress LiveSession::progress() const { return impl_->progress.Load(); }
+void LiveSession::DrainForces(std::vector<ForcePoint>* out) {
+  ForcePoint p;
+  while (impl_->forces.TryPop(&p)) out->push_back(p);
+}
+haptics::DeviceKind LiveSession::device() const { return impl_->device; }
+bool LiveSession::interactive() const { return impl_->interactive; }
+LiveServoStats LiveSession::servo_stats() const { return impl_->servo.Load(); }
+const curriculum::LoadedScenario& LiveSession::scenario() const { return *impl_->scenario; }
+
+void LiveSession::FillServoStatus(ServoStatus* out) const {
+  const LiveServoStats s = servo_stats();
+  out->running = !finished();
+  out->device = haptics::DeviceKindName(impl_->device);
+  if (!impl_->interactive) out->device += " (virtual time)";
+  out->rate_hz = s.rate_hz;
+  out->jitter_p99_s = s.jitter_p99_s;
+  out->overruns = s.overruns;
+  out->fifo = s.fifo;
+  if (s.recent_faults != 0) {
+    for (int b = 0; b < haptics::kSafetyEventKinds; ++b) {
+      if ((s.recent_faults & (1u << b)) != 0) {
+        out->safety = std::string("fault: ") + haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(1u << b));
+        break;
+      }
+    }
+  } else if (s.force_scale < 1.0) {
+    out->safety = "ramping";
+  } else {
+    out->safety = "ok";
+  }
+}
+
+double LiveSession::TipDeflection(const haptics::RodShapeFrame& shape) const {
+  if (shape.num_nodes < 1) return 0.0;
+  const Eigen::Vector3d rest = shape.handle.rotation * impl_->rest_tip_handle_m + shape.handle.position_m;
+  return (shape.node_position_m[static_cast<std::size_t>(shape.num_nodes - 1)] - rest).norm();
+}
+
 }  // namespace pliant::app::gui

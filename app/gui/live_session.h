@@ -10,6 +10,19 @@
 /// Threads: the servo thread (ticks), the worker (drains samples, scores, records), the UI
 /// thread (this object's methods). The UI reads plain copies out of wait-free slots; nothing here
 /// blocks the tick.
+///
+/// Design note. RunSession owns the ServoLoop and does not expose it while it runs, so the live
+/// servo status (rate, jitter, overruns) is measured here, on the worker, from the samples
+/// themselves: rate = samples / sum(period_ns) and jitter = p99 |period_ns - T| over windows of
+/// one second (1 us bins up to 10 ms, like ServoLoop's own statistics), overruns = ticks whose
+/// safety_events carry kSafetyDeadlineMiss. In virtual time (period_ns = 0) the rate is the
+/// nominal one and the jitter 0. The final numbers of the loop itself are in result().run.stats.
+/// Progress (LiveProgress) comes from a second curriculum::Scorer fed the same samples on the
+/// worker (RunSession's own scorer is internal to it), published at most every 50 ms of wall time
+/// and once at the end. Scripted runs are paced by sleeping in the consumer: virtual time stays
+/// deterministic whatever the pacing (the tick's time is k / rate exactly).
+/// Rejected: reading RunSession's result while it runs (not thread-safe), a second servo loop
+/// (two loops would fight for the device).
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -24,13 +37,15 @@
 
 namespace pliant::app::gui {
 
+struct ServoStatus;
+
 struct LiveSessionOptions {
   std::string db_path;         ///< record here (empty: a preview, nothing recorded).
   std::string trainee;         ///< required when recording.
   std::string cohort;
   std::string pliant_version;
-  /// Empty: interactive (virtual stylus, real time). Otherwise a stylus script (path or
-  /// "@scripts/NAME.json") played in virtual time, paced at `speed` times real time.
+  /// Empty: interactive (virtual stylus, real time). Otherwise a stylus script (path, a shipped
+  /// script's name, or "@scripts/NAME.json") played in virtual time, paced at `speed` times real time.
   std::string script_path;
   double speed = 1.0;          ///< scripted runs: pace, > 0 (inf: as fast as possible).
   bool prefer_phantom = true;  ///< interactive: use a PHANToM when one answers.
@@ -57,9 +72,26 @@ struct ForcePoint {
   float force_n = 0.0f;
 };
 
+/// The servo as measured from the samples on the worker (see the design note). Plain data.
+struct LiveServoStats {
+  bool running = false;           ///< samples are arriving (false before the first, after the end).
+  bool realtime = false;
+  double rate_hz = 0.0;           ///< last complete 1 s window (virtual time: nominal).
+  double jitter_p99_s = 0.0;      ///< p99 |period - T| of that window (s); 0 in virtual time.
+  std::int64_t overruns = 0;      ///< ticks with a deadline miss so far.
+  bool fifo = false;              ///< a thread of this process runs SCHED_FIFO (/proc/self/task).
+  std::uint32_t recent_faults = 0;  ///< SafetyEvent fault bits raised in the last second.
+  double force_scale = 1.0;       ///< the newest sample's force scale, [0, 1].
+};
+
+/// Resolves a stylus script reference as `pliant run --stylus` does: "@scripts/NAME.json" and a bare
+/// NAME (or NAME.json) name shipped scripts (assets/scripts); anything else is a path as given.
+std::string ResolveStylusScriptPath(const std::string& reference);
+
 class LiveSession {
  public:
-  /// Starts the run of `scenario` (which must outlive the session) on a worker thread.
+  /// Starts the run of `scenario` (which must outlive the session) on a worker thread. Errors
+  /// (bad speed, unreadable script, bad trainee name) are returned here and nothing runs.
   static core::Status Start(const curriculum::LoadedScenario& scenario, const LiveSessionOptions& options,
                             std::unique_ptr<LiveSession>* out);
   ~LiveSession();  ///< Stops the run (as RequestStop) and joins the worker.
@@ -77,10 +109,20 @@ class LiveSession {
   haptics::RodShapeFrame shape() const;        ///< the rod as the last tick left it.
   haptics::ServoSample latest() const;         ///< the newest sample.
   LiveProgress progress() const;               ///< updated by the worker at 20 Hz.
-  /// Moves the force history gathered since the last call into `out` (appends).
+  /// Moves the force history gathered since the last call into `out` (appends). One point per
+  /// 5 ms of run time: the largest |F| in it.
   void DrainForces(std::vector<ForcePoint>* out);
   haptics::DeviceKind device() const;
   bool interactive() const;
+
+  /// The servo status measured from the samples (design note).
+  LiveServoStats servo_stats() const;
+  /// Fills the app's status bar entry from servo_stats() (device name, rate, jitter, safety).
+  void FillServoStatus(ServoStatus* out) const;
+  /// |tip - rest tip| of `shape` (m): the rod's last node against the rest shape's tip carried by
+  /// the shape's handle pose. 0 for an empty shape.
+  double TipDeflection(const haptics::RodShapeFrame& shape) const;
+  const curriculum::LoadedScenario& scenario() const;
 
  private:
   struct Impl;

@@ -1,1 +1,375 @@
-// Placeholder: tests arrive with the file's owner.
+// The trainee screen driven through Act() as the UI script drives it, drawn every frame into an
+// ImGui context over a hidden GLFW window (OpenGL 3.3 core, for the 3D view): pick, instructions,
+// a scripted attempt scored as RunSession scores it, the result with the learning curve, an
+// interactive attempt steered through the "stylus" action and ended by Esc.
+#include "gui/trainee_screen.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#define GL_GLEXT_PROTOTYPES
+#include <GL/gl.h>
+#include <GL/glext.h>
+#include <GLFW/glfw3.h>
+#include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "gui/app_context.h"
+#include "gui/screen.h"
+#include "gui/view3d.h"
+#include "pliant/curriculum/session_run.h"
+#include "pliant/haptics/stylus_script.h"
+
+namespace pliant::app::gui {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+class TraineeScreenTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(glfwInit()) << "no display (run through with_display.sh)";
+    glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+    glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+    glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+    window_ = glfwCreateWindow(1280, 800, "trainee_screen_test", nullptr, nullptr);
+    ASSERT_NE(window_, nullptr);
+    glfwMakeContextCurrent(window_);
+    view_ = std::make_unique<View3D>();
+    ASSERT_TRUE(view_->Init().ok());
+    ImGui::CreateContext();
+    ImGuiIO& io = ImGui::GetIO();
+    io.IniFilename = nullptr;
+    io.DisplaySize = ImVec2(1280, 800);
+    unsigned char* pixels = nullptr;
+    int w = 0, h = 0;
+    io.Fonts->GetTexDataAsRGBA32(&pixels, &w, &h);  // builds the atlas (no renderer needed)
+    io.KeyMap[ImGuiKey_Escape] = 27;
+    ASSERT_TRUE(ImGui_ImplOpenGL3_Init("#version 330 core"));
+    // An offscreen target for the captures (a hidden window's own framebuffer is undefined).
+    glGenFramebuffers(1, &fbo_);
+    glGenRenderbuffers(1, &rbo_);
+    glBindRenderbuffer(GL_RENDERBUFFER, rbo_);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, 1280, 800);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rbo_);
+    ASSERT_EQ(glCheckFramebufferStatus(GL_FRAMEBUFFER), static_cast<GLenum>(GL_FRAMEBUFFER_COMPLETE));
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+
+    const fs::path dir = fs::path(PLIANT_ARTIFACT_DIR) / "trainee_screen_test" /
+                         ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    dir_ = dir.string();
+    ctx_.db_path = (dir / "pliant.db").string();
+    ASSERT_TRUE(curriculum::Database::Open(ctx_.db_path, true, &ctx_.db).ok());
+    ReloadScenarios(ctx_);
+    ASSERT_NE(ctx_.FindScenario("cavity_exploration"), nullptr);
+    ctx_.view = view_.get();
+    ctx_.automation = true;
+    ctx_.pliant_version = "test";
+    ctx_.content_x = 0;
+    ctx_.content_y = 40;
+    ctx_.content_w = 1280;
+    ctx_.content_h = 730;
+    screen_ = MakeTraineeScreen();
+    screen_->Enter(ctx_);
+  }
+  void TearDown() override {
+    screen_.reset();  // a running attempt stops and joins here
+    if (ImGui::GetCurrentContext() != nullptr) {
+      ImGui_ImplOpenGL3_Shutdown();
+      ImGui::DestroyContext();
+    }
+    if (fbo_ != 0) glDeleteFramebuffers(1, &fbo_);
+    if (rbo_ != 0) glDeleteRenderbuffers(1, &rbo_);
+    view_.reset();
+    if (window_ != nullptr) glfwDestroyWindow(window_);
+    glfwTerminate();
+  }
+  // One frame as the app draws it: NewFrame, the screen, Render (the draw data is not drawn).
+  // With `capture`: drawn into the offscreen target and written to the test's artifact folder
+  // as NAME.png (for a person to look at; nothing is asserted on the pixels).
+  void Frame(bool escape = false, const std::string& capture = "") {
+    ImGuiIO& io = ImGui::GetIO();
+    io.DeltaTime = 1.0f / 60.0f;
+    io.KeysDown[27] = escape;
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui::NewFrame();
+    ctx_.servo = ServoStatus();
+    screen_->Draw(ctx_);
+    ImGui::Render();
+    ++ctx_.frame;
+    if (capture.empty()) return;
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+    glViewport(0, 0, 1280, 800);
+    glClearColor(0.08f, 0.09f, 0.10f, 1.0f);
+    glClear(GL_COLOR_BUFFER_BIT);
+    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    cv::Mat rgba(800, 1280, CV_8UC4);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glReadPixels(0, 0, 1280, 800, GL_BGRA, GL_UNSIGNED_BYTE, rgba.data);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    cv::Mat flipped;
+    cv::flip(rgba, flipped, 0);
+    cv::imwrite(dir_ + "/" + capture + ".png", flipped);
+  }
+  json Facts() {
+    json j = json::object();
+    screen_->Annotate(ctx_, &j);
+    return j;
+  }
+  core::Status Act(const std::string& action, const json& args = json::object()) {
+    return screen_->Act(ctx_, action, args);
+  }
+  // Frames (with a pause each) until the screen is idle; at most `max_frames` (a hang guard).
+  bool FramesUntilIdle(int max_frames = 6000, int pause_ms = 5) {
+    for (int i = 0; i < max_frames; ++i) {
+      Frame();
+      if (!screen_->Busy(ctx_)) {
+        Frame();
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(pause_ms));
+    }
+    return false;
+  }
+  void Frames(int n, int pause_ms) {
+    for (int i = 0; i < n; ++i) {
+      Frame();
+      std::this_thread::sleep_for(std::chrono::milliseconds(pause_ms));
+    }
+  }
+
+  GLFWwindow* window_ = nullptr;
+  GLuint fbo_ = 0, rbo_ = 0;
+  std::string dir_;
+  std::unique_ptr<View3D> view_;
+  AppContext ctx_;
+  std::unique_ptr<Screen> screen_;
+};
+
+TEST_F(TraineeScreenTest, BadActionsAreRefusedNamingActionArgumentAndRule) {
+  Frame();
+  auto expect_error = [&](const std::string& action, const json& args, const std::string& needle) {
+    const core::Status s = Act(action, args);
+    EXPECT_FALSE(s.ok()) << action << " " << args.dump();
+    EXPECT_NE(s.message().find(needle), std::string::npos) << s.message();
+  };
+  expect_error("fly", json::object(), "unknown action \"fly\"");
+  expect_error("select_trainee", json::object(), "\"name\" is required");
+  expect_error("select_trainee", {{"name", 3}}, "\"name\" must be a string");
+  expect_error("select_trainee", {{"name", ""}}, "select_trainee");
+  expect_error("select_trainee", {{"name", std::string("a\x01") + "b"}}, "select_trainee");
+  expect_error("select_trainee", {{"name", "Ada"}, {"age", 3}}, "unknown argument \"age\"");
+  expect_error("select_scenario", {{"name", "no_such"}}, "cavity_exploration");  // lists the catalogue
+  expect_error("start", json::object(), "no trainee");
+  expect_error("stylus", {{"position_m", {0, 0, 0}}}, "no interactive attempt");
+  expect_error("finish", json::object(), "no attempt is running");
+  expect_error("show_result", json::object(), "no attempt has finished");
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Ada"}}).ok());
+  expect_error("start", json::object(), "no exercise loaded");
+  ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
+  expect_error("start", {{"speed", 2}}, "scripted runs only");
+  expect_error("start", {{"script", "@scripts/cavity_exploration-good.json"}, {"speed", -1}}, "\"speed\" must be a number > 0");
+  expect_error("start", {{"script", "@scripts/nope.json"}}, "nope.json");
+  EXPECT_EQ(Facts()["phase"], "instructions");  // nothing started
+  EXPECT_FALSE(screen_->Busy(ctx_));
+}
+
+TEST_F(TraineeScreenTest, ScriptedAttemptScoresAsRunSessionAndFillsTheLearningCurve) {
+  // Pick: the trainee is created and chosen.
+  Frame();
+  Frame(false, "1-pick");
+  EXPECT_EQ(Facts()["phase"], "pick");
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Ada"}, {"cohort", "2026-A"}}).ok());
+  EXPECT_EQ(ctx_.trainee, "Ada");
+  EXPECT_EQ(ctx_.cohort, "2026-A");
+  EXPECT_GT(ctx_.trainee_id, 0);
+  // Instructions: loaded on a worker (Busy), then shown with the exercise's band.
+  ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
+  ASSERT_TRUE(FramesUntilIdle());
+  Frame(false, "2-instructions");
+  json f = Facts();
+  EXPECT_EQ(f["phase"], "instructions");
+  EXPECT_EQ(f["scenario"], "cavity_exploration");
+  EXPECT_EQ(f["trainee"], "Ada");
+  const curriculum::ScenarioSpec& spec = ctx_.FindScenario("cavity_exploration")->spec;
+  EXPECT_EQ(f["band_n"][0].get<double>(), spec.force.band_min_n);
+  EXPECT_EQ(f["band_n"][1].get<double>(), spec.force.band_max_n);
+  EXPECT_EQ(f["limit_n"].get<double>(), spec.force.limit_n);
+  // Instructions in the UI language, English when the scenario has none in it.
+  EXPECT_EQ(f["instructions_language"], "en");
+  ctx_.language = "de";
+  ASSERT_EQ(spec.instructions.count("de"), 1u);
+  EXPECT_EQ(Facts()["instructions_language"], "de");
+  ctx_.language = "xx";
+  EXPECT_EQ(Facts()["instructions_language"], "en");
+  ctx_.language = "en";
+
+  // The reference score: RunSession directly with the same script.
+  curriculum::LoadedScenario loaded;
+  ASSERT_TRUE(curriculum::LoadScenario(spec, &loaded).ok());
+  haptics::StylusScript script;
+  ASSERT_TRUE(haptics::ParseStylusScriptFile(std::string(PLIANT_ASSET_DIR) + "/scripts/cavity_exploration-good.json", &script).ok());
+  curriculum::SessionRunOptions ro;
+  ro.run = haptics::DefaultRunOptions(spec.scene);
+  curriculum::SessionRunResult direct;
+  ASSERT_TRUE(curriculum::RunSession(loaded, script, ro, &direct).ok());
+
+  // Running: paced at 20x so that frames see it run.
+  ASSERT_TRUE(Act("start", {{"script", "@scripts/cavity_exploration-good.json"}, {"speed", 20}}).ok());
+  EXPECT_TRUE(screen_->Busy(ctx_));
+  Frames(20, 10);
+  Frame(false, "3-running-scripted");
+  f = Facts();
+  if (f["phase"] == "running") {  // (a very slow machine could not finish in 200 ms at 20x: always true here)
+    EXPECT_FALSE(f["interactive"].get<bool>());
+    EXPECT_TRUE(std::isfinite(f["force_n"].get<double>()));
+    EXPECT_GT(f["gauge_rect"][2].get<double>(), 10.0);
+    EXPECT_GT(f["gauge_rect"][3].get<double>(), 100.0);
+    EXPECT_GT(f["shape_tick"].get<std::int64_t>(), 0);
+    EXPECT_EQ(f["targets_total"].get<int>(), static_cast<int>(spec.targets.size()));
+    EXPECT_TRUE(ctx_.servo.running);
+    EXPECT_NE(ctx_.servo.device.find("simulated"), std::string::npos);
+  }
+  ASSERT_TRUE(FramesUntilIdle());
+
+  // Result: the same total, bit for bit; recorded; the curve's one point where 0..100 maps it.
+  Frame(false, "4-result");
+  f = Facts();
+  ASSERT_EQ(f["phase"], "result");
+  EXPECT_TRUE(SameBits(f["score_total"].get<double>(), direct.score.total))
+      << f["score_total"].get<double>() << " vs " << direct.score.total;
+  EXPECT_EQ(f["breakdown"]["targets_reached"].get<int>(), direct.score.targets_reached);
+  EXPECT_EQ(f["targets_touched"].get<int>(), direct.score.targets_reached);
+  EXPECT_EQ(f["events"].get<std::size_t>(), direct.events.size());
+  const std::int64_t first_session = f["session_id"].get<std::int64_t>();
+  ASSERT_GT(first_session, 0);
+  curriculum::SessionRow row;
+  ASSERT_TRUE(ctx_.db->GetSession(first_session, &row).ok());
+  EXPECT_EQ(row.status, curriculum::SessionStatus::kCompleted);
+  EXPECT_EQ(row.trainee, "Ada");
+  ASSERT_EQ(f["curve_points"].size(), 1u);
+  const json rect = f["curve_rect"];
+  const double y_expected = rect[1].get<double>() + rect[3].get<double>() * (1.0 - direct.score.total / 100.0);
+  EXPECT_NEAR(f["curve_points"][0][1].get<double>(), y_expected, 0.5);
+
+  // A second attempt (as fast as possible): two points, oldest first, left to right.
+  ASSERT_TRUE(Act("start", {{"script", "cavity_exploration-good"}, {"speed", 1e9}}).ok());
+  ASSERT_TRUE(FramesUntilIdle());
+  f = Facts();
+  ASSERT_EQ(f["phase"], "result");
+  ASSERT_EQ(f["curve_points"].size(), 2u);
+  Frame(false, "5-result-second");
+  EXPECT_GT(f["session_id"].get<std::int64_t>(), first_session);
+  EXPECT_LT(f["curve_points"][0][0].get<double>(), f["curve_points"][1][0].get<double>());
+  EXPECT_NEAR(f["curve_points"][0][1].get<double>(), f["curve_points"][1][1].get<double>(), 1e-3);  // same score
+  EXPECT_EQ(f["curve_totals"][1].get<double>(), direct.score.total);
+
+  // Navigation.
+  ASSERT_TRUE(Act("back").ok());
+  EXPECT_EQ(Facts()["phase"], "instructions");
+  ASSERT_TRUE(Act("show_result").ok());
+  EXPECT_EQ(Facts()["phase"], "result");
+  ASSERT_TRUE(Act("back").ok());
+  ASSERT_TRUE(Act("back").ok());
+  EXPECT_EQ(Facts()["phase"], "pick");
+}
+
+TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt) {
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Grace"}}).ok());
+  ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
+  ASSERT_TRUE(Act("start").ok());  // waits for the load, then starts
+  Frames(5, 10);
+  json f = Facts();
+  ASSERT_EQ(f["phase"], "running");
+  EXPECT_TRUE(f["interactive"].get<bool>());
+  EXPECT_EQ(f["device"], "simulated");
+
+  // Where the good script presses hardest, and the direction the surface pushes back.
+  const curriculum::ScenarioSpec& spec = ctx_.FindScenario("cavity_exploration")->spec;
+  curriculum::LoadedScenario loaded;
+  ASSERT_TRUE(curriculum::LoadScenario(spec, &loaded).ok());
+  haptics::StylusScript script;
+  ASSERT_TRUE(haptics::ParseStylusScriptFile(std::string(PLIANT_ASSET_DIR) + "/scripts/cavity_exploration-good.json", &script).ok());
+  curriculum::SessionRunOptions ro;
+  ro.run = haptics::DefaultRunOptions(spec.scene);
+  haptics::ServoSample press;
+  ro.run.consumer = [&](const haptics::ServoSample& s) {
+    if (s.contacts > 0 && s.force_n.norm() > press.force_n.norm()) press = s;
+  };
+  curriculum::SessionRunResult direct;
+  ASSERT_TRUE(curriculum::RunSession(loaded, script, ro, &direct).ok());
+  const Eigen::Vector3d n = press.force_n.normalized();
+  auto row_major = [](const Eigen::Matrix3d& m) {
+    return json::array({m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2)});
+  };
+  auto pos = [](const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z()}); };
+
+  // A bad rotation is refused; the approach above the press point, then 1 mm into the surface.
+  Eigen::Matrix3d bad = press.pose.rotation;
+  bad(0, 0) += 0.01;
+  const core::Status refused = Act("stylus", {{"position_m", pos(press.pose.position_m)}, {"rotation", row_major(bad)}});
+  EXPECT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("\"rotation\""), std::string::npos) << refused.message();
+  EXPECT_FALSE(Act("stylus", {{"position_m", {0.0, 0.0}}}).ok());
+  ASSERT_TRUE(Act("stylus", {{"position_m", pos(press.pose.position_m + 3e-3 * n)},
+                             {"rotation", row_major(press.pose.rotation)}}).ok());
+  Frames(100, 15);
+  f = Facts();
+  EXPECT_LT(f["tip_deflection_m"].get<double>(), 1e-9);  // in the air: straight
+  const std::int64_t tick_before = f["shape_tick"].get<std::int64_t>();
+  ASSERT_TRUE(Act("stylus", {{"position_m", pos(press.pose.position_m - 1e-3 * n)}}).ok());
+  // The gauge's force: the largest over the frames (a deadline fault on a loaded machine zeroes
+  // the commanded force for its hold time; the safety layer, not the physics).
+  double max_force_n = 0.0;
+  for (int i = 0; i < 100; ++i) {
+    Frame();
+    max_force_n = std::max(max_force_n, Facts()["force_n"].get<double>());
+    std::this_thread::sleep_for(std::chrono::milliseconds(15));
+  }
+  Frame(false, "running-pressed");
+  f = Facts();
+  EXPECT_GT(f["shape_tick"].get<std::int64_t>(), tick_before);
+  EXPECT_GT(f["tip_deflection_m"].get<double>(), 1e-6) << f.dump();  // pressed: bent
+  EXPECT_GT(max_force_n, 0.05);
+  // The gauge's trace: one point per 5 ms of the last 5 s (at least the 1.5 s pressed).
+  EXPECT_GT(f["force_trace_points"].get<int>(), 200);
+  EXPECT_LE(f["force_trace_points"].get<int>(), 1002);
+  EXPECT_TRUE(std::isfinite(f["force_n"].get<double>()));
+  // The projected rod: one pixel per node once the view projects (the placeholder view does not).
+  if (f["view_rect"][2].get<double>() > 0.0) {
+    EXPECT_GT(f["rod_nodes_px"].size(), 1u);
+    EXPECT_FALSE(f["stylus_px"].is_null());
+  }
+
+  // Esc ends the attempt; it is recorded as completed.
+  Frame(/*escape=*/true);
+  Frame(false);
+  ASSERT_TRUE(FramesUntilIdle());
+  f = Facts();
+  ASSERT_EQ(f["phase"], "result") << f.dump();
+  const std::int64_t id = f["session_id"].get<std::int64_t>();
+  ASSERT_GT(id, 0);
+  curriculum::SessionRow row;
+  ASSERT_TRUE(ctx_.db->GetSession(id, &row).ok());
+  EXPECT_EQ(row.status, curriculum::SessionStatus::kCompleted);
+  EXPECT_TRUE(row.realtime);
+  EXPECT_EQ(row.trainee, "Grace");
+  EXPECT_EQ(f["curve_points"].size(), 1u);
+}
+
+}  // namespace
+}  // namespace pliant::app::gui
