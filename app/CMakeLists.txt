@@ -12,16 +12,19 @@ add_library(pliant_gui STATIC
   plot.cpp
   gui/app_context.cpp
   gui/fonts.cpp
+  gui/force_plot.cpp
   gui/gl_geometry.cpp
   gui/gui_app.cpp
   gui/i18n.cpp
   gui/instructor_screen.cpp
   gui/live_session.cpp
+  gui/replay_model.cpp
   gui/review_screen.cpp
   gui/scenario_editor.cpp
   gui/speed_accuracy.cpp
   gui/trainee_screen.cpp
   gui/ui_script.cpp
+  gui/video_export.cpp
   gui/view3d.cpp
   gui/virtual_stylus.cpp
 )

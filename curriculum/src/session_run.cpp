@@ -175,21 +175,20 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   return run_status;
 }
 
-Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions& options,
-                     ReplayResult* result) {
-  if (db == nullptr || result == nullptr) return Status::Error("ReplaySession: null argument");
-  *result = ReplayResult();
+Status PrepareReplay(Database* db, std::int64_t session_id, const std::string& instrument_preset,
+                     LoadedScenario* loaded, ReplaySetup* setup) {
+  if (db == nullptr || loaded == nullptr || setup == nullptr) return Status::Error("PrepareReplay: null argument");
+  *setup = ReplaySetup();
+  SessionRow& session = setup->session;
+  std::vector<haptics::ServoSample>& samples = setup->samples;
   const std::string what = "session " + std::to_string(session_id);
 
   // 1. The session, its scenario as it was recorded, its ticks.
-  SessionRow session;
   if (Status s = db->GetSession(session_id, &session); !s.ok()) return s;
   ScenarioRow stored;
   if (Status s = db->GetScenario(session.scenario_id, &stored); !s.ok()) return s;
-  std::vector<haptics::ServoSample> samples;
   if (Status s = db->ReadRecording(session_id, &samples); !s.ok()) return s;
   if (samples.empty()) return Status::Error(what + ": nothing was recorded");
-  result->recorded_ticks = static_cast<std::int64_t>(samples.size());
 
   // The scene file is resolved as the scenario named it, relative to where the scenario was read.
   std::string scene_ref;
@@ -209,19 +208,20 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
       !s.ok()) {
     return s;
   }
-  if (!options.instrument_preset.empty()) {
+  if (!instrument_preset.empty()) {
     core::InstrumentPreset preset;
-    if (Status s = core::FindInstrumentPreset(options.instrument_preset, &preset); !s.ok())
+    if (Status s = core::FindInstrumentPreset(instrument_preset, &preset); !s.ok())
       return Status::Error("--instrument: " + s.message());
     spec.scene.instrument.preset = preset.name;
     spec.scene.instrument.rod = preset.rod;
     spec.scene.instrument.description = preset.description;
   }
-  LoadedScenario scenario;
-  if (Status s = LoadScenario(spec, &scenario); !s.ok()) return s;
+  if (Status s = LoadScenario(spec, loaded); !s.ok()) return s;
+  const LoadedScenario& scenario = *loaded;
 
   // 2. The recorded settings (model, elements, budget) so that the replay runs the same tick.
-  haptics::SceneRunOptions run = haptics::DefaultRunOptions(scenario.spec.scene);
+  haptics::SceneRunOptions& run = setup->run;
+  run = haptics::DefaultRunOptions(scenario.spec.scene);
   run.rate_hz = session.rate_hz;
   if (!session.settings_json.empty()) {
     try {
@@ -240,7 +240,7 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
       return Status::Error(what + ": stored run settings unreadable: " + e.what());
     }
   }
-  if (!options.instrument_preset.empty()) run.client.simulation.elements = 0;
+  if (!instrument_preset.empty()) run.client.simulation.elements = 0;
   run.device = haptics::DeviceKind::kReplay;
   run.realtime = false;
   run.replay_interpolation = haptics::ReplayInterpolation::kHold;
@@ -250,7 +250,7 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   run.client.budget_schedule.clear();
   bool governed = false;
   for (const haptics::ServoSample& s : samples) governed = governed || s.budget_level != 0;
-  if (governed && options.instrument_preset.empty()) {
+  if (governed && instrument_preset.empty()) {
     const std::int64_t n = samples.back().tick + 1;
     run.client.budget_schedule.assign(static_cast<std::size_t>(n), 0);
     std::uint8_t level = 0;
@@ -274,6 +274,20 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   }
   if (Status s = haptics::ValidateTimedPoses(run.replay, what + " recording"); !s.ok()) return s;
   run.max_ticks = samples.back().tick + 1;
+  return Status::Ok();
+}
+
+Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions& options,
+                     ReplayResult* result) {
+  if (db == nullptr || result == nullptr) return Status::Error("ReplaySession: null argument");
+  *result = ReplayResult();
+  LoadedScenario scenario;
+  ReplaySetup setup;
+  if (Status s = PrepareReplay(db, session_id, options.instrument_preset, &scenario, &setup); !s.ok()) return s;
+  const SessionRow& session = setup.session;
+  const std::vector<haptics::ServoSample>& samples = setup.samples;
+  haptics::SceneRunOptions& run = setup.run;
+  result->recorded_ticks = static_cast<std::int64_t>(samples.size());
   run.trace_path = options.csv_path;
 
   // 3. Re-simulate, scoring and comparing tick by tick.

@@ -5,6 +5,7 @@ add_executable(pliant_gui_tests
   i18n_test.cpp
   live_session_test.cpp
   replay_model_test.cpp
+  review_screen_test.cpp
   scenario_editor_test.cpp
   screenshot_test.cpp
   speed_accuracy_test.cpp

@@ -71,6 +71,21 @@ struct ReplayResult {
   std::string recorded_trace_hash;    ///< same hash over the recorded forces.
 };
 
+/// What a re-simulation of a recorded session runs (PrepareReplay): the session row, the run
+/// options of its recorded settings with the replay device (virtual time, recorded poses held,
+/// the recorded budget rungs followed, max_ticks = the recorded ticks), and the recorded samples.
+struct ReplaySetup {
+  SessionRow session;
+  haptics::SceneRunOptions run;
+  std::vector<haptics::ServoSample> samples;  ///< every recorded tick, in order (non-empty).
+};
+
+/// Reads session `session_id` of `db` and loads its stored scenario and scene text into
+/// `*scenario`; `instrument_preset` (empty: the recorded one) swaps the instrument. ReplaySession
+/// and the app's replay view both run from this, so both replay the same ticks.
+core::Status PrepareReplay(Database* db, std::int64_t session_id, const std::string& instrument_preset,
+                           LoadedScenario* scenario, ReplaySetup* setup);
+
 /// Re-simulates session `session_id` of `db` from its recorded poses (ReplayDevice), with its
 /// stored scenario and scene text.
 core::Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions& options,
