@@ -14,6 +14,7 @@ add_executable(pliant_bench
   contact_cases.cpp
   contact_report.cpp
   fcl_peer.cpp
+  frame_bench.cpp
   lapack_info.cpp
   pliant_bench_main.cpp
   record_bench.cpp
@@ -25,8 +26,11 @@ add_executable(pliant_bench
 target_link_libraries(pliant_bench PRIVATE pliant_curriculum pliant_haptics pliant_core benchmark::benchmark LAPACK::LAPACK fcl
                                            nlohmann_json::nlohmann_json $<LINK_ONLY:CGAL::CGAL>
                                            ${CMAKE_DL_LIBS})
-target_compile_definitions(pliant_bench PRIVATE PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
-add_dependencies(pliant_bench pliant_anatomy_assets)
+target_compile_definitions(pliant_bench PRIVATE PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
+                                                PLIANT_BENCH_LOCALE_DIR="${PROJECT_BINARY_DIR}/locale")
+# The frame benchmark renders the training app's 3D view and an ImGui frame (pliant_gui).
+target_link_libraries(pliant_bench PRIVATE pliant_gui)
+add_dependencies(pliant_bench pliant_anatomy_assets pliant_locale)
 pliant_target_defaults(pliant_bench)
 # The allocation counter wraps malloc, which the sanitizers interpose too.
 if(NOT PLIANT_SANITIZE)
@@ -46,6 +50,10 @@ if(PLIANT_BUILD_TESTS)
   set_tests_properties(BenchRodSmoke BenchRodSmokeJson PROPERTIES TIMEOUT 60)
   add_test(NAME BenchTickSmoke COMMAND pliant_bench tick --quick --json)
   add_test(NAME BenchRecordSmoke COMMAND pliant_bench record --quick --json)
+  # Needs a display: the one there is, or a private Xvfb (the GUI tests' wrapper).
+  add_test(NAME BenchFrameSmoke COMMAND ${PROJECT_SOURCE_DIR}/tests/app/gui/with_display.sh
+                                        $<TARGET_FILE:pliant_bench> frame --quick --json)
+  set_tests_properties(BenchFrameSmoke PROPERTIES TIMEOUT 120)
   set_tests_properties(BenchRecordSmoke PROPERTIES TIMEOUT 120)
   set_tests_properties(BenchContactSmoke BenchTickSmoke PROPERTIES TIMEOUT 120)
   if(PLIANT_SANITIZE)

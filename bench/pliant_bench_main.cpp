@@ -14,6 +14,7 @@
 
 #include "contact_bench.h"
 #include "contact_report.h"
+#include "frame_bench.h"
 #include "rod_bench.h"
 #include "rod_reporter.h"
 #include "record_bench.h"
@@ -22,7 +23,7 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pliant_bench rod|contact|tick|record [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "usage: pliant_bench rod|contact|tick|record|frame [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
     "rod:\n"
     "  Times the seed's per-tick procedure, its peers and Pliant's solvers on one cantilever\n"
     "  for 4..18, 50, 100, 200 nodes (6 DOF per node) and one co-rotational Newton iteration at\n"
@@ -38,6 +39,10 @@ constexpr const char* kUsage =
     "  fraction of the 1 ms budget; the budget approximations' force error against a full update\n"
     "  every tick on the same poses; the real-time servo thread's period jitter with and without\n"
     "  a competing busy thread.\n"
+    "frame:\n"
+    "  The training app's frame time on the default scene at 1280x800 (3D view + ImGui; needs a\n"
+    "  display, e.g. xvfb-run) and the real-time servo's jitter and overruns without and with the\n"
+    "  app rendering; --quick: 1 repeat of 1 s per phase (default 3 of 5 s).\n"
     "  --json    print one JSON object {machine, cases, ratios} on stdout and nothing else\n"
     "  --quick   rod: nodes 4, 10, 18 only; contact: 10k and 100k triangles; 5 repetitions of\n"
     "            5 ms (default: 15 repetitions of 20 ms)\n"
@@ -77,9 +82,10 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string which = argv[1];
-  if (which != "rod" && which != "contact" && which != "tick" && which != "record") {
+  if (which != "rod" && which != "contact" && which != "tick" && which != "record" &&
+      which != "frame") {
     std::cerr << "pliant_bench: unknown benchmark \"" << which
-              << "\" (expected rod, contact, tick or record)\n";
+              << "\" (expected rod, contact, tick, record or frame)\n";
     return 2;
   }
   bool json = false, quick = false;
@@ -106,6 +112,13 @@ int main(int argc, char** argv) {
       return 2;
     }
     return pliant::bench::RunTickBench(json, quick, std::cout);
+  }
+  if (which == "frame") {
+    if (!user_flags.empty()) {
+      std::cerr << "pliant_bench frame: --benchmark_* flags do not apply (it is not a Google Benchmark run)\n";
+      return 2;
+    }
+    return pliant::bench::RunFrameBench(json, quick, std::cout);
   }
   if (which == "record") {
     if (!user_flags.empty()) {

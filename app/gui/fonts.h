@@ -5,15 +5,24 @@
 /// every catalog plus `extra`), so the atlas holds the Chinese glyphs the UI shows and not all
 /// 20 000 (which would need a 4096^2 atlas). Built once: switching the language needs no rebuild.
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "pliant/core/status.h"
 
 namespace pliant::app::gui {
 
+/// The UI's font size (pixels); the screenshot tests render reference text at the same size.
+inline constexpr float kAppFontSizePx = 17.0f;
+
 /// Adds the fonts to ImGui's atlas (before the backend builds its texture). `locale_dir` is the
 /// compiled catalogs' folder (i18n.h). Missing font files are an error naming the file and the
 /// Debian package that ships it.
 core::Status LoadAppFonts(const std::string& locale_dir, float size_px, const std::string& extra = "");
+
+/// Every (msgid, msgstr) pair of a compiled gettext catalog (.mo, either byte order), the header
+/// entry (empty msgid) left out. Errors name the file and what is wrong with it.
+core::Status ReadCompiledCatalog(const std::string& mo_path, std::vector<std::pair<std::string, std::string>>* out);
 
 /// The font files used (for --help and the error messages).
 const char* LatinFontPath();

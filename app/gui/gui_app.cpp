@@ -40,7 +40,8 @@ nlohmann::json WindowsJson() {
     if (!w->WasActive || w->Hidden) continue;
     if (w->Flags & ImGuiWindowFlags_ChildWindow) continue;
     list.push_back({{"name", w->Name},
-                    {"x", w->Pos.x}, {"y", w->Pos.y}, {"w", w->Size.x}, {"h", w->Size.y}});
+                    {"x", w->Pos.x}, {"y", w->Pos.y}, {"w", w->Size.x}, {"h", w->Size.y},
+                    {"background", (w->Flags & ImGuiWindowFlags_NoBackground) == 0}});
   }
   return list;
 }
@@ -222,7 +223,7 @@ int App::Run(const GuiOptions& options) {
   ImGuiIO& io = ImGui::GetIO();
   io.IniFilename = nullptr;  // layouts are the app's, not a file's
   ImGui::StyleColorsDark();
-  if (core::Status s = LoadAppFonts(locale_dir, 17.0f); !s.ok()) std::cerr << "pliant: warning: " << s.message() << "\n";
+  if (core::Status s = LoadAppFonts(locale_dir, kAppFontSizePx); !s.ok()) std::cerr << "pliant: warning: " << s.message() << "\n";
   ImGui_ImplGlfw_InitForOpenGL(window, true);
   ImGui_ImplOpenGL3_Init("#version 330 core");
 

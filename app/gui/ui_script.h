@@ -7,10 +7,18 @@
 ///       {"screen": "trainee"},                                  // switch screens
 ///       {"action": "select_trainee", "args": {"name": "Ada"}},  // Screen::Act on the active screen
 ///       {"wait": "idle", "timeout_s": 60},                      // until the screen is not Busy()
+///       {"wait": "fact", "key": "force_n", "above": 0.2},       // until a number in the frame's
+///                                                               // facts passes a bound
 ///       {"frames": 3},                                          // draw frames
 ///       {"language": "de"},                                     // switch the UI language
-///       {"capture": "trainee_run"}                              // DIR/NN-trainee_run.png + .json
+///       {"capture": "trainee_run"},                             // DIR/NN-trainee_run.png + .json
+///       {"capture": "early", "frames": 1}                       // after 1 frame, not --frames
 ///     ]}
+///
+/// A fact's key is looked up in the screen's facts (Screen::Annotate) first, then in the app's;
+/// a key with '/' is a JSON pointer into the capture JSON ("screen_facts/tip_deflection_m").
+/// A boolean counts as 0 / 1. Every step may carry a "comment" string. Wall-time limits
+/// (timeout_s, default 60 s) apply to both waits; a timeout is a failed step (exit code 3).
 ///
 /// Without --script the built-in script visits every screen and captures each. Every capture
 /// also draws `--frames` frames first (default 3), so ImGui's layout has settled. Errors name the
@@ -34,7 +42,7 @@ struct UiStep {
   Kind kind = Kind::kFrames;
   std::string name;           ///< screen id, action name, language code or capture name.
   nlohmann::json args;        ///< kAction: its arguments.
-  int count = 1;              ///< kFrames: how many.
+  int count = 1;              ///< kFrames: how many; kCapture: frames drawn first (0: --frames).
   double timeout_s = 60.0;    ///< kWait: wall-time limit.
   int line = 0;               ///< line in the script file (errors).
 };
