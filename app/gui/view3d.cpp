@@ -828,6 +828,13 @@ View3D::~View3D() = default;
 core::Status View3D::Init() {
   Impl& m = *impl_;
   if (m.initialised) return core::Status::Ok();
+  // A software rasteriser pays for every sample: 4x MSAA at 1280x800 costs llvmpipe 11.5 ms a
+  // frame on 2 cores (26.6 against 15.1 ms, pliant_bench frame), which is the 60 fps target.
+  if (const GLubyte* r = glGetString(GL_RENDERER); r != nullptr) {
+    const std::string renderer(reinterpret_cast<const char*>(r));
+    if (renderer.find("llvmpipe") != std::string::npos || renderer.find("softpipe") != std::string::npos)
+      m.samples = 0;
+  }
   GLuint vs = 0, fs = 0;
   core::Status s = CompileShader(GL_VERTEX_SHADER, kVertexShader, &vs);
   if (!s.ok()) return s;

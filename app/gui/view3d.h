@@ -153,8 +153,9 @@ class View3D {
   /// core::MakeRodCapsules); 0.5 mm without a scene or when its rod does not compile.
   double RodRadiusM(double arc_length_m) const;
 
-  /// Multisampling of the offscreen target (samples per pixel, 0 or 1: none); default 4. Falls
-  /// back to none when the driver refuses. Takes effect at the next Render.
+  /// Multisampling of the offscreen target (samples per pixel, 0 or 1: none); default 4, but
+  /// Init() turns it off on a software rasteriser (llvmpipe, softpipe), where 4x costs more than
+  /// the frame budget. Falls back to none when the driver refuses. Takes effect at the next Render.
   void SetSamples(int samples);
 
   Camera& camera();
