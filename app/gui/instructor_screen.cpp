@@ -135,6 +135,7 @@ class InstructorScreen final : public Screen {
   SpeedAccuracyResult table_;
   std::string table_error_;
   std::unique_ptr<LiveSession> preview_;
+  const View3D* view_ = nullptr;  // the view the last frame drew into (annotations project with it)
   VirtualStylus stylus_;
   int highlight_object_ = -1;
   std::vector<int> highlight_;
@@ -346,7 +347,7 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
   }
   if (!editor_->has_scenario()) {
     const char* known[] = {"add_zone", "remove_zone", "set", "validate", "save", "save_as", "preview",
-                           "stop_preview", "measure", "choose"};
+                           "stylus", "stop_preview", "measure", "choose"};
     for (const char* k : known) {
       if (action == k) return Status::Error("instructor: " + action + ": no scenario is open (new_scenario or open_scenario first)");
     }
@@ -460,6 +461,19 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     stylus_.Reset(preview_->start_pose(), shown_->scene.spec.device.limits);
     return Status::Ok();
   }
+  if (action == "stylus") {
+    // The virtual stylus's wanted position during a preview (what a mouse drag sets).
+    if (Status s = CheckKeys(action, args, {"position_m"}); !s.ok()) return s;
+    if (preview_ == nullptr) return Status::Error("instructor: stylus: no preview is running (preview first)");
+    const auto p = args.find("position_m");
+    bool good = p != args.end() && p->is_array() && p->size() == 3;
+    for (std::size_t i = 0; good && i < 3; ++i) good = (*p)[i].is_number() && std::isfinite((*p)[i].get<double>());
+    if (!good) return Status::Error("instructor: stylus: \"position_m\" must be [x, y, z] in m (finite numbers)");
+    core::Pose pose = stylus_.wanted();
+    pose.position_m = Eigen::Vector3d((*p)[0].get<double>(), (*p)[1].get<double>(), (*p)[2].get<double>());
+    stylus_.SetWanted(pose);
+    return Status::Ok();
+  }
   if (action == "stop_preview") {
     if (Status s = CheckKeys(action, args, {}); !s.ok()) return s;
     StopPreview();
@@ -504,6 +518,10 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
           table_ = std::move(*result);
           has_table_ = st.ok();
           table_error_ = st.ok() ? "" : st.message();
+          // Without contact every option computes the free rod's zero force: all errors are 0 and
+          // say nothing about accuracy.
+          if (st.ok() && table_.reference_contact_ticks == 0)
+            table_error_ = _("The probe made no contact: every error is 0 and says nothing. Measure more ticks.");
         });
   }
   if (action == "choose") {
@@ -518,7 +536,7 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
   }
   return Status::Error("instructor: unknown action \"" + action +
                        "\" (actions: new_scenario, open_scenario, add_zone, remove_zone, set, validate, "
-                       "save, save_as, preview, stop_preview, measure, choose)");
+                       "save, save_as, preview, stylus, stop_preview, measure, choose)");
 }
 
 // ---- [SECTION] Drawing --------------------------------------------------------------------------
@@ -582,11 +600,13 @@ void InstructorScreen::DrawView(AppContext& ctx, float w, float h) {
     frame.target = stylus_.target();
   }
   ctx.view->Render(frame, static_cast<int>(w), static_cast<int>(h));
+  view_ = ctx.view;
   const bool hovered = ctx.view->DrawImGui(w, h);
   view_rect_ = ctx.view->image_rect();
   if (preview_ != nullptr) {
-    stylus_.Update(ctx.view->camera(), hovered, ImGui::GetIO().DeltaTime);
+    stylus_.Update(ctx.view->camera(), hovered, ImGui::GetIO().DeltaTime, h);
     preview_->SetTarget(stylus_.target());
+    preview_->FillServoStatus(&ctx.servo);
     if (preview_->finished()) StopPreview();
     return;
   }
@@ -880,6 +900,7 @@ void InstructorScreen::Annotate(const AppContext&, nlohmann::json* out) const {
   j["read_only"] = editor_->read_only();
   j["zones"] = editor_->zone_count();
   j["validation"] = validation_;
+  j["table_error"] = table_error_;
   j["bake_progress"] = job_ != nullptr && job_->mode() == "baking" ? job_->progress() : bake_progress_;
   j["busy_progress"] = job_ != nullptr ? job_->progress() : 0.0;
   if (editor_->has_scenario()) j["model"] = OptionJson(editor_->CurrentModelOption());
@@ -903,6 +924,20 @@ void InstructorScreen::Annotate(const AppContext&, nlohmann::json* out) const {
   j["view_rect"] = view_rect_;
   j["saved_path"] = saved_path_;
   j["highlight_triangles"] = highlight_.size();
+  if (preview_ != nullptr) {
+    // The preview's rod as drawn (framebuffer px of the projected nodes), as the trainee screen.
+    const haptics::RodShapeFrame shape = preview_->shape();
+    const haptics::ServoSample s = preview_->latest();
+    nlohmann::json nodes = nlohmann::json::array();
+    for (int i = 0; i < shape.num_nodes; ++i) {
+      if (const auto px = view_ != nullptr ? view_->Project(shape.node_position_m[i]) : std::nullopt)
+        nodes.push_back({view_rect_[0] + px->x(), view_rect_[1] + px->y()});
+    }
+    j["rod_nodes_px"] = nodes;
+    j["tip_deflection_m"] = shape.num_nodes > 0 ? preview_->TipDeflection(shape) : 0.0;
+    j["force_n"] = s.force_n.norm();
+    j["shape_tick"] = shape.tick;
+  }
 }
 
 }  // namespace

@@ -32,6 +32,7 @@
 ///     name is refused.
 /// - preview {} / stop_preview {}: a live run with the virtual stylus (LiveSession without a
 ///     database: nothing recorded); needs a validated scenario.
+/// - stylus {position_m: [x, y, z]}: during a preview, the virtual stylus's wanted position (m).
 /// - measure {max_ticks?: >= 100 (default 2000)}: the speed/accuracy table on the worker (Busy),
 ///     over the scenario's good script (assets/scripts/NAME-good.json) when there is one, else the
 ///     standard probe; the rows are StandardModelOptions for the instrument plus the scene's
@@ -44,7 +45,8 @@
 /// model, refactor_every} of the scene now), table (rows with elements, model, refactor_every,
 /// tick_cost_us_p50, fraction_of_tick, force_error_n, max_force_error_n, reference, error),
 /// table_probe, table_rect and plot_rect [x, y, w, h] (ImGui px), view_rect, saved_path,
-/// highlight_triangles (count).
+/// highlight_triangles (count), table_error (a failed or contact-free measurement); during a
+/// preview also rod_nodes_px, tip_deflection_m, force_n and shape_tick, as the trainee screen.
 
 namespace pliant::app::gui {
 // MakeInstructorScreen() is declared in screen.h.

@@ -359,7 +359,7 @@ TEST(Screenshot, BadFlagsExitWith2NamingTheFlag) {
   }
 }
 
-// --- The tour (needs the real trainee and review screens) ------------------------------------
+// --- The tour: trainee, review and instructor screens under UI scripts ---------------------------
 
 // Pixel distance from `p` to the polyline `nodes`.
 double DistanceToPolyline(const cv::Point2d& p, const std::vector<cv::Point2d>& nodes) {
@@ -409,8 +409,6 @@ TEST(Screenshot, TourShowsTheRodBendingInContactAndTheForcePlotOfTheReplay) {
   const Result r = Pliant("--screenshot " + Quote(dir.string()) + " --script " +
                            Quote(std::string(PLIANT_GUI_TEST_DIR) + "/scripts/tour.json"),
                        dir);
-  if (r.rc == 3 && r.err.find("unknown action \"select_trainee\"") != std::string::npos)
-    GTEST_SKIP() << "needs the real trainee screen (the placeholder knows no actions): " << r.err;
   ASSERT_EQ(r.rc, 0) << r.err;
   // 1. The stylus holds the rod: the projected handle lies on the drawn rod's first node.
   const Capture start = Load(dir, StemOf(dir, "trainee_start"));
@@ -481,6 +479,59 @@ TEST(Screenshot, TourShowsTheRodBendingInContactAndTheForcePlotOfTheReplay) {
     EXPECT_GE(TextScore(c.bgr, Translated(lang, "Review")), kTextFound) << lang;
     EXPECT_EQ(CheckWindows(c), "") << lang;
   }
+}
+
+// The instructor's screen: a shipped scenario opens with its zones, a click on the 3D view adds a
+// target zone on the surface, the speed/accuracy table is measured (one reference row, errors >= 0
+// against it, costs > 0), and the preview's rod bends when the virtual stylus presses the floor.
+TEST(Screenshot, InstructorOpensPlacesAZoneMeasuresAndPreviews) {
+  const fs::path dir = ArtifactDir("instructor");
+  const Result r = Pliant("--screenshot " + Quote(dir.string()) + " --script " +
+                           Quote(std::string(PLIANT_GUI_TEST_DIR) + "/scripts/instructor.json"),
+                       dir);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const Capture open = Load(dir, StemOf(dir, "instructor_open"));
+  const auto& of = open.facts["screen_facts"];
+  EXPECT_EQ(of["scenario"], "cavity_exploration");
+  EXPECT_EQ(of["zones"], 6) << "5 targets (floor, 4 walls) and the gingiva";
+  EXPECT_EQ(of["validation"], "ok");
+  EXPECT_EQ(CheckWindows(open), "");
+  const Capture zone = Load(dir, StemOf(dir, "instructor_zone"));
+  EXPECT_EQ(zone.facts["screen_facts"]["zones"], 7) << "the click hit the surface";
+  EXPECT_GT(zone.facts["screen_facts"]["highlight_triangles"].get<int>(), 0);
+  EXPECT_EQ(zone.facts["screen_facts"]["validation"], "ok");
+  const Capture measured = Load(dir, StemOf(dir, "instructor_measured"));
+  const auto& table = measured.facts["screen_facts"]["table"];
+  ASSERT_GE(table.size(), 4u);
+  EXPECT_EQ(measured.facts["screen_facts"]["table_error"], "");
+  int references = 0, nonzero = 0;
+  for (const auto& row : table) {
+    EXPECT_FALSE(row.contains("error")) << row.dump();
+    const double e = row["force_error_n"].get<double>();
+    EXPECT_TRUE(std::isfinite(e) && e >= 0.0) << row.dump();
+    EXPECT_GT(row["tick_cost_us_p50"].get<double>(), 0.0) << row.dump();
+    if (row["reference"].get<bool>()) {
+      ++references;
+      EXPECT_EQ(e, 0.0) << "the reference is its own reference";
+    }
+    nonzero += e > 0.0;
+  }
+  EXPECT_EQ(references, 1);
+  EXPECT_GT(nonzero, 0) << "with contact in the probe, coarser options differ from the reference";
+  EXPECT_EQ(CheckWindows(measured), "");
+  // The preview: free, then pressed onto the floor (the rod's shape bends; the force itself may
+  // read 0 in the capture when a real-time deadline miss zeroed it, so the shape is checked).
+  const Capture free = Load(dir, StemOf(dir, "instructor_preview_free"));
+  const Capture pressed = Load(dir, StemOf(dir, "instructor_preview_contact"));
+  EXPECT_EQ(free.facts["screen_facts"]["mode"], "preview");
+  EXPECT_EQ(pressed.facts["screen_facts"]["mode"], "preview");
+  const double d0 = free.facts["screen_facts"]["tip_deflection_m"].get<double>();
+  const double d1 = pressed.facts["screen_facts"]["tip_deflection_m"].get<double>();
+  EXPECT_LT(d0, 5e-6);
+  EXPECT_GT(d1, d0 + 10e-6);
+  ExpectRodDrawn(pressed, "instructor_preview_contact");
+  const Capture stopped = Load(dir, StemOf(dir, "instructor_stopped"));
+  EXPECT_EQ(stopped.facts["screen_facts"]["mode"], "editing");
 }
 
 }  // namespace
