@@ -129,8 +129,7 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
       // (docs/PERFORMANCE.md), before colliding every 2, 4, 8 ticks; for the linear model, whose
       // factor never changes, only the collision interval).
       const int before = level_;
-      if (window_max_ns_ > budget_ns && level_ + 1 < num_levels_) ++level_;
-      else if (window_max_ns_ < 0.25 * budget_ns && level_ > 0) --level_;
+      level_ = NextBudgetLevel(level_, num_levels_, window_max_ns_, budget_ns);
       if (level_ != before) {
         const Level& l = levels_[level_];
         tool_.set_collide_every(l.collide_every);

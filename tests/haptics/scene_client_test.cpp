@@ -87,10 +87,21 @@ TEST(SceneClient, TickAllocatesNothingAndSurvivesANonFinitePose) {
   EXPECT_NE(out.flags, 0u);
 }
 
-TEST(SceneClient, BudgetGovernorClimbsItsLadderOnlyWhenOverBudget) {
+TEST(SceneClient, BudgetRuleClimbsOverBudgetStepsDownBelowAQuarterAndHoldsBetween) {
+  const double budget = 500e3;  // ns
+  EXPECT_EQ(NextBudgetLevel(0, 4, 40e3, budget), 0) << "well under budget at the scene's settings";
+  EXPECT_EQ(NextBudgetLevel(0, 4, 500e3, budget), 0) << "exactly the budget is not over it";
+  EXPECT_EQ(NextBudgetLevel(0, 4, 500.001e3, budget), 1);
+  EXPECT_EQ(NextBudgetLevel(3, 4, 900e3, budget), 3) << "no rung above the top";
+  EXPECT_EQ(NextBudgetLevel(2, 4, 124.9e3, budget), 1) << "below a quarter: one rung down";
+  EXPECT_EQ(NextBudgetLevel(2, 4, 125e3, budget), 2) << "a quarter holds (hysteresis)";
+  EXPECT_EQ(NextBudgetLevel(2, 4, 300e3, budget), 2);
+  EXPECT_EQ(NextBudgetLevel(0, 1, 1e9, budget), 0) << "a one-rung ladder never moves";
+}
+
+TEST(SceneClient, BudgetGovernorClimbsItsLadderWhenAlwaysOverBudget) {
   // A budget of 1e-9 of the period (1 ps) is always exceeded: the interval doubles every window
-  // up to the cap. A budget of the whole period is not exceeded by a 2-triangle scene's tick
-  // (microseconds): the interval stays the scene's.
+  // up to the cap.
   LoadedScene scene = PlateScene(1000.0, 0.0);
   SceneClientDef def;
   def.adaptive_budget = true;
@@ -105,11 +116,8 @@ TEST(SceneClient, BudgetGovernorClimbsItsLadderOnlyWhenOverBudget) {
   EXPECT_EQ(client->max_collide_every_used(), 8);
   EXPECT_EQ(client->budget_changes(), 3);
   EXPECT_LT(client->tool().full_updates(), 40);
-  def.budget_fraction = 1.0;
-  ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
-  for (int i = 0; i < 100; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
-  EXPECT_EQ(client->collide_every(), 1);
-  EXPECT_EQ(client->budget_changes(), 0);
+  // (Staying put under budget is the rule's business, tested on synthetic costs below: a real
+  // tick's wall time can exceed any budget when the thread is preempted.)
   // The co-rotational model climbs the re-factoring interval first (5, then 20), then collides
   // less often: six rungs from (collide 1, refactor 1) to (8, 20).
   def.budget_fraction = 1e-9;

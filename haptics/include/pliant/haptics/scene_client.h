@@ -51,6 +51,15 @@ struct SceneClientDef {
   int max_collide_every = 8;     ///< >= 1.
 };
 
+/// The budget governor's rule, one window at a time: one rung up (towards cheaper settings) when
+/// the window's worst tick cost exceeded the budget and a rung is left, one down when it stayed
+/// below a quarter of the budget, else where it is. Levels in [0, num_levels).
+inline int NextBudgetLevel(int level, int num_levels, double window_max_cost_ns, double budget_ns) {
+  if (window_max_cost_ns > budget_ns && level + 1 < num_levels) return level + 1;
+  if (window_max_cost_ns < 0.25 * budget_ns && level > 0) return level - 1;
+  return level;
+}
+
 /// The scene's tool stepped by the servo loop. Tick() allocates nothing and never throws.
 class SceneClient : public ServoClient {
  public:
