@@ -284,7 +284,7 @@ TEST_F(RecorderTest, KillNineLosesAtMostTheLastChunk) {
   } reaper{pid};
 
   // Its session id, then "pushed N" lines while a reader of ours watches the chunks arrive.
-  std::int64_t session = -1, last_pushed = 0, reader_saw_chunks = 0;
+  std::int64_t session = -1, last_pushed = 0, reader_saw_chunks = 0, reader_saw_ticks = 0;
   std::unique_ptr<Database> reader;
   std::vector<std::string> lines;
   const auto deadline = Clock::now() + kHangGuard;
@@ -306,6 +306,7 @@ TEST_F(RecorderTest, KillNineLosesAtMostTheLastChunk) {
     const core::Status s = reader->ReadRecording(session, &partial);  // reading during the recording
     ASSERT_TRUE(s.ok()) << s.message();
     reader_saw_chunks = row.chunks;
+    reader_saw_ticks = static_cast<std::int64_t>(partial.size());
     if (row.chunks >= 5) break;
   }
   ASSERT_GE(reader_saw_chunks, 5) << "the child committed too few chunks before the hang guard";
@@ -350,7 +351,10 @@ TEST_F(RecorderTest, KillNineLosesAtMostTheLastChunk) {
   // 50-tick margin for the recorder thread being descheduled 50 ms on a loaded 2-core machine.
   const std::int64_t bound = last_pushed - kMaxChunkTicks - 50 - 50;
   EXPECT_GE(static_cast<std::int64_t>(samples.size()), bound) << "last reported " << last_pushed;
-  EXPECT_GE(samples.size(), 500u);  // the five chunks the reader saw
+  // Everything the reader read back while the child lived survived the kill (a chunk holds at
+  // most kMaxChunkTicks, fewer when the recorder flushed on time, so five chunks are not 500).
+  EXPECT_GE(static_cast<std::int64_t>(samples.size()), reader_saw_ticks);
+  EXPECT_GE(reader_saw_ticks, 5);
   std::printf("kill -9: child reported %lld pushed, %zu recorded (bound %lld)\n", static_cast<long long>(last_pushed),
               samples.size(), static_cast<long long>(bound));
 
