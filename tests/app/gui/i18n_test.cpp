@@ -269,7 +269,7 @@ std::string GermanLocaleDir() {
 
 TEST(I18n, NumbersInFilesKeepTheDecimalPointUnderAGermanLocale) {
   const std::string locales = GermanLocaleDir();
-  if (locales.empty()) GTEST_SKIP() << "localedef could not build de_DE.UTF-8";
+  ASSERT_FALSE(locales.empty()) << "localedef could not build de_DE.UTF-8 (Debian package locales)";
   setenv("LOCPATH", locales.c_str(), 1);
   ASSERT_NE(std::setlocale(LC_ALL, "de_DE.UTF-8"), nullptr);
   std::string error;

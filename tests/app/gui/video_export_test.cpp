@@ -162,10 +162,10 @@ TEST_F(VideoExport, Mp4vMp4ReadsBackWithTheFramesAndSizeAsked) {
 }
 
 TEST_F(VideoExport, ViewAreaIsDrawnWhenTheViewRenders) {
-  // The real 3D view draws the scene above the plot; the placeholder renders nothing.
+  // The 3D view draws the scene above the plot.
   view_->Render(model_->FrameAt(0), 320, 200);
   const cv::Mat pixels = view_->ReadPixels();
-  if (pixels.empty()) GTEST_SKIP() << "the 3D view is the placeholder (no pixels)";
+  ASSERT_FALSE(pixels.empty()) << "the 3D view rendered no pixels";
   std::unique_ptr<ReplayFrameComposer> c;
   ASSERT_TRUE(ReplayFrameComposer::Create(*model_, view_, 640, 480, &c).ok());
   const cv::Mat frame = c->Compose(model_->duration_s() / 2);
