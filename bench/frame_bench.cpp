@@ -221,7 +221,7 @@ Phase RunPhase(const SceneSpec& spec, const LoadedScene& scene, const StylusScri
 
 }  // namespace
 
-int RunFrameBench(bool json, bool quick, std::ostream& out) {
+int RunFrameBench(bool json, bool quick, std::ostream& out, bool long_phases) {
   if (!app::gui::DisplayAvailable()) {
     std::cerr << "pliant_bench frame: skipped: no display (DISPLAY is not set); run it under "
                  "xvfb-run -a -s '-screen 0 1280x800x24' pliant_bench frame\n";
@@ -250,8 +250,8 @@ int RunFrameBench(bool json, bool quick, std::ostream& out) {
     for (int i = 0; i < 30; ++i) window.Frame(none, f);
   }
   // Repeats alternate the phases (idle UI, rendering UI) so drift hits both alike.
-  const int repeats = quick ? 1 : 3;
-  const double seconds = quick ? 1.0 : 5.0;
+  const int repeats = quick || long_phases ? 1 : 3;
+  const double seconds = quick ? 1.0 : long_phases ? 30.0 : 5.0;
   std::vector<Phase> idle, busy;
   for (int i = 0; i < repeats; ++i) {
     idle.push_back(RunPhase(spec, scene, script, seconds, nullptr));

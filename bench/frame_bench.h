@@ -11,6 +11,6 @@ namespace pliant::bench {
 
 /// Runs the frame benchmark and prints the table (or one JSON object with `json`) to `out`.
 /// `quick`: one repeat of 1 s per phase (default: 3 repeats of 5 s). Returns the exit code.
-int RunFrameBench(bool json, bool quick, std::ostream& out);
+int RunFrameBench(bool json, bool quick, std::ostream& out, bool long_phases = false);
 
 }  // namespace pliant::bench

@@ -42,7 +42,7 @@ constexpr const char* kUsage =
     "frame:\n"
     "  The training app's frame time on the default scene at 1280x800 (3D view + ImGui; needs a\n"
     "  display, e.g. xvfb-run) and the real-time servo's jitter and overruns without and with the\n"
-    "  app rendering; --quick: 1 repeat of 1 s per phase (default 3 of 5 s).\n"
+    "  app rendering; --quick: 1 repeat of 1 s per phase, --long: 1 repeat of 30 s (default 3 of 5 s).\n"
     "  --json    print one JSON object {machine, cases, ratios} on stdout and nothing else\n"
     "  --quick   rod: nodes 4, 10, 18 only; contact: 10k and 100k triangles; 5 repetitions of\n"
     "            5 ms (default: 15 repetitions of 20 ms)\n"
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
               << "\" (expected rod, contact, tick, record or frame)\n";
     return 2;
   }
-  bool json = false, quick = false;
+  bool json = false, quick = false, long_phases = false;
   std::vector<std::string> user_flags;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -96,6 +96,8 @@ int main(int argc, char** argv) {
       json = true;
     } else if (a == "--quick") {
       quick = true;
+    } else if (a == "--long" && which == "frame") {
+      long_phases = true;
     } else if (a == "--help" || a == "-h") {
       std::cout << kUsage;
       return 0;
@@ -118,7 +120,11 @@ int main(int argc, char** argv) {
       std::cerr << "pliant_bench frame: --benchmark_* flags do not apply (it is not a Google Benchmark run)\n";
       return 2;
     }
-    return pliant::bench::RunFrameBench(json, quick, std::cout);
+    if (quick && long_phases) {
+      std::cerr << "pliant_bench frame: --quick and --long exclude each other\n";
+      return 2;
+    }
+    return pliant::bench::RunFrameBench(json, quick, std::cout, long_phases);
   }
   if (which == "record") {
     if (!user_flags.empty()) {

@@ -349,11 +349,10 @@ TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt)
   EXPECT_GT(f["force_trace_points"].get<int>(), 200);
   EXPECT_LE(f["force_trace_points"].get<int>(), 1002);
   EXPECT_TRUE(std::isfinite(f["force_n"].get<double>()));
-  // The projected rod: one pixel per node once the view projects (the placeholder view does not).
-  if (f["view_rect"][2].get<double>() > 0.0) {
-    EXPECT_GT(f["rod_nodes_px"].size(), 1u);
-    EXPECT_FALSE(f["stylus_px"].is_null());
-  }
+  // The projected rod: one pixel per node inside a drawn view.
+  EXPECT_GT(f["view_rect"][2].get<double>(), 0.0);
+  EXPECT_GT(f["rod_nodes_px"].size(), 1u);
+  EXPECT_FALSE(f["stylus_px"].is_null());
 
   // Esc ends the attempt; it is recorded as completed.
   Frame(/*escape=*/true);

@@ -243,9 +243,7 @@ TEST_F(VideoExport, PngReadsBackWithThePlotAndPlayhead) {
   ExpectFrameShowsThePlot(png, *c, t, "png");
   // Lossless: the PNG is the composed frame exactly.
   const cv::Mat again = c->Compose(t);
-  if (view_->ReadPixels().empty()) {
-    EXPECT_EQ(cv::norm(png, again, cv::NORM_INF), 0.0);
-  }
+  EXPECT_EQ(cv::norm(png, again, cv::NORM_INF), 0.0);
   // Bad paths: a missing folder, another extension; nothing written.
   EXPECT_FALSE(ExportPng(*model_, view_, t, 640, 360, (dir_ / "nope" / "f.png").string()).ok());
   const core::Status jpg = ExportPng(*model_, view_, t, 640, 360, (dir_ / "f.jpg").string());
