@@ -83,7 +83,6 @@ struct LiveSession::Impl {
   haptics::SpscQueue<ForcePoint> forces{8192};
 
   // Worker-only state.
-  std::unique_ptr<curriculum::Scorer> scorer;
   Clock::time_point wall_start;
   Clock::time_point last_progress;
   double bucket_start_s = 0.0;
@@ -101,13 +100,12 @@ struct LiveSession::Impl {
   std::atomic<bool> done{false};
   std::thread worker;
 
-  void Consume(const haptics::ServoSample& s);
-  void PublishProgress(const haptics::ServoSample& s);
+  void Consume(const haptics::ServoSample& s, const curriculum::Scorer& scorer);
+  void PublishProgress(const haptics::ServoSample& s, const curriculum::ScoreBreakdown& b);
   void Run();
 };
 
-void LiveSession::Impl::PublishProgress(const haptics::ServoSample& s) {
-  const curriculum::ScoreBreakdown b = scorer->Score();
+void LiveSession::Impl::PublishProgress(const haptics::ServoSample& s, const curriculum::ScoreBreakdown& b) {
   LiveProgress p;
   p.elapsed_s = s.time_s;
   p.time_target_s = scenario->spec.time.target_s;
@@ -123,11 +121,10 @@ void LiveSession::Impl::PublishProgress(const haptics::ServoSample& s) {
   progress.Store(p);
 }
 
-// On the worker (RunScene's consumer): newest sample, force history, own score, servo status,
-// pacing of scripted runs.
-void LiveSession::Impl::Consume(const haptics::ServoSample& s) {
+// On the worker (RunSession's observer, after its scorer took the sample): newest sample, force
+// history, progress from the session's own score, servo status, pacing of scripted runs.
+void LiveSession::Impl::Consume(const haptics::ServoSample& s, const curriculum::Scorer& scorer) {
   latest.Store(s);
-  scorer->Add(s);
 
   // 1. Force history: the largest |F| per bucket of run time.
   const float f = static_cast<float>(s.force_n.norm());
@@ -191,7 +188,7 @@ void LiveSession::Impl::Consume(const haptics::ServoSample& s) {
   const Clock::time_point now = Clock::now();
   if (std::chrono::duration<double>(now - last_progress).count() >= kProgressPeriodS) {
     last_progress = now;
-    PublishProgress(s);
+    PublishProgress(s, scorer.Score());
   }
 
   // 4. Scripted runs: sim time advances at `speed` x wall time (sleep when ahead by > 2 ms).
@@ -222,7 +219,7 @@ void LiveSession::Impl::Run() {
   so.run.live.stop = &stop;
   so.run.live.shape = &shape;
   if (interactive && device == haptics::DeviceKind::kSimulated) so.run.live.target = &target;
-  so.run.consumer = [this](const haptics::ServoSample& s) { Consume(s); };
+  so.observer = [this](const haptics::ServoSample& s, const curriculum::Scorer& scorer) { Consume(s, scorer); };
   wall_start = Clock::now();
   last_progress = wall_start;
   core::Status st;
@@ -234,7 +231,7 @@ void LiveSession::Impl::Run() {
   // The last partial force bucket and the final progress (from the final score when there is one).
   if (bucket_open) forces.TryPush(ForcePoint{bucket_start_s, bucket_max_n});
   haptics::ServoSample last = latest.Load();
-  PublishProgress(last);
+  PublishProgress(last, result.score);  // RunSession's final score
   servo_now.running = false;
   servo.Store(servo_now);
   status = st;
@@ -265,7 +262,6 @@ core::Status LiveSession::Start(const curriculum::LoadedScenario& scenario, cons
   if (!options.db_path.empty()) {
     if (core::Status s = curriculum::ValidateTraineeName(options.trainee, options.cohort); !s.ok()) return s;
   }
-  if (core::Status s = curriculum::Scorer::Create(scenario, &m.scorer); !s.ok()) return s;
 
   // 1. The rest tip (handle frame) for the deflection shown and annotated.
   core::RodModel rod;

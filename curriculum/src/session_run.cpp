@@ -123,12 +123,14 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   Scorer* scorer_ptr = scorer.get();
   Recorder* recorder_ptr = recorder.get();
   const bool realtime = run.realtime;
-  run.consumer = [scorer_ptr, recorder_ptr, realtime, &user_consumer](const haptics::ServoSample& s) {
+  const auto& observer = options.observer;
+  run.consumer = [scorer_ptr, recorder_ptr, realtime, &user_consumer, &observer](const haptics::ServoSample& s) {
     scorer_ptr->Add(s);
     if (recorder_ptr != nullptr) {
       while (!recorder_ptr->Push(s) && !realtime) std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
     if (user_consumer) user_consumer(s);
+    if (observer) observer(s, *scorer_ptr);
   };
   const Status run_status = haptics::RunScene(scenario.scene, script, run, &result->run);
 

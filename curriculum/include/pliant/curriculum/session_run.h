@@ -6,6 +6,7 @@
 /// app use it; `ReplaySession` re-simulates a recorded session from its recorded poses.
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,10 @@ struct SessionRunOptions {
   std::string cohort;             ///< optional, stored with a new trainee.
   std::string script_path;        ///< stored with the session.
   std::string pliant_version;     ///< stored in the quality stamp.
+  /// Called on the consumer thread with every sample after the session's scorer took it (and the
+  /// recorder was handed it): a live display reads the score so far from the same scorer, rather
+  /// than scoring every sample a second time. Optional.
+  std::function<void(const haptics::ServoSample&, const Scorer&)> observer;
 };
 
 /// What a session produced.
