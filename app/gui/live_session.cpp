@@ -22,30 +22,11 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 // Jitter histogram: 1 us bins up to 10 ms plus an overflow bin (as ServoLoop's).
-constexpr int kJitterBins = 10001;
 // Force history: one point per this much run time (the largest |F| in it).
 constexpr double kForceBucketS = 0.005;
 // Progress: published at most this often (wall time).
 constexpr double kProgressPeriodS = 0.05;
 
-// True when a thread of this process runs under SCHED_FIFO (policy, field 41 of
-// /proc/self/task/TID/stat, is 1). Not on the servo thread.
-bool AnyThreadFifo() {
-  std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator("/proc/self/task", ec)) {
-    std::ifstream in(e.path() / "stat");
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const std::size_t close = text.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream fields(text.substr(close + 1));
-    std::string field;
-    // After the ')' comes field 3 (state); the policy is field 41.
-    for (int i = 3; i <= 41 && (fields >> field); ++i) {
-      if (i == 41 && field == "1") return true;
-    }
-  }
-  return false;
-}
 
 }  // namespace
 
@@ -80,6 +61,7 @@ struct LiveSession::Impl {
   haptics::LatestValue<haptics::ServoSample> latest;
   haptics::LatestValue<LiveProgress> progress;
   haptics::LatestValue<LiveServoStats> servo;
+  haptics::LatestValue<haptics::ServoStats> loop_stats;  // real time: the loop's, via RunScene
   haptics::SpscQueue<ForcePoint> forces{8192};
 
   // Worker-only state.
@@ -88,9 +70,6 @@ struct LiveSession::Impl {
   double bucket_start_s = 0.0;
   float bucket_max_n = 0.0f;
   bool bucket_open = false;
-  std::vector<std::int64_t> jitter_hist = std::vector<std::int64_t>(kJitterBins, 0);
-  std::int64_t window_ticks = 0;
-  std::int64_t window_ns = 0;
   LiveServoStats servo_now;
   std::array<double, 32> last_fault_s{};  // per SafetyEvent bit: when it was last raised (s)
 
@@ -140,12 +119,11 @@ void LiveSession::Impl::Consume(const haptics::ServoSample& s, const curriculum:
     bucket_max_n = std::max(bucket_max_n, f);
   }
 
-  // 2. Servo status from the samples (design note in the header).
-  const std::int64_t period_target_ns = static_cast<std::int64_t>(std::llround(1e9 / rate_hz));
+  // 2. Servo status: the safety state from the samples (rate, jitter, overruns and SCHED_FIFO are
+  // the loop's own statistics, loop_stats, merged in servo_stats()).
   servo_now.running = true;
   servo_now.realtime = interactive;
   servo_now.force_scale = s.force_scale;
-  if ((s.safety_events & haptics::kSafetyDeadlineMiss) != 0) ++servo_now.overruns;
   for (int b = 0; b < haptics::kSafetyEventKinds; ++b)
     if ((s.safety_events & (1u << b)) != 0) last_fault_s[static_cast<std::size_t>(b)] = s.time_s;
   std::uint32_t recent = 0;
@@ -156,32 +134,6 @@ void LiveSession::Impl::Consume(const haptics::ServoSample& s, const curriculum:
       recent |= bit;
   }
   servo_now.recent_faults = recent;
-  if (s.period_ns > 0) {
-    const std::int64_t dev_ns = std::llabs(s.period_ns - period_target_ns);
-    const std::int64_t bin = std::min<std::int64_t>(dev_ns / 1000, kJitterBins - 1);
-    ++jitter_hist[static_cast<std::size_t>(bin)];
-    ++window_ticks;
-    window_ns += s.period_ns;
-    if (window_ns >= 1000000000) {
-      servo_now.rate_hz = static_cast<double>(window_ticks) * 1e9 / static_cast<double>(window_ns);
-      const std::int64_t rank = static_cast<std::int64_t>(std::ceil(0.99 * static_cast<double>(window_ticks)));
-      std::int64_t seen = 0;
-      for (int b = 0; b < kJitterBins; ++b) {
-        seen += jitter_hist[static_cast<std::size_t>(b)];
-        if (seen >= rank) {
-          servo_now.jitter_p99_s = (b + 0.5) * 1e-6;
-          break;
-        }
-      }
-      servo_now.fifo = AnyThreadFifo();
-      std::fill(jitter_hist.begin(), jitter_hist.end(), 0);
-      window_ticks = 0;
-      window_ns = 0;
-    }
-  } else if (!interactive) {
-    servo_now.rate_hz = rate_hz;  // virtual time: the nominal rate, no jitter
-    servo_now.jitter_p99_s = 0.0;
-  }
   servo.Store(servo_now);
 
   // 3. Progress at 20 Hz (wall time).
@@ -218,6 +170,7 @@ void LiveSession::Impl::Run() {
   so.run.client.adaptive_budget = interactive;
   so.run.live.stop = &stop;
   so.run.live.shape = &shape;
+  so.run.live.stats = &loop_stats;
   if (interactive && device == haptics::DeviceKind::kSimulated) so.run.live.target = &target;
   so.observer = [this](const haptics::ServoSample& s, const curriculum::Scorer& scorer) { Consume(s, scorer); };
   wall_start = Clock::now();
@@ -332,7 +285,19 @@ void LiveSession::DrainForces(std::vector<ForcePoint>* out) {
 }
 haptics::DeviceKind LiveSession::device() const { return impl_->device; }
 bool LiveSession::interactive() const { return impl_->interactive; }
-LiveServoStats LiveSession::servo_stats() const { return impl_->servo.Load(); }
+LiveServoStats LiveSession::servo_stats() const {
+  LiveServoStats s = impl_->servo.Load();
+  if (impl_->interactive) {
+    const haptics::ServoStats loop = impl_->loop_stats.Load();
+    s.rate_hz = loop.last_second.rate_hz;
+    s.jitter_p99_s = loop.last_second.period_jitter_p99_s;
+    s.overruns = loop.total.overruns;
+    s.fifo = loop.fifo;
+  } else {
+    s.rate_hz = impl_->rate_hz;  // virtual time: the nominal rate, no jitter
+  }
+  return s;
+}
 const curriculum::LoadedScenario& LiveSession::scenario() const { return *impl_->scenario; }
 
 void LiveSession::FillServoStatus(ServoStatus* out) const {

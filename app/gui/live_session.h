@@ -11,16 +11,13 @@
 /// thread (this object's methods). The UI reads plain copies out of wait-free slots; nothing here
 /// blocks the tick.
 ///
-/// Design note. RunSession owns the ServoLoop and does not expose it while it runs, so the live
-/// servo status (rate, jitter, overruns) is measured here, on the worker, from the samples
-/// themselves: rate = samples / sum(period_ns) and jitter = p99 |period_ns - T| over windows of
-/// one second (1 us bins up to 10 ms, like ServoLoop's own statistics), overruns = ticks whose
-/// safety_events carry kSafetyDeadlineMiss. In virtual time (period_ns = 0) the rate is the
-/// nominal one and the jitter 0. The final numbers of the loop itself are in result().run.stats.
-/// Progress (LiveProgress) comes from a second curriculum::Scorer fed the same samples on the
-/// worker (RunSession's own scorer is internal to it), published at most every 50 ms of wall time
-/// and once at the end. Scripted runs are paced by sleeping in the consumer: virtual time stays
-/// deterministic whatever the pacing (the tick's time is k / rate exactly).
+/// Design note. The live servo status (rate, jitter p99 over the last second, overruns,
+/// SCHED_FIFO) is the loop's own statistics, which RunScene copies into SceneRunOptions::live.stats
+/// from its draining thread; the safety state (recent faults, force scale) comes from the samples.
+/// In virtual time the rate is the nominal one and the jitter 0. Progress (LiveProgress) is the
+/// session's own score so far (RunSession's observer hands its scorer to the worker), published at
+/// most every 50 ms of wall time and once at the end from the final score. Scripted runs are
+/// paced by sleeping in the observer: virtual time stays deterministic whatever the pacing (the tick's time is k / rate exactly).
 /// Rejected: reading RunSession's result while it runs (not thread-safe), a second servo loop
 /// (two loops would fight for the device).
 #include <atomic>
@@ -72,14 +69,14 @@ struct ForcePoint {
   float force_n = 0.0f;
 };
 
-/// The servo as measured from the samples on the worker (see the design note). Plain data.
+/// The servo's status as the status bar shows it (see the design note). Plain data.
 struct LiveServoStats {
   bool running = false;           ///< samples are arriving (false before the first, after the end).
   bool realtime = false;
-  double rate_hz = 0.0;           ///< last complete 1 s window (virtual time: nominal).
-  double jitter_p99_s = 0.0;      ///< p99 |period - T| of that window (s); 0 in virtual time.
-  std::int64_t overruns = 0;      ///< ticks with a deadline miss so far.
-  bool fifo = false;              ///< a thread of this process runs SCHED_FIFO (/proc/self/task).
+  double rate_hz = 0.0;           ///< the loop's last complete 1 s window (virtual time: nominal).
+  double jitter_p99_s = 0.0;      ///< the loop's p99 |period - T| of that window (s); 0 in virtual time.
+  std::int64_t overruns = 0;      ///< the loop's deadline misses so far.
+  bool fifo = false;              ///< the servo thread runs SCHED_FIFO (the loop's report).
   std::uint32_t recent_faults = 0;  ///< SafetyEvent fault bits raised in the last second.
   double force_scale = 1.0;       ///< the newest sample's force scale, [0, 1].
 };
@@ -115,7 +112,7 @@ class LiveSession {
   haptics::DeviceKind device() const;
   bool interactive() const;
 
-  /// The servo status measured from the samples (design note).
+  /// The servo status: the loop's own statistics (real time) and the safety state of the samples.
   LiveServoStats servo_stats() const;
   /// Fills the app's status bar entry from servo_stats() (device name, rate, jitter, safety).
   void FillServoStatus(ServoStatus* out) const;

@@ -123,6 +123,7 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
     std::int64_t seen = 0;
     bool stop_sent = false;
     while (loop->running()) {
+      if (options.live.stats != nullptr) options.live.stats->Store(loop->stats());
       if (!stop_sent && options.live.stop != nullptr && options.live.stop->load(std::memory_order_acquire)) {
         ServoCommand stop;
         stop.kind = ServoCommandKind::kStop;
@@ -142,6 +143,7 @@ core::Status RunScene(const LoadedScene& scene, const StylusScript& script,
     }
     loop->Stop();
     while (loop->samples().TryPop(&s)) consume(s);
+    if (options.live.stats != nullptr) options.live.stats->Store(loop->stats());
   }
   // 4. What the run measured.
   result->stats = loop->stats();

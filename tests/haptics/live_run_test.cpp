@@ -113,6 +113,8 @@ TEST(LiveRun, RealTimeStopFromAnotherThreadEndsTheRun) {
   options.live.target = &target;
   options.live.stop = &stop;
   options.live.shape = &shape;
+  LatestValue<ServoStats> stats;
+  options.live.stats = &stats;
   std::thread ui([&] {
     // Wait until the servo has written a shape, then ask it to stop.
     while (shape.Load().tick < 20) std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -125,6 +127,12 @@ TEST(LiveRun, RealTimeStopFromAnotherThreadEndsTheRun) {
   ASSERT_TRUE(st.ok()) << st.message();
   EXPECT_GE(result.summary.ticks(), 20);
   EXPECT_EQ(shape.Load().num_nodes, 11);
+  // The stats slot ends holding the loop's final statistics.
+  const ServoStats last = stats.Load();
+  EXPECT_TRUE(last.realtime);
+  EXPECT_FALSE(last.running);
+  EXPECT_EQ(last.ticks, result.stats.ticks);
+  EXPECT_EQ(last.total.overruns, result.stats.total.overruns);
 }
 
 TEST(LiveRun, ALiveTargetNeedsTheSimulatedDevice) {

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "pliant/core/rod_solution.h"
+#include "pliant/haptics/servo_loop.h"
 #include "pliant/haptics/spsc_queue.h"
 
 namespace pliant::haptics {
@@ -47,6 +48,9 @@ struct LiveRun {
   const std::atomic<bool>* stop = nullptr;
   /// Written by the servo tick with the rod's shape (SceneClientDef::shape_out).
   LatestValue<RodShapeFrame>* shape = nullptr;
+  /// Real time: the loop's own statistics (rate, jitter, overruns, SCHED_FIFO), copied here by
+  /// the draining thread every 2 ms and once at the end (never by the tick).
+  LatestValue<ServoStats>* stats = nullptr;
 };
 
 }  // namespace pliant::haptics
