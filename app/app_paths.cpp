@@ -25,4 +25,22 @@ std::filesystem::path AssetDir() {
   return {};
 }
 
+std::string ResolveAsset(const std::string& reference, const char* folder) {
+  namespace fs = std::filesystem;
+  const std::string prefix = std::string("@") + folder + "/";
+  if (reference.rfind(prefix, 0) == 0) return (AssetDir() / folder / reference.substr(prefix.size())).string();
+  std::error_code ec;
+  if (fs::exists(reference, ec)) return reference;
+  if (reference.find('/') == std::string::npos) {
+    const std::string file = fs::path(reference).extension() == ".json" ? reference : reference + ".json";
+    const fs::path shipped = AssetDir() / folder / file;
+    if (fs::exists(shipped, ec)) return shipped.string();
+  }
+  return reference;
+}
+
+std::filesystem::path GoodScriptPath(const std::string& scenario_name) {
+  return AssetDir() / "scripts" / (scenario_name + "-good.json");
+}
+
 }  // namespace pliant::app

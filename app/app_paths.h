@@ -3,6 +3,7 @@
 /// Where the running program and its shipped assets are.
 
 #include <filesystem>
+#include <string>
 
 namespace pliant::app {
 
@@ -12,5 +13,13 @@ std::filesystem::path ExecutableDir();
 /// The assets directory: the source tree's assets/ (PLIANT_SOURCE_ASSET_DIR, set at build time) if
 /// it exists, else ../../assets relative to the executable (build/bin -> assets). Empty if neither.
 std::filesystem::path AssetDir();
+
+/// A file named the way the command line and the UI scripts name them: "@FOLDER/NAME" (a shipped
+/// one in AssetDir()/FOLDER), an existing path as given, or a bare NAME or NAME.json shipped in
+/// AssetDir()/FOLDER. Anything else is returned as given, for the parser to name the missing file.
+std::string ResolveAsset(const std::string& reference, const char* folder);
+
+/// AssetDir()/scripts/NAME-good.json: the good script of the scenario NAME (it may not exist).
+std::filesystem::path GoodScriptPath(const std::string& scenario_name);
 
 }  // namespace pliant::app

@@ -97,14 +97,7 @@ bool IsScenarioFile(const std::string& path) {
 }
 
 // A shipped asset by name, or the path as given.
-std::string Resolve(const std::string& arg, const char* folder) {
-  if (fs::exists(arg)) return arg;
-  if (arg.find('/') == std::string::npos) {
-    const fs::path shipped = AssetDir() / folder / (arg + ".json");
-    if (fs::exists(shipped)) return shipped.string();
-  }
-  return arg;  // the parser names the missing file
-}
+std::string Resolve(const std::string& arg, const char* folder) { return ResolveAsset(arg, folder); }
 
 int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
   std::vector<std::string> seen;
@@ -235,9 +228,8 @@ int RunRunCommand(const std::vector<std::string>& argv) {
     if (a.stylus.empty()) {
       // A scenario's good script; a scene's demo script, or the good script of the scenario the
       // scene was made for.
-      const std::string stem = is_scenario ? scenario_spec.name + "-good" : spec.name;
-      fs::path demo = AssetDir() / "scripts" / (stem + ".json");
-      if (!is_scenario && !fs::exists(demo)) demo = AssetDir() / "scripts" / (stem + "-good.json");
+      fs::path demo = is_scenario ? GoodScriptPath(scenario_spec.name) : AssetDir() / "scripts" / (spec.name + ".json");
+      if (!is_scenario && !fs::exists(demo)) demo = GoodScriptPath(spec.name);
       if (!fs::exists(demo))
         return Usage("missing --stylus SCRIPT (" + std::string(is_scenario ? "scenario" : "scene") +
                      " \"" + (is_scenario ? scenario_spec.name : spec.name) + "\" has no demo script)");

@@ -493,7 +493,7 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     // The scenario's good script when there is one (the shipped ones), else the standard probe.
     auto script = std::make_shared<haptics::StylusScript>();
     bool has_script = false;
-    const fs::path good = AssetDir() / "scripts" / (editor_->name() + "-good.json");
+    const fs::path good = GoodScriptPath(editor_->name());
     std::error_code ec;
     if (fs::is_regular_file(good, ec)) {
       has_script = haptics::ParseStylusScriptFile(good.string(), script.get()).ok();

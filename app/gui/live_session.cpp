@@ -30,18 +30,6 @@ constexpr double kProgressPeriodS = 0.05;
 
 }  // namespace
 
-std::string ResolveStylusScriptPath(const std::string& reference) {
-  const std::string prefix = "@scripts/";
-  if (reference.rfind(prefix, 0) == 0) return (AssetDir() / "scripts" / reference.substr(prefix.size())).string();
-  std::error_code ec;
-  if (fs::exists(reference, ec)) return reference;
-  if (reference.find('/') == std::string::npos) {
-    const std::string file = fs::path(reference).extension() == ".json" ? reference : reference + ".json";
-    const fs::path shipped = AssetDir() / "scripts" / file;
-    if (fs::exists(shipped, ec)) return shipped.string();
-  }
-  return reference;  // the parser names the missing file
-}
 
 struct LiveSession::Impl {
   const curriculum::LoadedScenario* scenario = nullptr;
@@ -224,7 +212,7 @@ core::Status LiveSession::Start(const curriculum::LoadedScenario& scenario, cons
   // 2. The stylus: a script (virtual time), or the live target starting at the scenario's good
   // script's start pose (else the middle of the device workspace).
   if (!m.interactive) {
-    m.script_path = ResolveStylusScriptPath(options.script_path);
+    m.script_path = ResolveAsset(options.script_path, "scripts");
     if (core::Status s = haptics::ParseStylusScriptFile(m.script_path, &m.script); !s.ok()) return s;
     // A scene made for a PHANToM still plays a script on the simulated device in virtual time.
     m.device = scenario.spec.scene.device.kind == haptics::DeviceKind::kPhantom ? haptics::DeviceKind::kSimulated
@@ -235,7 +223,7 @@ core::Status LiveSession::Start(const curriculum::LoadedScenario& scenario, cons
     const haptics::DeviceLimits& limits = scenario.spec.scene.device.limits;
     m.start.position_m = 0.5 * (limits.workspace_min_m + limits.workspace_max_m);
     haptics::StylusScript good;
-    const fs::path good_path = AssetDir() / "scripts" / (scenario.spec.name + "-good.json");
+    const fs::path good_path = GoodScriptPath(scenario.spec.name);
     std::error_code ec;
     if (fs::exists(good_path, ec) && haptics::ParseStylusScriptFile(good_path.string(), &good).ok()) {
       m.start.position_m = good.start_position_m;

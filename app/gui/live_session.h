@@ -81,9 +81,6 @@ struct LiveServoStats {
   double force_scale = 1.0;       ///< the newest sample's force scale, [0, 1].
 };
 
-/// Resolves a stylus script reference as `pliant run --stylus` does: "@scripts/NAME.json" and a bare
-/// NAME (or NAME.json) name shipped scripts (assets/scripts); anything else is a path as given.
-std::string ResolveStylusScriptPath(const std::string& reference);
 
 class LiveSession {
  public:

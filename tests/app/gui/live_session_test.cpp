@@ -11,6 +11,7 @@
 #include <limits>
 #include <thread>
 
+#include "app_paths.h"
 #include "gui/app_context.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
@@ -276,10 +277,10 @@ TEST_F(LiveSessionTest, TargetIntoContactBendsTheRod) {
 
 TEST(LiveSessionPaths, StylusScriptReferencesResolveLikePliantRun) {
   const std::string shipped = std::string(PLIANT_ASSET_DIR) + "/scripts/cavity_exploration-good.json";
-  EXPECT_TRUE(fs::equivalent(ResolveStylusScriptPath("@scripts/cavity_exploration-good.json"), shipped));
-  EXPECT_TRUE(fs::equivalent(ResolveStylusScriptPath("cavity_exploration-good"), shipped));
-  EXPECT_TRUE(fs::equivalent(ResolveStylusScriptPath("cavity_exploration-good.json"), shipped));
-  EXPECT_EQ(ResolveStylusScriptPath("/nonexistent/x.json"), "/nonexistent/x.json");
+  EXPECT_TRUE(fs::equivalent(ResolveAsset("@scripts/cavity_exploration-good.json", "scripts"), shipped));
+  EXPECT_TRUE(fs::equivalent(ResolveAsset("cavity_exploration-good", "scripts"), shipped));
+  EXPECT_TRUE(fs::equivalent(ResolveAsset("cavity_exploration-good.json", "scripts"), shipped));
+  EXPECT_EQ(ResolveAsset("/nonexistent/x.json", "scripts"), "/nonexistent/x.json");
 }
 
 }  // namespace
