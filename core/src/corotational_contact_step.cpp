@@ -62,6 +62,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <cstdlib>
 #include <limits>
 #include <string>
 #include <utility>
@@ -88,6 +90,20 @@ bool PoseOk(const Pose& p) {
   const double orth = (p.rotation.transpose() * p.rotation - Matrix3d::Identity()).cwiseAbs().maxCoeff();
   return orth <= 1e-6 && p.rotation.determinant() > 0.0;
 }
+
+// Backward error at which Newton stops: round-off (as CorotationalRod::Solve's accept floor).
+constexpr double kRoundOffBackwardError = 1e-13;
+// The guard's residual test is relative to the load, which is tiny as a contact fades: a relative
+// residual above implausible_residual is implausible only when the unbalanced force itself is
+// above this (N), a tenth of the smallest force steps a hand resolves at the fingertip (about
+// 10 % of a 0.1 N reference, the Weber fraction of force, Jones 1989).
+constexpr double kImplausibleResidualForceN = 0.01;
+// Step limit on nodal translations, as a fraction of the rod length (with max_step_rotation_rad).
+constexpr double kMaxStepTranslationOverLength = 0.05;
+// Halvings of one recovery step before the next Newton step is taken anyway.
+constexpr int kMaxBacktracks = 3;
+// Recovery iterations taken as full steps before backtracking may start.
+constexpr int kFreeRecoveryIterations = 4;
 
 // A contact remembered from last tick, by key.
 struct Record {
@@ -142,18 +158,32 @@ struct CorotationalContactStep::Impl {
   long factorizations = 0;
   std::uint64_t factor_signature = 0;  // pressed contacts in the current factor
   double residual = 0.0;
+  double residual_force_n = 0.0;  // the last evaluation's unit-scaled max residual (N)
+  int restarts_in_row = 0;        // consecutive implausible ticks (the second restarts from rest)
+  int held_in_row = 0;            // consecutive held ticks
+  Vector3d last_force = Vector3d::Zero(), last_moment = Vector3d::Zero();  // last accepted raw (N, N m)
   RodContactWarnings warnings;
   // Contacts of this tick and the history by key (prev sorted through `order`).
   std::vector<Slot> slots;
   std::vector<Record> prev, next;
   std::vector<int> order;
   int num_prev = 0;
+  std::vector<double> weights;  // contact length weights (ContactLengthWeights)
   NodalLoads contact_loads;  // nodal equivalents of the contact forces, handle frame
   const std::vector<LoadDef> no_loads;  // the step applies no loads but the contacts'
   // The evaluation of the current shape (forces only, no contacts) kept for the next iteration.
   bool cached = false;
   Eigen::VectorXd cached_residual;
   Eigen::Matrix<double, 6, 1> cached_clamp = Eigen::Matrix<double, 6, 1>::Zero();
+  // The last good shape (end of the last tick with a residual <= recovery_residual), handle frame.
+  // A tick's shape becomes good only when the next tick starts without a restart in between (the
+  // tool tick's force bound may still reject the tick after Step() returned): it is a candidate
+  // until then.
+  bool have_good = false, have_candidate = false;
+  std::vector<Vector3d> good_displacement, good_position;
+  std::vector<Eigen::Quaterniond, Eigen::aligned_allocator<Eigen::Quaterniond>> good_rotation;
+  std::vector<Vector3d> candidate_displacement, candidate_position;
+  std::vector<Eigen::Quaterniond, Eigen::aligned_allocator<Eigen::Quaterniond>> candidate_rotation;
 
   int Find(std::uint64_t key) const {
     return internal::FindRecordByKey(prev, order, num_prev, key);
@@ -175,6 +205,10 @@ struct CorotationalContactStep::Impl {
   // Evaluate() of the current shape (or its cached copy) plus the contacts.
   double EvaluateAll(bool tangent);
   void BadTick(RodContactStepOutput* out);
+  // The guard: back to the last good shape (rest before any), history and filters forgotten.
+  void Restore();
+  // An implausible tick: zero force at once, the rod restored; `handle` fills the output's rod.
+  void Implausible(const Pose& handle, RodContactStepOutput* out);
 };
 
 Status ValidateCorotationalContactStepDef(const CorotationalContactStepDef& d) {
@@ -205,6 +239,26 @@ Status ValidateCorotationalContactStepDef(const CorotationalContactStepDef& d) {
   }
   if (!std::isfinite(d.tolerance) || !(d.tolerance > 0.0)) {
     return Status::Error(w + "\"tolerance\" must be finite and > 0 (got " + Num(d.tolerance) + ")");
+  }
+  if (!std::isfinite(d.recovery_residual) || !(d.recovery_residual > 0.0)) {
+    return Status::Error(w + "\"recovery_residual\" must be finite and > 0 (got " +
+                         Num(d.recovery_residual) + ")");
+  }
+  if (d.max_newton_iterations < 1) {
+    return Status::Error(w + "\"max_newton_iterations\" must be >= 1 (got " +
+                         std::to_string(d.max_newton_iterations) + ")");
+  }
+  if (!std::isfinite(d.implausible_residual) || !(d.implausible_residual >= d.recovery_residual)) {
+    return Status::Error(w + "\"implausible_residual\" must be finite and >= recovery_residual (got " +
+                         Num(d.implausible_residual) + ")");
+  }
+  if (!std::isfinite(d.contact_patch_m) || d.contact_patch_m < 0.0) {
+    return Status::Error(w + "\"contact_patch_m\" must be finite and >= 0 (got " +
+                         Num(d.contact_patch_m) + ")");
+  }
+  if (!std::isfinite(d.max_step_rotation_rad) || !(d.max_step_rotation_rad > 0.0)) {
+    return Status::Error(w + "\"max_step_rotation_rad\" must be finite and > 0 (got " +
+                         Num(d.max_step_rotation_rad) + ")");
   }
   return Status::Ok();
 }
@@ -252,8 +306,15 @@ Status CorotationalContactStep::Create(const CorotationalRod& rod,
   impl->prev.assign(def.max_contacts, Record());
   impl->next.assign(def.max_contacts, Record());
   impl->order.assign(def.max_contacts, 0);
+  impl->weights.reserve(def.max_contacts);
   impl->contact_loads.Resize(model.num_nodes);
   impl->cached_residual.setZero(6 * model.num_elements);
+  impl->good_displacement = impl->state.displacement_m;
+  impl->good_position = impl->state.position_m;
+  impl->good_rotation = impl->state.rotation;
+  impl->candidate_displacement = impl->state.displacement_m;
+  impl->candidate_position = impl->state.position_m;
+  impl->candidate_rotation = impl->state.rotation;
   impl->objects = std::move(objects);
   out->impl_ = std::move(impl);
   return Status::Ok();
@@ -382,6 +443,7 @@ double CorotationalContactStep::Impl::AddContacts(bool tangent) {
   const double load = std::max({fn, rf0.cwiseAbs().maxCoeff(), inv_l * rm0.cwiseAbs().maxCoeff()});
   const double den = rod->scaled_stiffness_norm() * dn + fn;
   s.backward_error = den > 0.0 ? rn / den : rn;
+  residual_force_n = rn;
   if (!std::isfinite(rn) || !std::isfinite(load)) return std::numeric_limits<double>::infinity();
   return load > 0.0 ? rn / load : rn;
 }
@@ -425,11 +487,61 @@ void CorotationalContactStep::Impl::BadTick(RodContactStepOutput* out) {
   Forget();
 }
 
+void CorotationalContactStep::Impl::Restore() {
+  CorotationalState& s = state;
+  have_candidate = false;
+  last_force.setZero();
+  last_moment.setZero();
+  // Escalation: a restart right after a restart goes back to rest (the good shape did not help).
+  ++restarts_in_row;
+  if (restarts_in_row > 1) have_good = false;
+  if (have_good) {
+    // Same sizes: element-wise copies, no allocation.
+    s.displacement_m = good_displacement;
+    s.position_m = good_position;
+    s.rotation = good_rotation;
+  } else {
+    rod->Reset(&s);
+  }
+  s.factor_valid = false;
+  s.iterations_since_factor = 0;
+  cached = false;
+  force_filter.Reset();
+  moment_filter.Reset();
+  Forget();
+}
+
+void CorotationalContactStep::Impl::Implausible(const Pose& handle, RodContactStepOutput* out) {
+  Restore();
+  ++warnings.implausible;
+  out->contacts.clear();
+  out->solve.contacts.clear();
+  rod->Fill(state, handle, &out->solve.rod);
+  out->solve.handle_force_n.setZero();
+  out->solve.handle_moment_nm.setZero();
+  out->solve.converged = false;
+  out->solve.max_force_change_n = 0.0;
+  out->solve.residual_m = 0.0;
+  out->solve.flags |= kContactFlagImplausible;
+  out->handle_force_n.setZero();
+  out->handle_moment_nm.setZero();
+  ++tick;
+}
+
 void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactStepOutput* out) {
   Impl& m = *impl_;
   const RodModel& model = m.rod->model();
   CorotationalState& s = m.state;
   out->solve.flags = 0;
+  if (m.have_candidate) {
+    // Last tick was accepted: its shape is the good one now.
+    m.restarts_in_row = 0;
+    std::swap(m.good_displacement, m.candidate_displacement);
+    std::swap(m.good_position, m.candidate_position);
+    std::swap(m.good_rotation, m.candidate_rotation);
+    m.have_good = true;
+    m.have_candidate = false;
+  }
   if (!PoseOk(handle) || !std::isfinite(dt_s) || !(dt_s > 0.0)) {
     m.BadTick(out);
     return;
@@ -461,8 +573,11 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   }
   out->contacts = m.contacts;  // capacity reserved: no allocation
 
-  // 3. Each contact: validity, its plane and material, its history by key, in the handle frame.
+  // 3. Each contact: validity, its plane and material (its stiffness shared along a line
+  //    contact: ContactLengthWeights), its history by key, in the handle frame.
   const int count = static_cast<int>(m.contacts.size());
+  ContactLengthWeights(m.contacts, m.def.contact_patch_m,
+                       m.def.collision.margin_m > 0.0 ? m.def.collision.margin_m : 1e-5, &m.weights);
   for (int i = 0; i < count; ++i) {
     const RodContact& c = m.contacts[i];
     Slot& sl = m.slots[i];
@@ -484,8 +599,9 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     // pen(x) = pen* - n . (x - x*): the collider's depth at the point it measured.
     sl.plane_w = c.penetration_depth_m + sl.n_w.dot(c.point_on_rod_m);
     const ContactMaterial& mat = m.objects[c.object].material;
-    sl.k_n = mat.stiffness_n_per_m + mat.damping_n_s_per_m / dt_s;
-    sl.k_t = m.def.tangential_stiffness_ratio * mat.stiffness_n_per_m;
+    const double w = m.weights[i];
+    sl.k_n = w * (mat.stiffness_n_per_m + mat.damping_n_s_per_m / dt_s);
+    sl.k_t = w * m.def.tangential_stiffness_ratio * mat.stiffness_n_per_m;
     sl.mu_s = mat.mu_static;
     sl.mu_d = mat.mu_dynamic;
     sl.latched = false;
@@ -500,7 +616,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       sl.pen_prev = 0.0;
       sl.slipping_prev = false;
     }
-    sl.b_hat = (mat.damping_n_s_per_m / dt_s) * sl.pen_prev;
+    sl.b_hat = w * (mat.damping_n_s_per_m / dt_s) * sl.pen_prev;
     sl.n_h = rot.transpose() * sl.n_w;
     sl.plane_h = sl.plane_w - sl.n_w.dot(pos);
     sl.anchor_h = rot.transpose() * (sl.anchor_w - pos);
@@ -518,29 +634,70 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   //    Modified Newton can diverge with a stale factor once the tangent has moved far (stiff
   //    contacts sliding, large rotations): an iteration that would step from a residual larger
   //    than the previous one with a stale factor re-factors first, and a tick that ends with a
-  //    larger residual than it started with drops the factor for the next tick.
+  //    larger residual than it started with drops the factor for the next tick. A tick stops
+  //    early at the tolerance or once the backward error is at round-off (kRoundOffBackwardError:
+  //    below it no iteration changes the answer). A tick whose budget leaves the residual above
+  //    recovery_residual iterates on with fresh factors up to max_newton_iterations (recovery).
   const int budget = m.def.newton_iterations;
+  const int cap = std::max(budget, m.def.max_newton_iterations);
+  int limit = budget;
   int iterations = 0, factorizations = 0;
   double rho = 0.0, previous_rho = std::numeric_limits<double>::infinity(), first_rho = 0.0;
-  bool factored_this_tick = false;
+  bool factored_this_tick = false, recovering = false, failed = false, stepped = false;
+  double rho_before_step = std::numeric_limits<double>::infinity(), step_alpha = 1.0;
+  int backtracks = 0;
   for (int it = 0;; ++it) {
     const std::uint64_t signature = m.EvaluateContacts();
-    const bool last = it == budget;
+    bool last = it >= limit;
     bool refactor = !last && (!s.factor_valid ||
                               s.iterations_since_factor >= m.def.refactor_every ||
                               signature != m.factor_signature);
     rho = m.EvaluateAll(refactor);
     if (it == 0) first_rho = rho;
-    if (!last && !refactor && std::isfinite(rho) && rho > m.def.tolerance && rho >= previous_rho) {
+    bool converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+    if (recovering && stepped && !last && !converged && !(rho < rho_before_step) &&
+        it >= budget + kFreeRecoveryIterations && backtracks < kMaxBacktracks) {
+      // Recovery backtracks: a step that did not lower the residual is halved. Newton across a
+      // contact's on/off switch or a stick/slip switch can cycle between two shapes (measured: a
+      // single explorer contact in the molar alternating at a residual of 1.8 for 8 iterations);
+      // shorter steps land on the switch and converge. Not in the first kFreeRecoveryIterations:
+      // a full step that raises the max-norm residual is often the right one (the stiff axial
+      // rows dominate that norm; canal_niti at 50 elements: 0.9, 7.7, 46, 0.2, 1e-2, 1e-11).
+      step_alpha *= 0.5;
+      ++backtracks;
+      m.rod->RescaleLastStep(step_alpha, &s);
+      m.cached = false;
+      continue;
+    }
+    if (last && !converged && std::isfinite(rho) && rho > m.def.recovery_residual && limit < cap) {
+      // Recovery: the budget left the shape far from equilibrium; iterate on, fresh factors.
+      recovering = true;
+      limit = cap;
+      last = false;
       refactor = true;
       rho = m.EvaluateAll(true);
     }
+    if (!last && !refactor && std::isfinite(rho) && !converged && rho >= previous_rho) {
+      refactor = true;
+      rho = m.EvaluateAll(true);
+    }
+    if (recovering && !refactor && !last) {
+      refactor = true;
+      rho = m.EvaluateAll(true);
+    }
+    converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
     previous_rho = rho;
-    if (last && !factored_this_tick && std::isfinite(rho) && rho > first_rho && rho > m.def.tolerance) {
+    if (last && !factored_this_tick && std::isfinite(rho) && rho > first_rho && !converged) {
       s.factor_valid = false;
     }
-    if (last || !std::isfinite(rho) || rho <= m.def.tolerance) break;
-    const IterationReport rep = m.rod->SolveAndUpdate(refactor, rho, &s);
+    if (last || !std::isfinite(rho) || converged) break;
+    const IterationReport rep =
+        m.rod->SolveAndUpdate(refactor, rho, &s, m.def.max_step_rotation_rad,
+                              kMaxStepTranslationOverLength * model.length_m);
+    rho_before_step = rho;
+    step_alpha = rep.step_length;
+    stepped = true;
+    backtracks = 0;
     if (rep.refactored) {
       factored_this_tick = true;
       ++factorizations;
@@ -553,17 +710,61 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       s.factor_valid = false;
       out->solve.flags |= kContactFlagNotConverged;
       ++m.warnings.not_converged;
+      failed = true;
       break;
     }
     m.cached = false;
     ++iterations;
   }
-  if (!std::isfinite(rho)) {
-    // Non-finite values in the shape: back to rest, zero force.
-    m.rod->Reset(&s);
+  if (recovering) {
+    out->solve.flags |= kContactFlagRecovered;
+    ++m.warnings.recovered;
+  }
+  if (!failed && std::isfinite(rho) && rho > m.def.implausible_residual &&
+      m.residual_force_n > kImplausibleResidualForceN && m.have_good && m.held_in_row < kMaxHeldTicks) {
+    // Recovery could not bring the residual down this tick (Newton cycling across contact
+    // switches): hold the last accepted force and restart next tick from the good shape, whose
+    // contact history is still the one remembered. Not a fault: a force the scene did produce
+    // one tick ago, for at most kMaxHeldTicks ticks.
+    ++m.held_in_row;
+    ++m.warnings.held;
+    s.displacement_m = m.good_displacement;
+    s.position_m = m.good_position;
+    s.rotation = m.good_rotation;
+    s.factor_valid = false;
+    s.iterations_since_factor = 0;
     m.cached = false;
-    m.BadTick(out);
+    m.residual = rho;
+    m.rod->Fill(s, handle, &out->solve.rod);
+    out->solve.contacts.clear();
+    out->solve.handle_force_n = rot * m.last_force;
+    out->solve.handle_moment_nm = rot * m.last_moment;
+    out->solve.converged = false;
+    out->solve.sweeps = iterations;
+    out->solve.max_force_change_n = 0.0;
+    out->solve.residual_m = 0.0;
+    out->solve.flags |= kContactFlagHeld;
+    out->handle_force_n = m.force_filter.Update(out->solve.handle_force_n);
+    out->handle_moment_nm = m.moment_filter.Update(out->solve.handle_moment_nm);
+    ++m.tick;
     return;
+  }
+  if (!std::isfinite(rho) ||
+      (!failed && rho > m.def.implausible_residual && m.residual_force_n > kImplausibleResidualForceN)) {
+    // The guard: non-finite values, or a residual that recovery could not bring down for
+    // kMaxHeldTicks ticks. The shape is not one the rod can be in: zero force at once, back to
+    // the last good shape.
+    m.held_in_row = 0;
+    m.Implausible(handle, out);
+    return;
+  }
+  m.held_in_row = 0;
+  if (rho <= m.def.recovery_residual) {
+    // A good shape: remembered for the guard (same sizes: copies, no allocation).
+    m.candidate_displacement = s.displacement_m;
+    m.candidate_position = s.position_m;
+    m.candidate_rotation = s.rotation;
+    m.have_candidate = true;
   }
   m.residual = rho;
 
@@ -607,7 +808,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       r.anchor_w = cf.point_m;
     } else if (sl.on_cone) {
       // Slipping: move the anchor so the spring carries exactly the friction force.
-      r.anchor_w = cf.point_m + cf.tangential_force_n / sl.k_t;
+      r.anchor_w = sl.k_t > 0.0 ? Vector3d(cf.point_m + cf.tangential_force_n / sl.k_t) : cf.point_m;
       const Vector3d step = r.anchor_w - sl.anchor_w;
       const double speed = (step - step.dot(sl.n_w) * sl.n_w).norm() / dt_s;
       r.slipping = speed >= m.def.restick_speed_m_per_s;
@@ -624,6 +825,9 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   std::sort(m.order.begin(), m.order.begin() + kept,
             [&recs](int a, int b) { return recs[a].key < recs[b].key; });
 
+  // The raw force and moment of an accepted tick, handle frame (for a held tick).
+  m.last_force = rot.transpose() * out->solve.handle_force_n;
+  m.last_moment = rot.transpose() * out->solve.handle_moment_nm;
   // 6. Smooth what the device renders.
   out->handle_force_n = m.force_filter.Update(out->solve.handle_force_n);
   out->handle_moment_nm = m.moment_filter.Update(out->solve.handle_moment_nm);
@@ -643,6 +847,17 @@ void CorotationalContactStep::Reset() {
   m.factor_signature = 0;
   m.residual = 0.0;
   m.cached = false;
+  m.have_good = false;
+  m.have_candidate = false;
+  m.held_in_row = 0;
+  m.restarts_in_row = 0;
+  m.last_force.setZero();
+  m.last_moment.setZero();
+}
+
+void CorotationalContactStep::RestoreLastGood() {
+  impl_->Restore();
+  ++impl_->warnings.implausible;
 }
 
 void CorotationalContactStep::set_collide_every(int k) { impl_->def.collide_every = k < 1 ? 1 : k; }

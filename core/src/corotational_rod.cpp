@@ -325,14 +325,18 @@ IterationReport CorotationalRod::Iterate(const std::vector<LoadDef>& loads, doub
 }
 
 IterationReport CorotationalRod::SolveAndUpdate(bool refactor, double residual,
-                                                CorotationalState* s) const {
+                                                CorotationalState* s,
+                                                double max_rotation_rad,
+                                                double max_translation_m) const {
   static const std::vector<LoadDef> kNoLoads;  // the line search, the only user of loads, is off
-  return Step(kNoLoads, 1.0, refactor || !s->factor_valid, residual, s, false);
+  return Step(kNoLoads, 1.0, refactor || !s->factor_valid, residual, s, false, max_rotation_rad,
+              max_translation_m);
 }
 
 IterationReport CorotationalRod::Step(const std::vector<LoadDef>& loads, double lambda,
                                       bool refactor, double residual, CorotationalState* s,
-                                      bool line_search) const {
+                                      bool line_search, double max_rotation_rad,
+                                      double max_translation_m) const {
   IterationReport rep;
   rep.residual = residual;
   if (!std::isfinite(rep.residual)) {
@@ -366,6 +370,14 @@ IterationReport CorotationalRod::Step(const std::vector<LoadDef>& loads, double 
   }
   const double s0 = s->delta.dot(s->residual);
   double alpha = 1.0;
+  // Step limit: the largest nodal spin increment at most max_rotation_rad (see the header).
+  double max_spin = 0.0, max_move = 0.0;
+  for (int i = 1; i < model_.num_nodes; ++i) {
+    max_spin = std::max(max_spin, s->delta.segment<3>(6 * (i - 1) + 3).norm());
+    max_move = std::max(max_move, s->delta.segment<3>(6 * (i - 1)).norm());
+  }
+  if (max_spin > max_rotation_rad) alpha = max_rotation_rad / max_spin;
+  if (max_move * alpha > max_translation_m) alpha = max_translation_m / max_move;
   ApplyStep(alpha, s);
   // The full step is kept when it lowers the backward error (the usual case near a solution).
   if (line_search && s0 > 0.0 && !(Evaluate(loads, lambda, false, s) <= rep.residual)) {

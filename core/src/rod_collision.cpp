@@ -618,4 +618,40 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
   }
 }
 
+void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
+                          std::vector<double>* weights) {
+  // A floor: the contact solves divide by the stiffness (compliance 1 / k, anchors F / k_t).
+  constexpr double kMinContactWeight = 1e-3;
+  const int m = static_cast<int>(contacts.size());
+  weights->resize(m);
+  if (!(patch_m > 0.0)) {
+    for (int i = 0; i < m; ++i) (*weights)[i] = 1.0;
+    return;
+  }
+  const double inv_blend = blend_m > 0.0 ? 1.0 / blend_m : 1e300;
+  for (int i = 0; i < m; ++i) {
+    const RodContact& a = contacts[i];
+    // Effective gap to the nearest pressing neighbour on each side (rest arc length, m).
+    double left = patch_m, right = patch_m;
+    for (int j = 0; j < m; ++j) {
+      if (j == i) continue;
+      const RodContact& b = contacts[j];
+      if (b.object != a.object || !(a.normal.dot(b.normal) > 0.5)) continue;
+      const double d = b.arc_length_m - a.arc_length_m;
+      const double g = std::abs(d);
+      if (!(g < patch_m)) continue;
+      const double s = std::clamp(b.penetration_depth_m * inv_blend, 0.0, 1.0);
+      const double eff = g + (1.0 - s) * (patch_m - g);
+      // Equal arc lengths (two features of one element end): split between the sides by index.
+      if (d > 0.0 || (d == 0.0 && j > i)) {
+        right = std::min(right, eff);
+      } else {
+        left = std::min(left, eff);
+      }
+    }
+    const double w = 0.5 * (left + right) / patch_m;
+    (*weights)[i] = std::isfinite(w) ? std::clamp(w, kMinContactWeight, 1.0) : 1.0;
+  }
+}
+
 }  // namespace pliant::core

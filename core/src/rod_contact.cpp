@@ -85,6 +85,14 @@ Status ValidateRodContactOptions(const RodContactOptions& o) {
     return Status::Error(w + "\"restick_speed_m_per_s\" must be finite and >= 0 (got " +
                          Num(o.restick_speed_m_per_s) + ")");
   }
+  if (!std::isfinite(o.contact_patch_m) || o.contact_patch_m < 0.0) {
+    return Status::Error(w + "\"contact_patch_m\" must be finite and >= 0 (got " +
+                         Num(o.contact_patch_m) + ")");
+  }
+  if (!std::isfinite(o.contact_blend_m) || !(o.contact_blend_m > 0.0)) {
+    return Status::Error(w + "\"contact_blend_m\" must be finite and > 0 (got " +
+                         Num(o.contact_blend_m) + ")");
+  }
   return Status::Ok();
 }
 
@@ -225,6 +233,7 @@ struct RodContactState::Data {
   NodalLoads loads;
   AlignedVector<Slot> slots;
   std::vector<int> active;  // slots that passed validation
+  std::vector<double> weights;  // contact length weights (ContactLengthWeights)
   Eigen::MatrixXd a;        // 3m x 3m: W + penalty compliance (contact frames)
 
   void Forget() {
@@ -305,6 +314,7 @@ RodContactState RodContactModel::MakeState() const {
   d.ws = impl_->rod->MakeWorkspace();
   d.loads.Resize(nodes);
   d.slots.assign(m, Slot());
+  d.weights.reserve(m);
   d.active.assign(m, 0);
   d.a.setZero(3 * m, 3 * m);
   return state;
@@ -531,7 +541,9 @@ void RodContactModel::Impl::SolveT(const Pose& handle, const NodalLoads& externa
     rod->SolveAssembly(s->rhs, &s->d_ext);
     s->dd = s->d_pred - s->d_ext;
   }
-  // 3. Validate each contact and set up its frame, J^T columns, material and history.
+  // 3. Validate each contact and set up its frame, J^T columns, material (its stiffness shared
+  //    along a line contact: ContactLengthWeights) and history.
+  ContactLengthWeights(contacts, options.contact_patch_m, options.contact_blend_m, &s->weights);
   s->active.clear();
   out->contacts.resize(count);
   for (int i = 0; i < count; ++i) {
@@ -566,9 +578,10 @@ void RodContactModel::Impl::SolveT(const Pose& handle, const NodalLoads& externa
                        &sl.block1);
     sl.x_star = c.point_on_rod_m;
     sl.pen_star = c.penetration_depth_m;
-    sl.damping = mat.damping_n_s_per_m;
-    sl.k_n = mat.stiffness_n_per_m + mat.damping_n_s_per_m / dt;
-    sl.k_t = options.tangential_stiffness_ratio * mat.stiffness_n_per_m;
+    const double w = s->weights[i];
+    sl.damping = w * mat.damping_n_s_per_m;
+    sl.k_n = w * (mat.stiffness_n_per_m + mat.damping_n_s_per_m / dt);
+    sl.k_t = w * options.tangential_stiffness_ratio * mat.stiffness_n_per_m;
     sl.mu_s = mat.mu_static;
     sl.mu_d = mat.mu_dynamic;
     sl.latched = false;
@@ -587,7 +600,7 @@ void RodContactModel::Impl::SolveT(const Pose& handle, const NodalLoads& externa
       sl.slipping_prev = false;
       sl.lambda.setZero();
     }
-    sl.b_hat = (mat.damping_n_s_per_m / dt) * sl.pen_prev;
+    sl.b_hat = (sl.damping / dt) * sl.pen_prev;
     // Tangential offset of the predicted contact point from the anchor (contact frame).
     const Eigen::Vector3d offset = sl.basis.transpose() * (sl.x_star - sl.anchor);
     if (implicit) {

@@ -28,6 +28,10 @@ Status ValidateToolStepDef(const ToolStepDef& def) {
   if (!(std::isfinite(def.margin_m) && def.margin_m >= 0.0))
     return bad("margin", "must be >= 0 m", std::to_string(def.margin_m));
   if (def.max_contacts < 1) return bad("max_contacts", "must be >= 1", std::to_string(def.max_contacts));
+  if (!(std::isfinite(def.contact_patch_m) && def.contact_patch_m >= 0.0))
+    return bad("contact_patch", "must be >= 0 m", std::to_string(def.contact_patch_m));
+  if (!(std::isfinite(def.force_bound_n) && def.force_bound_n >= 0.0))
+    return bad("force_bound", "must be >= 0 N", std::to_string(def.force_bound_n));
   if (!(std::isfinite(def.tangential_stiffness_ratio) && def.tangential_stiffness_ratio > 0.0))
     return bad("tangential_stiffness_ratio", "must be > 0", std::to_string(def.tangential_stiffness_ratio));
   if (def.model == ToolModelKind::kCorotational && def.scheme == ContactScheme::kStaggered)
@@ -37,6 +41,14 @@ Status ValidateToolStepDef(const ToolStepDef& def) {
   const Status st = ValidateForceFilterDef(def.filter);
   if (!st.ok()) return Status::Error("simulation: filter: " + st.message());
   return Status::Ok();
+}
+
+double PhysicalForceBound(const RodModel& rod, double max_hand_force_n) {
+  double ei = 0.0;
+  for (const ElementSection& s : rod.element_section)
+    ei = std::max(ei, rod.youngs_modulus_pa * std::max(s.iy_m4, s.iz_m4));
+  const double l = rod.length_m > 0.0 ? rod.length_m : 1.0;
+  return std::max(0.0, max_hand_force_n) + 3.0 * ei / (l * l);
 }
 
 struct ToolStep::Impl {
@@ -52,6 +64,7 @@ struct ToolStep::Impl {
   CorotationalContactStep corotational_step;
   long ticks = 0;
   long full_updates = 0;
+  long implausible = 0;
 };
 
 ToolStep::ToolStep() = default;
@@ -95,6 +108,8 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
     step_def.contact.max_contacts = def.max_contacts;
     step_def.contact.scheme = def.scheme;
     step_def.contact.tangential_stiffness_ratio = def.tangential_stiffness_ratio;
+    step_def.contact.contact_patch_m = def.contact_patch_m;
+    step_def.contact.contact_blend_m = def.margin_m > 0.0 ? def.margin_m : 1e-5;
     step_def.filter = impl->def.filter;
     step_def.collide_every = def.collide_every;
     st = RodContactStep::Create(*impl->linear_rod, std::move(objects), step_def, &impl->linear_step);
@@ -112,6 +127,7 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
     step_def.refactor_every = def.refactor_every;
     step_def.collide_every = def.collide_every;
     step_def.tangential_stiffness_ratio = def.tangential_stiffness_ratio;
+    step_def.contact_patch_m = def.contact_patch_m;
     step_def.filter = impl->def.filter;
     st = CorotationalContactStep::Create(*impl->corotational_rod, std::move(objects), step_def,
                                          &impl->corotational_step);
@@ -133,9 +149,27 @@ void ToolStep::Step(const Pose& handle, RodContactStepOutput* out) {
   } else {
     m.corotational_step.Step(handle, m.dt_s, out);
   }
+  // The guard in depth: a raw force the scene cannot produce is a fault of the solve, whatever
+  // its cause (the model's own guard covers residuals; this covers everything else). Zero force
+  // on this tick, and a restart so the next tick does not continue from the bad state.
+  if ((out->solve.flags & kContactFlagImplausible) != 0) {
+    ++m.implausible;
+  } else if (m.def.force_bound_n > 0.0 && !(out->solve.handle_force_n.norm() <= m.def.force_bound_n)) {
+    out->solve.flags |= kContactFlagImplausible;
+    out->handle_force_n.setZero();
+    out->handle_moment_nm.setZero();
+    ++m.implausible;
+    if (m.def.model == ToolModelKind::kLinear) {
+      m.linear_step.Reset();
+    } else {
+      m.corotational_step.RestoreLastGood();
+    }
+  }
   m.full_updates += out->full_update;
   ++m.ticks;
 }
+
+long ToolStep::implausible_ticks() const { return impl_->implausible; }
 
 void ToolStep::Reset() {
   Impl& m = *impl_;
@@ -146,6 +180,7 @@ void ToolStep::Reset() {
   }
   m.ticks = 0;
   m.full_updates = 0;
+  m.implausible = 0;
 }
 
 void ToolStep::set_collide_every(int k) {

@@ -41,6 +41,7 @@ const char* SafetyEventName(SafetyEvent event) {
     case kSafetyClientFailed: return "client_failed";
     case kSafetyClientWarning: return "client_warning";
     case kSafetyWorkspaceExit: return "workspace_exit";
+    case kSafetyImplausibleForce: return "implausible_force";
     case kSafetyEventNone: break;
   }
   return "unknown";
@@ -230,6 +231,11 @@ void SafetyGovernor::Filter(const ServoClientOutput& client, double cost_s, doub
   // Client output checks.
   if (!client.ok) Raise(kSafetyClientFailed, 0.0);
   if (client.flags != 0) Raise(kSafetyClientWarning, static_cast<double>(client.flags));
+  // A physically impossible request is a fault, not a clamp to the device's peak (a diverged
+  // simulation clamped to 7.9 N is 7.9 N in the hand for as long as it lasts).
+  if (client.implausible ||
+      (client.force_bound_n > 0.0 && Finite(client.force_n) && client.force_n.norm() > client.force_bound_n))
+    Raise(kSafetyImplausibleForce, Finite(client.force_n) ? client.force_n.norm() : 0.0);
   if (!Finite(client.force_n) || (limits_.torque_output && !Finite(client.torque_nm)))
     Raise(kSafetyNonFiniteOutput, 0.0);
   // Deadline watchdog on this tick's own cost.

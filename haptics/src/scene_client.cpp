@@ -75,9 +75,20 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
     limit.used_damping_n_s_per_m = m.damping_n_s_per_m = passive.damping_n_s_per_m;
     client->limits_.push_back(limit);
   }
-  // 2. The tool.
-  core::Status st = core::ToolStep::Create(scene.spec.instrument.rod, std::move(objects),
-                                           def.simulation, 1.0 / def.rate_hz, &client->tool_);
+  // 2. The tool, with the guard's physical force bound (a hand pushing kHandForceOverPeak times
+  //    the device's peak force, core::PhysicalForceBound) unless the caller set one.
+  core::ToolStepDef sim = def.simulation;
+  core::Status st;
+  if (sim.force_bound_n == 0.0) {
+    core::RodDef rod_def = scene.spec.instrument.rod;
+    if (sim.elements > 0) rod_def.elements = sim.elements;
+    core::RodModel rod_model;
+    st = core::CompileRod(rod_def, &rod_model);
+    if (st.ok()) sim.force_bound_n = core::PhysicalForceBound(rod_model, kHandForceOverPeak * device.peak_force_n);
+  }
+  client->force_bound_n_ = sim.force_bound_n;
+  st = core::ToolStep::Create(scene.spec.instrument.rod, std::move(objects), sim, 1.0 / def.rate_hz,
+                              &client->tool_);
   if (!st.ok()) return core::Status::Error(scene.spec.source + ": " + st.message());
   client->out_ = client->tool_.MakeOutput();
   client->mount_ = scene.spec.instrument.mount;
@@ -187,6 +198,8 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
   out->max_penetration_m = deepest;
   out->full_update = out_.full_update;
   out->flags = out_.solve.flags;
+  out->implausible = (out_.solve.flags & core::kContactFlagImplausible) != 0;
+  out->force_bound_n = force_bound_n_;
   out->ok = out_.handle_force_n.allFinite() && out_.handle_moment_nm.allFinite();
 }
 

@@ -13,6 +13,7 @@ add_executable(pliant_haptics_tests
   simulated_device_test.cpp
   spsc_queue_test.cpp
   stylus_script_test.cpp
+  tick_sweep_test.cpp
 )
 target_link_libraries(pliant_haptics_tests PRIVATE pliant_haptics nlohmann_json::nlohmann_json
                                                    GTest::gtest_main Threads::Threads)

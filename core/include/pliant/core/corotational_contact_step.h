@@ -46,6 +46,20 @@ struct CorotationalContactStepDef {
   /// the co-rotational residual (about 1e-12..1e-9, growing with the element count) it only means
   /// that the whole budget is always spent.
   double tolerance = 1e-11;
+  /// Recovery (the guard against a shape that the budget leaves far from equilibrium): when the
+  /// force residual after newton_iterations is still above recovery_residual, the tick iterates
+  /// on up to max_newton_iterations in all (kContactFlagRecovered). A tick whose residual is
+  /// then still above implausible_residual, or non-finite, is implausible: zero force on that
+  /// tick, the rod back to its last good shape (kContactFlagImplausible). See the design note.
+  double recovery_residual = 1e-3;    ///< > 0.
+  int max_newton_iterations = 12;     ///< >= 1; below newton_iterations it is newton_iterations.
+  double implausible_residual = 0.25; ///< >= recovery_residual.
+  /// Contact patch length (m), >= 0: contacts of one object closer than this along the rod share
+  /// its stiffness (ContactLengthWeights, rod_collision.h), so a wall's stiffness per metre of
+  /// rod does not grow with the element count; 0 = every contact the full stiffness (the seed's).
+  double contact_patch_m = 1e-3;
+  /// Step limit of each Newton iteration: the largest nodal spin increment (rad), > 0.
+  double max_step_rotation_rad = 0.5;
   ForceFilterDef filter;      ///< handle force and moment smoothing.
 };
 
@@ -85,6 +99,12 @@ class CorotationalContactStep {
 
   /// Returns the rod to rest and forgets contacts and filter state.
   void Reset();
+
+  /// The guard's restart (also used by the tool tick when the raw force leaves the scene's
+  /// physical bound): the rod back to its last good shape (the end of the last tick whose
+  /// residual was at most recovery_residual; rest before any), the contact history and the
+  /// filters forgotten. Allocation-free.
+  void RestoreLastGood();
 
   /// Changes the collision interval during a run (the budget governor), k >= 1 (smaller values
   /// are taken as 1). Allocation-free.

@@ -115,7 +115,21 @@ class CorotationalRod {
   /// valid factor exists (the caller must then have assembled it), solves and takes the full
   /// Newton step (no line search: Evaluate() does not know the caller's terms). `residual` is the caller's measure of the residual before the
   /// step, reported back. Allocation-free.
-  IterationReport SolveAndUpdate(bool refactor, double residual, CorotationalState* state) const;
+  /// `max_rotation_rad` (> 0) limits the step: when some node's spin increment is larger, the
+  /// whole step is scaled down to it (IterationReport::step_length < 1). A full Newton step from a
+  /// shape far from equilibrium (a new stiff contact, a fast handle turn) can rotate a short
+  /// element's nodes by radians, where the co-rotational tangent no longer describes the rod and
+  /// the next step diverges; half a radian per iteration keeps every step inside the region where
+  /// the linearisation of the element rotations holds (the error of the rotation vector update
+  /// is of order theta^2 / 2).
+  /// `max_translation_m` likewise limits the largest nodal translation increment.
+  IterationReport SolveAndUpdate(bool refactor, double residual, CorotationalState* state,
+                                 double max_rotation_rad = 1e300,
+                                 double max_translation_m = 1e300) const;
+
+  /// Backtracking for callers with their own merit: the configuration before the last
+  /// SolveAndUpdate() plus `alpha` times its step (alpha in (0, 1]). Allocation-free.
+  void RescaleLastStep(double alpha, CorotationalState* state) const { ApplyStep(alpha, state); }
 
   /// Infinity norm of the unit-scaled rest stiffness (moment rows over the rod length, rotation
   /// columns times it; N/m): the ||K|| of the normwise backward error (RodSolution::residual), for
@@ -128,7 +142,8 @@ class CorotationalRod {
   // The second half of Iterate(): factor (when `refactor`; Evaluate() must have assembled the
   // tangent), solve, update with the optional line search. `residual` is Evaluate()'s result.
   IterationReport Step(const std::vector<LoadDef>& loads, double lambda, bool refactor,
-                       double residual, CorotationalState* state, bool line_search) const;
+                       double residual, CorotationalState* state, bool line_search,
+                       double max_rotation_rad = 1e300, double max_translation_m = 1e300) const;
   // Sets the configuration to saved + alpha * delta.
   void ApplyStep(double alpha, CorotationalState* state) const;
   struct ElementStiffness {

@@ -318,4 +318,21 @@ class RodCollider {
   std::uint64_t first_new_key_ = 1;  ///< next_key_ when this Collide began: keys >= it are new.
 };
 
+/// Contact length weights (the line-contact correction of the penalty law). A penalty spring
+/// per contact makes a wall's stiffness against a rod lying along it grow with the number of
+/// elements that touch it: K per element, so K / h per metre of rod, and the force of the same
+/// press doubles when the element count doubles (measured: canal_niti, co-rotational, 39 N at
+/// 100 elements where 20 to 50 elements give 0.7 to 0.8 N). With a contact patch length P, each
+/// contact's spring is K w_i, w_i = (min(g_left, P) + min(g_right, P)) / (2 P), where g is the
+/// rest arc-length distance to the nearest other contact of the same object on the same side of
+/// the rod (normals within 60 degrees) on that side of it, P when there is none: an isolated
+/// contact (a tip on a cusp) keeps w = 1 and the authored K; contacts spaced h < P along a wall
+/// share it, K h / P each, K / P per metre whatever the element count. A neighbour counts in
+/// proportion to how far it presses, s = clamp(depth / blend_m, 0, 1) (the collider's depth):
+/// g_eff = g + (1 - s) (P - g) for g < P, so a neighbour appearing at the margin changes the
+/// weight continuously, not by a jump. `weights` is resized to contacts.size() (capacity reserved:
+/// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. O(m^2) in the contacts (m <= max_contacts).
+void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
+                          std::vector<double>* weights);
+
 }  // namespace pliant::core

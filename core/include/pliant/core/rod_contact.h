@@ -114,6 +114,10 @@ struct RodContactOptions {
   double tangential_stiffness_ratio = 1.0;  ///< K_t / K of the friction spring, > 0.
   double restick_speed_m_per_s = 1e-3;      ///< slip slower than this re-sticks (m/s), >= 0.
   bool warm_start = true;  ///< start PGS from last tick's forces of the same contact keys.
+  /// Contact patch length (m), >= 0: contacts of one object closer than this along the rod share
+  /// its stiffness (ContactLengthWeights, rod_collision.h); 0 = each the full stiffness.
+  double contact_patch_m = 1e-3;
+  double contact_blend_m = 1e-4;  ///< depth over which a neighbour's share phases in (m), > 0.
 };
 
 /// Checks options: the error names the field and the rule.
@@ -148,7 +152,22 @@ enum RodContactFlag : std::uint32_t {
   kContactFlagNotConverged = 1u << 3,  ///< PGS used max_sweeps without meeting the tolerance.
   kContactFlagOverflow = 1u << 4,     ///< more contacts than max_contacts; the rest ignored.
   kContactFlagNotPredicted = 1u << 5,  ///< Solve() without Predict() at this pose: predicted here.
+  /// Co-rotational: the residual after the tick's Newton budget was above recovery_residual and
+  /// the tick iterated on (up to max_newton_iterations); the force is that of the final shape.
+  kContactFlagRecovered = 1u << 6,
+  /// The tick's state was implausible (residual still growing or above implausible_residual after
+  /// every recovery iteration, or the raw handle force over the scene's physical bound): the force
+  /// is zero on this tick, the rod restarts from its last good shape. The safety layer treats it
+  /// as a fault (kSafetyImplausibleForce).
+  kContactFlagImplausible = 1u << 7,
+  /// Co-rotational: recovery did not bring the residual below implausible_residual (finite): the
+  /// last good tick's raw force is held for this tick and the rod restarts from its shape. At
+  /// most kMaxHeldTicks in a row; the next is implausible.
+  kContactFlagHeld = 1u << 8,
 };
+
+/// Consecutive held ticks (kContactFlagHeld) before the guard declares the state implausible.
+inline constexpr int kMaxHeldTicks = 3;
 
 /// Warning counters carried in the state (every recovered error is counted).
 struct RodContactWarnings {
@@ -158,6 +177,9 @@ struct RodContactWarnings {
   long not_converged = 0;    ///< ticks where PGS ran out of sweeps.
   long overflowed = 0;       ///< contacts ignored beyond max_contacts.
   long not_predicted = 0;    ///< Solve() calls without a matching Predict().
+  long recovered = 0;        ///< co-rotational ticks that iterated past their budget (kContactFlagRecovered).
+  long implausible = 0;      ///< ticks flagged kContactFlagImplausible (zero force, restart).
+  long held = 0;             ///< co-rotational ticks flagged kContactFlagHeld (last force held, restart).
 };
 
 /// Output of a tick. Made by RodContactModel::MakeResult() (capacities reserved).

@@ -40,7 +40,26 @@ struct ToolStepDef {
   ContactScheme scheme = ContactScheme::kImplicit;  ///< linear model's contact scheme.
   double tangential_stiffness_ratio = 1.0;          ///< friction spring K_t / K, > 0.
   ForceFilterDef filter;  ///< handle force smoothing (dt_s is set from the servo rate).
+  /// Contact patch length (m), >= 0: the line-contact correction of both models
+  /// (ContactLengthWeights, rod_collision.h); 0 = a full spring per contact (the seed's).
+  double contact_patch_m = 1e-3;
+  /// The guard's bound on the raw handle force (N), >= 0; 0 = none. A tick whose raw force is
+  /// above it is implausible: zero force, kContactFlagImplausible, the rod restarted (the
+  /// co-rotational one from its last good shape). The servo client sets it from
+  /// PhysicalForceBound.
+  double force_bound_n = 0.0;
 };
+
+/// The largest handle force a scene can physically produce (N): the contact stiffness times the
+/// deepest penetration a hand can reach, plus the rod's own reaction. A hand pushing with at most
+/// `max_hand_force_n` into a penalty wall of stiffness K reaches the depth F_hand / K, where the
+/// wall pushes back with K * F_hand / K = F_hand whatever K (several contacts in equilibrium with
+/// the handle carry at most what the hand pushes, in sum); the rod adds its own clamp reaction
+/// at the largest deflection it can take, that of a cantilever bent through its whole length,
+/// 3 E I_max / L^2 (I_max the stiffest section). Quasi-static: the rod has no inertia, so the
+/// handle force is the contact forces' resultant. A raw force above this bound is not a force a
+/// trainee can meet in the scene; it is a numerical fault (docs/ACCURACY.md).
+double PhysicalForceBound(const RodModel& rod, double max_hand_force_n);
 
 /// Checks a definition; the error names the field and the rule.
 Status ValidateToolStepDef(const ToolStepDef& def);
@@ -65,6 +84,10 @@ class ToolStep {
   void Step(const Pose& handle, RodContactStepOutput* out);
   /// Forgets the state (rest shape, no contacts, filters at zero).
   void Reset();
+
+  /// Ticks the guard found implausible (kContactFlagImplausible: the model's own guard or the
+  /// force bound) since Create() / Reset().
+  long implausible_ticks() const;
 
   /// Changes the collision interval during a run (the budget governor of the servo client),
   /// k >= 1. Allocation-free.

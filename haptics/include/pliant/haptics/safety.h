@@ -74,14 +74,19 @@ enum SafetyEvent : std::uint32_t {
   kSafetyClientFailed = 1u << 11,      ///< the client returned ok = false.
   kSafetyClientWarning = 1u << 12,     ///< the client returned non-zero flags (force kept). value: flags.
   kSafetyWorkspaceExit = 1u << 13,     ///< pose outside the device workspace (+ margin). value: distance (m).
+  /// The client's request is physically implausible for the scene: the tool tick's guard fired
+  /// (ServoClientOutput::implausible) or |request| exceeds the scene's physical force bound
+  /// (ServoClientOutput::force_bound_n). A fault: zero force, hold, ramp back; never clamped to
+  /// the device's peak. value: |request| (N).
+  kSafetyImplausibleForce = 1u << 14,
 };
 
 /// Number of SafetyEvent kinds (bits 0 .. kSafetyEventKinds - 1).
-inline constexpr int kSafetyEventKinds = 14;
+inline constexpr int kSafetyEventKinds = 15;
 /// Event kinds that command zero force on the tick they are raised.
 inline constexpr std::uint32_t kSafetyFaultMask = kSafetyDeadlineMiss | kSafetyDeviceError |
                                                   kSafetyNonFiniteInput | kSafetyNonFiniteOutput |
-                                                  kSafetyClientFailed;
+                                                  kSafetyClientFailed | kSafetyImplausibleForce;
 /// Episodes kept in the event log (the first ones; later episodes are only counted).
 inline constexpr int kSafetyLogCapacity = 64;
 

@@ -51,6 +51,11 @@ struct SceneClientDef {
   int max_collide_every = 8;     ///< >= 1.
 };
 
+/// The largest force a hand pushes through a stylus, as a multiple of the device's peak force: the
+/// hand side of the guard's physical bound (core::PhysicalForceBound). 2.5 x 7.9 N = 20 N for a
+/// PHANToM Desktop: about the strongest pen-grip push (a firm precision pinch is 10 to 20 N).
+inline constexpr double kHandForceOverPeak = 2.5;
+
 /// The budget governor's rule, one window at a time: one rung up (towards cheaper settings) when
 /// the window's worst tick cost exceeded the budget and a rung is left, one down when it stayed
 /// below a quarter of the budget, else where it is. Levels in [0, num_levels).
@@ -76,6 +81,8 @@ class SceneClient : public ServoClient {
   core::Pose HandlePose(const core::Pose& stylus) const;
 
   const core::ToolStep& tool() const { return tool_; }
+  /// The guard's physical force bound (N) the tool runs with.
+  double force_bound_n() const { return force_bound_n_; }
   /// The last tick's full output (contacts, rod shape, forces).
   const core::RodContactStepOutput& last() const { return out_; }
   /// Materials the passivity limit changed (empty when none).
@@ -96,6 +103,7 @@ class SceneClient : public ServoClient {
   RodShapeFrame shape_frame_;  // staging copy for def_.shape_out
   core::Pose mount_;
   bool torque_output_ = false;
+  double force_bound_n_ = 0.0;
   std::vector<MaterialLimit> limits_;
   SceneClientDef def_;
   double period_ns_ = 1e6;

@@ -41,6 +41,11 @@ struct ServoClientOutput {
   /// Rung of the budget governor's ladder this tick ran at (0: the scene's own settings).
   std::uint8_t budget_level = 0;
   std::uint32_t flags = 0;           ///< client warning bits (core flags); non-zero is counted.
+  /// The client's own guard found its state implausible (core kContactFlagImplausible): a fault.
+  bool implausible = false;
+  /// The largest force the scene can physically produce (N, core::PhysicalForceBound); a request
+  /// above it is a fault (kSafetyImplausibleForce). 0: no bound.
+  double force_bound_n = 0.0;
   bool ok = true;                    ///< false: the client could not compute a force (zero it).
 };
 
