@@ -778,7 +778,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   out->solve.handle_force_n = -out->solve.rod.reaction_force_n;
   out->solve.handle_moment_nm = -out->solve.rod.reaction_moment_nm;
   out->solve.sweeps = iterations;
-  out->solve.converged = rho <= m.def.tolerance;
+  out->solve.converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
   out->solve.max_force_change_n = 0.0;
   out->solve.residual_m = 0.0;
   out->solve.contacts.resize(count);

@@ -310,6 +310,9 @@ BudgetRun RunPressAndSlide(double mu, int iterations, int refactor_every,
   material.mu_dynamic = (2.0 / 3.0) * mu;
   CorotationalContactStepDef def = RawDef(iterations, refactor_every);
   def.tolerance = tolerance;
+  // The budget alone: no recovery past it (the guard is measured in its own tests).
+  def.recovery_residual = 1e300;
+  def.implausible_residual = 1e300;
   Scene s;
   MakeScene(GridUnderTip(start, 0.0), material, def, &s);
   BudgetRun run;

@@ -945,5 +945,66 @@ TEST(RodCollision, StraightRodSlidingOverSphereKeepsOneContactAndOneKeyThroughIt
   EXPECT_GT(redundant, 0);
 }
 
+// ---- Contact length weights (the line-contact correction) -------------------------------------
+
+RodContact WeightContact(double arc_m, double depth_m, int object = 0,
+                         Eigen::Vector3d normal = Eigen::Vector3d::UnitZ()) {
+  RodContact c;
+  c.object = object;
+  c.arc_length_m = arc_m;
+  c.penetration_depth_m = depth_m;
+  c.normal = normal;
+  return c;
+}
+
+// An isolated contact keeps the whole stiffness; a line of contacts h apart along one wall shares
+// it, K h / P each inside the line (so the stiffness per metre is K / P for any element count);
+// another object or the other side of the rod does not share; patch 0 is the seed's law.
+TEST(ContactLengthWeights, IsolatedContactKeepsKAndALineSharesItPerMetre) {
+  const double p = 1e-3;
+  std::vector<double> w;
+  ContactLengthWeights({WeightContact(0.010, 1e-4)}, p, 1e-4, &w);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_DOUBLE_EQ(w[0], 1.0);
+  for (const int n : {10, 20, 40}) {
+    // A 4 mm line contact discretised into n contacts.
+    const double h = 4e-3 / n;
+    std::vector<RodContact> line;
+    for (int i = 0; i < n; ++i) line.push_back(WeightContact(0.01 + i * h, 2e-4));
+    ContactLengthWeights(line, p, 1e-4, &w);
+    double sum = 0.0;
+    for (double x : w) sum += x;
+    EXPECT_NEAR(w[n / 2], h / p, 1e-12) << n;
+    // Interior n - 2 contacts of h / P, two ends of (h + P) / (2 P).
+    EXPECT_NEAR(sum, (n - 2) * h / p + (h + p) / p, 1e-12) << n;
+  }
+  // Other object / opposite normal: not a neighbour.
+  ContactLengthWeights({WeightContact(0.010, 1e-4, 0), WeightContact(0.0101, 1e-4, 1)}, p, 1e-4, &w);
+  EXPECT_DOUBLE_EQ(w[0], 1.0);
+  EXPECT_DOUBLE_EQ(w[1], 1.0);
+  ContactLengthWeights({WeightContact(0.010, 1e-4), WeightContact(0.0101, 1e-4, 0, -Eigen::Vector3d::UnitZ())},
+                       p, 1e-4, &w);
+  EXPECT_DOUBLE_EQ(w[0], 1.0);
+  ContactLengthWeights({WeightContact(0.010, 1e-4), WeightContact(0.0101, 1e-4)}, 0.0, 1e-4, &w);
+  EXPECT_DOUBLE_EQ(w[0], 1.0);
+  EXPECT_DOUBLE_EQ(w[1], 1.0);
+}
+
+// A neighbour phases in with its own depth: the weight of a contact is continuous (Lipschitz with
+// constant 1 / (2 blend) in the neighbour's depth) as the neighbour goes from the margin to pressing.
+TEST(ContactLengthWeights, ANeighbourPhasesInContinuouslyWithItsDepth) {
+  const double p = 1e-3, blend = 1e-4;
+  std::vector<double> w;
+  double last = -1.0;
+  for (int k = 0; k <= 400; ++k) {
+    const double depth = -1e-4 + k * 1e-6;  // from the margin to 0.3 mm deep
+    ContactLengthWeights({WeightContact(0.010, 2e-4), WeightContact(0.0105, depth)}, p, blend, &w);
+    if (last >= 0.0) EXPECT_LE(std::abs(w[0] - last), 1e-6 / (2.0 * blend) * 1.0000001) << depth;
+    last = w[0];
+    if (depth <= 0.0) EXPECT_DOUBLE_EQ(w[0], 1.0);
+  }
+  EXPECT_NEAR(last, (0.5e-3 + p) / (2.0 * p), 1e-12);
+}
+
 }  // namespace
 }  // namespace pliant::core

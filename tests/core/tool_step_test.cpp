@@ -180,6 +180,58 @@ TEST(ToolStep, ElementsOverrideRefinesTheInstrument) {
   EXPECT_DOUBLE_EQ(tool.def().filter.dt_s, kDt);
 }
 
+// The guard: a raw force over force_bound_n is a fault of the solve. The press gives about
+// 0.35 N at its deepest (the contact in series with the rod); a bound of 0.2 N must fire there (zero
+// force on that tick, the flag), never before the raw force exceeds it, and the tool must come
+// back to producing forces once the press is shallow again. Both models.
+TEST(ToolStep, ForceOverThePhysicalBoundIsImplausibleZeroAndRestarts) {
+  Ball ball(1000.0);
+  for (const ToolModelKind model : {ToolModelKind::kLinear, ToolModelKind::kCorotational}) {
+    SCOPED_TRACE(ToolModelKindName(model));
+    ToolStepDef free_def;
+    free_def.model = model;
+    free_def.filter.kind = ForceFilterKind::kNone;
+    ToolStepDef guarded = free_def;
+    guarded.force_bound_n = 0.2;
+    ToolStep a, b;
+    ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, free_def, kDt, &a).ok());
+    ASSERT_TRUE(ToolStep::Create(Probe(), ball.objects, guarded, kDt, &b).ok());
+    RodContactStepOutput oa = a.MakeOutput(), ob = b.MakeOutput();
+    long fired = 0, fired_below = 0, after_fire_forces = 0;
+    double peak = 0.0;
+    for (int i = 0; i < 150; ++i) {
+      a.Step(PressPose(i), &oa);
+      b.Step(PressPose(i), &ob);
+      peak = std::max(peak, oa.solve.handle_force_n.norm());
+      if ((ob.solve.flags & kContactFlagImplausible) != 0) {
+        ++fired;
+        EXPECT_EQ(ob.handle_force_n.norm(), 0.0) << "tick " << i;
+        if (ob.solve.handle_force_n.norm() <= 0.2) ++fired_below;
+      } else if (fired > 0 && ob.handle_force_n.norm() > 0.0) {
+        ++after_fire_forces;
+      }
+      EXPECT_LE(ob.handle_force_n.norm(), 0.2 + 1e-12) << "tick " << i;
+    }
+    EXPECT_GT(peak, 0.3) << "the unguarded press must exceed the bound";
+    EXPECT_GT(fired, 0);
+    EXPECT_EQ(fired_below, 0) << "the guard fired under its bound";
+    EXPECT_GT(after_fire_forces, 0) << "the tool never recovered";
+    EXPECT_EQ(b.implausible_ticks(), fired);
+    EXPECT_EQ(a.implausible_ticks(), 0);
+  }
+}
+
+// PhysicalForceBound: the hand's force plus the rod's clamp reaction at a deflection of its whole
+// length, 3 E I / L^2 (closed form for the probe: steel, r = 0.25 mm, L = 20 mm).
+TEST(ToolStep, PhysicalForceBoundIsHandPlusTheRodsOwnReaction) {
+  RodModel model;
+  ASSERT_TRUE(CompileRod(Probe(), &model).ok());
+  const double r = 0.25e-3, i = 3.14159265358979323846 * r * r * r * r / 4.0, l = 20e-3;
+  const double rod = 3.0 * StainlessSteelMaterial().youngs_modulus_pa * i / (l * l);
+  EXPECT_NEAR(PhysicalForceBound(model, 20.0), 20.0 + rod, 1e-9 * (20.0 + rod));
+  EXPECT_NEAR(PhysicalForceBound(model, 0.0), rod, 1e-9 * rod);
+}
+
 TEST(ToolStep, BadSettingsAreRejectedNamingTheField) {
   Ball ball(1000.0);
   auto message = [&](ToolStepDef def, double dt = kDt) {
