@@ -1,5 +1,6 @@
 # pliant_bench: the rod solver and contact benchmarks (docs/PERFORMANCE.md). LAPACK, CGAL's AABB
-# tree and FCL are benchmark peers only; CGAL sits in one translation unit (cgal_peer.cpp).
+# tree, FCL and (when installed) MuJoCo are benchmark peers only; CGAL sits in one translation unit
+# (cgal_peer.cpp), MuJoCo in mujoco_peer.cpp.
 find_package(benchmark CONFIG REQUIRED)
 find_package(LAPACK REQUIRED)
 find_package(fcl 0.7 REQUIRED CONFIG)
@@ -28,6 +29,20 @@ target_link_libraries(pliant_bench PRIVATE pliant_curriculum pliant_haptics plia
                                            ${CMAKE_DL_LIBS})
 target_compile_definitions(pliant_bench PRIVATE PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
                                                 PLIANT_BENCH_LOCALE_DIR="${PROJECT_BINARY_DIR}/locale")
+# MuJoCo (Debian libmujoco-dev 2.2) as a peer of the tick, only where it is installed
+# (mujoco_peer.cpp). Found by header and library: Debian's mujocoConfig.cmake names
+# /usr/include/libqhull_r/, which only libqhull-dev installs, and CMake rejects the target without it.
+find_path(PLIANT_MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+find_library(PLIANT_MUJOCO_LIBRARY mujoco)
+if(PLIANT_MUJOCO_INCLUDE_DIR AND PLIANT_MUJOCO_LIBRARY)
+  target_sources(pliant_bench PRIVATE mujoco_peer.cpp)
+  target_include_directories(pliant_bench SYSTEM PRIVATE ${PLIANT_MUJOCO_INCLUDE_DIR})
+  target_link_libraries(pliant_bench PRIVATE ${PLIANT_MUJOCO_LIBRARY})
+  target_compile_definitions(pliant_bench PRIVATE PLIANT_HAVE_MUJOCO)
+  message(STATUS "pliant_bench: MuJoCo peer enabled (${PLIANT_MUJOCO_LIBRARY})")
+else()
+  message(STATUS "pliant_bench: MuJoCo not found (libmujoco-dev): no MuJoCo peer")
+endif()
 # The frame benchmark renders the training app's 3D view and an ImGui frame (pliant_gui).
 target_link_libraries(pliant_bench PRIVATE pliant_gui)
 add_dependencies(pliant_bench pliant_anatomy_assets pliant_locale)

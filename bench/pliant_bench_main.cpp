@@ -15,6 +15,9 @@
 #include "contact_bench.h"
 #include "contact_report.h"
 #include "frame_bench.h"
+#ifdef PLIANT_HAVE_MUJOCO
+#include "mujoco_peer.h"
+#endif
 #include "rod_bench.h"
 #include "rod_reporter.h"
 #include "record_bench.h"
@@ -23,7 +26,7 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pliant_bench rod|contact|tick|record|frame [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "usage: pliant_bench rod|contact|tick|record|frame|mujoco [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
     "rod:\n"
     "  Times the seed's per-tick procedure, its peers and Pliant's solvers on one cantilever\n"
     "  for 4..18, 50, 100, 200 nodes (6 DOF per node) and one co-rotational Newton iteration at\n"
@@ -39,6 +42,11 @@ constexpr const char* kUsage =
     "  fraction of the 1 ms budget; the budget approximations' force error against a full update\n"
     "  every tick on the same poses; the real-time servo thread's period jitter with and without\n"
     "  a competing busy thread.\n"
+    "mujoco:\n"
+    "  MuJoCo as a peer of the tick (built only with libmujoco-dev; also part of tick): the\n"
+    "  20-element rod as capsule links with joint springs in a tube of capsule staves, driven\n"
+    "  along Pliant's handle poses of canal_niti, vessel_probe and vessel_navigation at 1 ms;\n"
+    "  cost per mj_step, the clamp force's jumps, the inertia scale it needed to stay stable.\n"
     "frame:\n"
     "  The training app's frame time on the default scene at 1280x800 (3D view + ImGui; needs a\n"
     "  display, e.g. xvfb-run) and the real-time servo's jitter and overruns without and with the\n"
@@ -83,9 +91,9 @@ int main(int argc, char** argv) {
   }
   const std::string which = argv[1];
   if (which != "rod" && which != "contact" && which != "tick" && which != "record" &&
-      which != "frame") {
+      which != "frame" && which != "mujoco") {
     std::cerr << "pliant_bench: unknown benchmark \"" << which
-              << "\" (expected rod, contact, tick, record or frame)\n";
+              << "\" (expected rod, contact, tick, record, frame or mujoco)\n";
     return 2;
   }
   bool json = false, quick = false, long_phases = false;
@@ -114,6 +122,18 @@ int main(int argc, char** argv) {
       return 2;
     }
     return pliant::bench::RunTickBench(json, quick, std::cout);
+  }
+  if (which == "mujoco") {
+    if (!user_flags.empty()) {
+      std::cerr << "pliant_bench mujoco: --benchmark_* flags do not apply (it is not a Google Benchmark run)\n";
+      return 2;
+    }
+#ifdef PLIANT_HAVE_MUJOCO
+    return pliant::bench::RunMujocoBench(json, quick, std::cout);
+#else
+    std::cerr << "pliant_bench mujoco: built without MuJoCo (install libmujoco-dev and re-run cmake)\n";
+    return 2;
+#endif
   }
   if (which == "frame") {
     if (!user_flags.empty()) {
