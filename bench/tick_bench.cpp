@@ -17,6 +17,10 @@
 #include "pliant/haptics/scene_run.h"
 #include "pliant/haptics/stylus_script.h"
 
+#ifdef PLIANT_HAVE_MUJOCO
+#include "mujoco_peer.h"  // MuJoCo peer (issue 13)
+#endif
+
 namespace pliant::bench {
 namespace {
 
@@ -264,6 +268,16 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
     for (const TickCase& c : cases)
       if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear") default_case = &c;
 
+#ifdef PLIANT_HAVE_MUJOCO
+  // ---- MuJoCo peer (issue 13, bench/mujoco_peer.h): the tube scenes at 20 elements, printed
+  // ---- after the tables and added to the JSON as "mujoco_peer".
+  std::vector<MujocoPeerScene> peer_scenes;
+  for (const ShippedScene& s : scenes)
+    if (IsMujocoPeerScene(s.name)) peer_scenes.push_back({s.name, &s.loaded, &s.script});
+  const MujocoPeerReport mujoco_peer = RunMujocoPeer(peer_scenes, quick);
+  // ---- end MuJoCo peer
+#endif
+
   if (json) {
     nlohmann::json j;
     j["cases"] = nlohmann::json::array();
@@ -298,6 +312,9 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
       j["target"] = {{"default_scene_p99_ns", default_case->p99_ns}, {"limit_ns", 50000},
                      {"met", default_case->p99_ns <= 50000}};
     }
+#ifdef PLIANT_HAVE_MUJOCO
+    j["mujoco_peer"] = MujocoPeerJson(mujoco_peer);  // MuJoCo peer (issue 13)
+#endif
     out << j.dump(2) << "\n";
     return 0;
   }
@@ -335,6 +352,9 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
         << c.jitter.p50_ns / 1e3 << " us, p99 " << c.jitter.p99_ns / 1e3 << " us, max " << c.jitter.max_ns / 1e3
         << " us, overruns " << c.overruns << (c.fifo ? ", SCHED_FIFO" : ", no SCHED_FIFO") << "\n";
   }
+#ifdef PLIANT_HAVE_MUJOCO
+  PrintMujocoPeer(mujoco_peer, out);  // MuJoCo peer (issue 13)
+#endif
   return 0;
 }
 
