@@ -10,6 +10,7 @@ find_package(OpenGL REQUIRED)
 add_library(pliant_gui STATIC
   app_paths.cpp
   plot.cpp
+  tune.cpp
   gui/app_context.cpp
   gui/fonts.cpp
   gui/force_plot.cpp
@@ -47,6 +48,7 @@ add_executable(pliant
   report_command.cpp
   rod_command.cpp
   run_command.cpp
+  tune_command.cpp
 )
 target_link_libraries(pliant PRIVATE pliant_gui pliant_curriculum pliant_haptics pliant_core nlohmann_json::nlohmann_json
                              opencv_core opencv_imgproc opencv_imgcodecs)

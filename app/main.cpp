@@ -15,6 +15,7 @@
 #include "report_command.h"
 #include "rod_command.h"
 #include "run_command.h"
+#include "tune_command.h"
 
 namespace {
 
@@ -38,6 +39,8 @@ constexpr const char* kUsage =
     "  replay   re-simulate a recorded session: pliant replay SESSION [--verify] [--instrument P]\n"
     "  db       read the trainee database: pliant db trainees|sessions|show SESSION [--json]\n"
     "  report   a session's report with plots: pliant report SESSION --out DIR\n"
+    "  tune     speed against accuracy against a converged reference: pliant tune SCENE\n"
+    "           [--stylus S] [--max-ticks N] [--json] [--plot F.png] [--write]\n"
     "  bench    run benchmarks: pliant bench rod|contact|tick|record [--json]\n"
     "\n"
     "The trainee database is $XDG_DATA_HOME/pliant/pliant.db (or ~/.local/share/pliant/pliant.db)\n"
@@ -70,6 +73,7 @@ int Run(const std::vector<std::string>& args) {
   if (command == "bake") return RunBakeCommand(rest);
   if (command == "run") return RunRunCommand(rest);
   if (command == "bench") return RunBenchCommand(rest);
+  if (command == "tune") return RunTuneCommand(rest);
   if (command == "replay") return RunReplayCommand(rest);
   if (command == "db") return RunDbCommand(rest);
   if (command == "report") return RunReportCommand(rest);

@@ -93,8 +93,12 @@ const char* ModelName(core::ToolModelKind k) {
 }
 
 nlohmann::json OptionJson(const ModelOption& o) {
-  return {{"elements", o.elements}, {"model", ModelName(o.model)}, {"refactor_every", o.refactor_every}};
+  return {{"elements", o.elements}, {"model", ModelName(o.model)}, {"refactor_every", o.refactor_every},
+          {"collide_every", o.collide_every}, {"newton_iterations", o.newton_iterations}};
 }
+
+// A finite number, or null (JSON has no infinity).
+nlohmann::json FiniteJson(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 // ---- [SECTION] Screen state ---------------------------------------------------------------------
 
@@ -122,6 +126,14 @@ class InstructorScreen final : public Screen {
   void DrawEditor(AppContext& ctx);
   void DrawView(AppContext& ctx, float w, float h);
   void DrawSpeedAccuracy(AppContext& ctx);
+  // The scene's option now: the editor's model, elements and refactor interval, with the
+  // collision interval and Newton iterations of the last validated scene (the editor sets neither).
+  ModelOption CurrentOption() const {
+    ModelOption o = editor_->CurrentModelOption();
+    o.collide_every = editor_->spec().scene.simulation.collide_every;
+    o.newton_iterations = editor_->spec().scene.simulation.newton_iterations;
+    return app::Normalized(o);
+  }
 
   std::unique_ptr<ScenarioEditor> editor_ = std::make_unique<ScenarioEditor>();
   std::unique_ptr<Job> job_;
@@ -500,9 +512,12 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     }
     auto scenario = shown_;
     auto result = std::make_shared<SpeedAccuracyResult>();
-    // The standard options for this instrument, and the scene's current one when it is not among them.
-    std::vector<ModelOption> options = StandardModelOptions(MinimumElements(scenario->scene.spec.instrument.rod));
-    const ModelOption current = editor_->CurrentModelOption();
+    // The standard options for this instrument (at the scene's collision interval and Newton
+    // iterations), and the scene's current one when it is not among them; the converged
+    // reference is added as the last row.
+    const ModelOption current = CurrentOption();
+    std::vector<ModelOption> options = StandardModelOptions(MinimumElements(scenario->scene.spec.instrument.rod),
+                                                            current.collide_every, current.newton_iterations);
     if (std::find(options.begin(), options.end(), current) == options.end()) options.push_back(current);
     return StartJob(
         "measuring",
@@ -531,7 +546,14 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
         args["row"].get<int>() >= static_cast<int>(table_.rows.size())) {
       return ArgError(action, "row", "must be an integer in 0.." + std::to_string(table_.rows.size() - 1));
     }
-    editor_->ApplyModelOption(table_.rows[static_cast<size_t>(args["row"].get<int>())].option);
+    const ModelOption& chosen = table_.rows[static_cast<size_t>(args["row"].get<int>())].option;
+    const ModelOption current = CurrentOption();
+    if (chosen.collide_every != current.collide_every ||
+        (chosen.model == core::ToolModelKind::kCorotational && chosen.newton_iterations != current.newton_iterations)) {
+      return ArgError(action, "row", "names an option with another collision interval or Newton budget than the "
+                                     "scene's (the reference); the editor sets elements, model and refactor_every only");
+    }
+    editor_->ApplyModelOption(chosen);
     return StartValidate("validating");
   }
   return Status::Error("instructor: unknown action \"" + action +
@@ -799,26 +821,34 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
   ImGui::TextDisabled("%s", _("Tick cost is wall time measured on this machine."));
   if (!table_error_.empty()) ImGui::TextWrapped("%s", table_error_.c_str());
   if (!has_table_) return;
-  ImGui::Text("%s: %s, %lld %s, %s %.0f mN", _("Probe"), table_.probe.c_str(),
+  ImGui::Text("%s: %s, %lld %s, %s %.0f mN", _("Probe"), table_.script.c_str(),
               static_cast<long long>(table_.ticks), _("ticks"), _("reference peak force"),
               1e3 * table_.reference_peak_force_n);
-  const float plot_w = 220.0f;
+  // The reference (`pliant tune`'s): its elements and, when it did not converge, why (the
+  // library's own message, as the parser's are shown).
+  ImGui::Text("%s: %d %s, %s", _("reference"), table_.reference.option.elements, _("elements"), _("co-rotational"));
+  if (!table_.reference.converged) {
+    ImGui::SameLine();
+    ImGui::TextColored(ImVec4(0.95f, 0.6f, 0.3f, 1), "%s", table_.reference.note.c_str());
+  }
+  const float plot_w = 240.0f;
   const ImVec2 origin = ImGui::GetCursorScreenPos();
   const float avail_w = ImGui::GetContentRegionAvail().x;
   const float avail_h = ImGui::GetContentRegionAvail().y;
-  // The table.
+  // The table: errors relative to the reference's rms force (%), as `pliant tune` prints them.
   ImGui::BeginChild("table", ImVec2(std::max(100.0f, avail_w - plot_w - 8), avail_h), false);
   table_rect_ = {origin.x, origin.y, std::max(100.0f, avail_w - plot_w - 8), avail_h};
+  const std::string error_header = std::string(_("force error")) + " (%)";
   if (ImGui::BeginTable("options", 7, ImGuiTableFlags_Borders | ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_SizingFixedFit)) {
     ImGui::TableSetupColumn(_("elements"));
     ImGui::TableSetupColumn(_("model"));
     ImGui::TableSetupColumn(_("refactor"));
     ImGui::TableSetupColumn(_("p50 (us)"));
     ImGui::TableSetupColumn(_("of tick"));
-    ImGui::TableSetupColumn(_("force error (mN)"));
+    ImGui::TableSetupColumn(error_header.c_str());
     ImGui::TableSetupColumn("");
     ImGui::TableHeadersRow();
-    const ModelOption current = editor_->CurrentModelOption();
+    const ModelOption current = CurrentOption();
     for (size_t i = 0; i < table_.rows.size(); ++i) {
       const SpeedAccuracyRow& r = table_.rows[i];
       ImGui::TableNextRow();
@@ -840,13 +870,23 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
       ImGui::TableNextColumn();
       ImGui::Text("%.1f %%", 100.0 * r.fraction_of_tick);
       ImGui::TableNextColumn();
+      // The error; the front in orange, the option meeting the target at the least cost in green,
+      // a diverged one (non-finite or over the physical bound) in red.
+      const ImVec4 color = !r.eligible() ? ImVec4(0.95f, 0.35f, 0.3f, 1)
+                           : r.chosen    ? ImVec4(0.3f, 0.85f, 0.3f, 1)
+                           : r.pareto    ? ImVec4(1.0f, 0.6f, 0.2f, 1)
+                                         : ImGui::GetStyle().Colors[ImGuiCol_Text];
       if (r.reference) ImGui::TextUnformatted(_("reference"));
-      else ImGui::Text("%.2f", 1e3 * r.force_error_n);
+      else if (!r.eligible()) ImGui::TextColored(color, "%s", "!");
+      else ImGui::TextColored(color, "%.3g", 100.0 * r.rms_force_error);
       ImGui::TableNextColumn();
       const bool is_current = r.option == current;
+      const bool applicable = r.option.collide_every == current.collide_every &&
+                              (r.option.model == core::ToolModelKind::kLinear ||
+                               r.option.newton_iterations == current.newton_iterations);
       if (is_current) {
         ImGui::TextDisabled("%s", _("current"));
-      } else if (job_ == nullptr && ImGui::SmallButton(_("choose"))) {
+      } else if (applicable && job_ == nullptr && ImGui::SmallButton(_("choose"))) {
         if (Status s = Act(ctx, "choose", {{"row", static_cast<int>(i)}}); !s.ok()) ctx.Error(s.message());
       }
       ImGui::PopID();
@@ -855,35 +895,63 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
   }
   ImGui::EndChild();
   ImGui::SameLine();
-  // The cost-vs-error plot: x tick cost (us, linear from 0), y force error (mN, linear from 0).
+  // The cost-vs-error plot, log-log as `pliant tune --plot`: x tick cost (us), y rms force error
+  // (% of the reference's rms force); the front as a line, the target as a red line, the
+  // reference (error 0) on the floor a decade under the smallest error shown.
   const ImVec2 p0 = ImGui::GetCursorScreenPos();
   const ImVec2 size(plot_w, std::max(80.0f, avail_h));
   plot_rect_ = {p0.x, p0.y, size.x, size.y};
   ImDrawList* dl = ImGui::GetWindowDrawList();
   dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(30, 30, 34, 255));
   dl->AddRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(110, 110, 120, 255));
-  double max_cost = 1.0, max_err = 1e-6;
+  const double target_pct = 100.0 * table_.target;
+  double cost_lo = 1e9, cost_hi = 0.0, err_lo = target_pct, err_hi = target_pct;
   for (const SpeedAccuracyRow& r : table_.rows) {
-    if (!r.error.empty()) continue;
-    max_cost = std::max(max_cost, 1e-3 * static_cast<double>(r.tick_cost_p50_ns));
-    if (std::isfinite(r.force_error_n)) max_err = std::max(max_err, 1e3 * r.force_error_n);
+    if (!r.eligible()) continue;
+    const double c = std::max(1e-3, 1e-3 * static_cast<double>(r.tick_cost_p50_ns));
+    cost_lo = std::min(cost_lo, c);
+    cost_hi = std::max(cost_hi, c);
+    if (r.rms_force_error > 0.0) {
+      err_lo = std::min(err_lo, 100.0 * r.rms_force_error);
+      err_hi = std::max(err_hi, 100.0 * r.rms_force_error);
+    }
   }
+  if (cost_hi <= 0.0) cost_lo = cost_hi = 1.0;
+  const double floor_pct = err_lo / 10.0;
+  const double lx0 = std::log10(cost_lo) - 0.1, lx1 = std::log10(cost_hi) + 0.1;
+  const double ly0 = std::log10(floor_pct) - 0.1, ly1 = std::log10(err_hi) + 0.2;
   const float pad = 18.0f;
+  auto px = [&](double cost_us) {
+    return p0.x + pad + static_cast<float>((std::log10(std::max(1e-3, cost_us)) - lx0) / (lx1 - lx0)) * (size.x - 2 * pad);
+  };
+  auto py = [&](double err_pct) {
+    return p0.y + size.y - pad -
+           static_cast<float>((std::log10(std::max(floor_pct, err_pct)) - ly0) / (ly1 - ly0)) * (size.y - 2 * pad);
+  };
+  const float ty = py(target_pct);
+  dl->AddLine(ImVec2(p0.x + 1, ty), ImVec2(p0.x + size.x - 1, ty), IM_COL32(214, 39, 40, 255), 1.0f);
+  dl->AddText(ImVec2(p0.x + size.x - 48, ty - 15), IM_COL32(214, 39, 40, 255), _("target"));
+  for (size_t k = 1; k < table_.pareto.size(); ++k) {
+    const SpeedAccuracyRow& a = table_.rows[static_cast<size_t>(table_.pareto[k - 1])];
+    const SpeedAccuracyRow& b = table_.rows[static_cast<size_t>(table_.pareto[k])];
+    dl->AddLine(ImVec2(px(1e-3 * a.tick_cost_p50_ns), py(100.0 * a.rms_force_error)),
+                ImVec2(px(1e-3 * b.tick_cost_p50_ns), py(100.0 * b.rms_force_error)), IM_COL32(255, 127, 14, 255), 1.5f);
+  }
   for (const SpeedAccuracyRow& r : table_.rows) {
-    if (!r.error.empty() || !std::isfinite(r.force_error_n)) continue;
-    const float x = p0.x + pad + static_cast<float>(1e-3 * r.tick_cost_p50_ns / max_cost) * (size.x - 2 * pad);
-    const float y = p0.y + size.y - pad - static_cast<float>(1e3 * r.force_error_n / max_err) * (size.y - 2 * pad);
+    if (!r.eligible()) continue;
+    const ImVec2 c(px(1e-3 * r.tick_cost_p50_ns), py(100.0 * r.rms_force_error));
     const ImU32 col = r.reference ? IM_COL32(240, 200, 60, 255)
                       : r.option.model == core::ToolModelKind::kCorotational ? IM_COL32(90, 170, 250, 255)
                                                                               : IM_COL32(120, 220, 120, 255);
-    dl->AddCircleFilled(ImVec2(x, y), 3.5f, col);
+    dl->AddCircleFilled(c, r.pareto ? 4.5f : 3.0f, col);
+    if (r.chosen) dl->AddCircle(c, 7.0f, IM_COL32(214, 39, 40, 255), 0, 2.0f);
   }
   dl->AddText(ImVec2(p0.x + pad, p0.y + size.y - 16), IM_COL32(160, 160, 160, 255), _("tick cost"));
   dl->AddText(ImVec2(p0.x + 4, p0.y + 16), IM_COL32(160, 160, 160, 255), _("force error"));
   char label[64];
-  std::snprintf(label, sizeof(label), "%.0f us", max_cost);
+  std::snprintf(label, sizeof(label), "%.0f us", std::pow(10.0, lx1));
   dl->AddText(ImVec2(p0.x + size.x - 60, p0.y + size.y - 16), IM_COL32(200, 200, 200, 255), label);
-  std::snprintf(label, sizeof(label), "%.1f mN", max_err);
+  std::snprintf(label, sizeof(label), "%.2g %%", std::pow(10.0, ly1));
   dl->AddText(ImVec2(p0.x + 4, p0.y + 2), IM_COL32(200, 200, 200, 255), label);
   ImGui::Dummy(size);
 }
@@ -903,20 +971,36 @@ void InstructorScreen::Annotate(const AppContext&, nlohmann::json* out) const {
   j["table_error"] = table_error_;
   j["bake_progress"] = job_ != nullptr && job_->mode() == "baking" ? job_->progress() : bake_progress_;
   j["busy_progress"] = job_ != nullptr ? job_->progress() : 0.0;
-  if (editor_->has_scenario()) j["model"] = OptionJson(editor_->CurrentModelOption());
+  if (editor_->has_scenario()) j["model"] = OptionJson(CurrentOption());
   nlohmann::json rows = nlohmann::json::array();
   if (has_table_) {
     for (const SpeedAccuracyRow& r : table_.rows) {
       nlohmann::json row = OptionJson(r.option);
       row["tick_cost_us_p50"] = 1e-3 * static_cast<double>(r.tick_cost_p50_ns);
       row["fraction_of_tick"] = r.fraction_of_tick;
-      row["force_error_n"] = r.force_error_n;
-      row["max_force_error_n"] = r.max_force_error_n;
+      row["force_error_n"] = FiniteJson(r.force_error_n);
+      row["max_force_error_n"] = FiniteJson(r.max_force_error_n);
+      row["rms_force_error"] = FiniteJson(r.rms_force_error);
+      row["max_force_error"] = FiniteJson(r.max_force_error);
+      row["peak_force_error"] = FiniteJson(r.peak_force_error);
+      row["out_of_bound"] = r.out_of_bound || !r.finite;
       row["reference"] = r.reference;
+      row["pareto"] = r.pareto;
+      row["chosen"] = r.chosen;
       if (!r.error.empty()) row["error"] = r.error;
       rows.push_back(row);
     }
-    j["table_probe"] = table_.probe;
+    j["table_probe"] = table_.script;
+    j["table_reference"] = {{"elements", table_.reference.option.elements},
+                            {"converged", table_.reference.converged},
+                            {"note", table_.reference.note},
+                            {"rms_force_n", table_.reference.rms_force_n},
+                            {"sequence_elements", [&] {
+                               nlohmann::json e = nlohmann::json::array();
+                               for (const app::ReferenceLevel& l : table_.reference.sequence) e.push_back(l.elements);
+                               return e;
+                             }()}};
+    j["table_target"] = table_.target;
   }
   j["table"] = rows;
   j["table_rect"] = table_rect_;

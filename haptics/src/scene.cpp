@@ -439,11 +439,46 @@ class Checker : public JsonChecker {
     return true;
   }
 
-  bool ReadSimulation(const Json& j, const Field& f, double rate_hz, core::ToolStepDef* s) {
+  // simulation.accuracy: the target (0, 1] and the optional measurement of `pliant tune`.
+  bool ReadAccuracy(const Json& j, const Field& f, SceneAccuracySpec* a) {
+    if (!CheckObject(j, f,
+                     {"rms_force_error", "measured_rms_force_error", "measured_tick_p50_us",
+                      "reference_elements", "tuned"})) {
+      return false;
+    }
+    if (j.contains("rms_force_error") &&
+        !ReadNumber(j["rms_force_error"], f.Key("rms_force_error"), Range{0.0, 1.0, true, false},
+                    &a->rms_force_error)) {
+      return false;
+    }
+    if (j.contains("measured_rms_force_error") &&
+        !ReadNumber(j["measured_rms_force_error"], f.Key("measured_rms_force_error"), kNonNegative,
+                    &a->measured_rms_force_error)) {
+      return false;
+    }
+    if (j.contains("measured_tick_p50_us") &&
+        !ReadNumber(j["measured_tick_p50_us"], f.Key("measured_tick_p50_us"), kNonNegative,
+                    &a->measured_tick_p50_us)) {
+      return false;
+    }
+    if (j.contains("reference_elements") &&
+        !ReadInt(j["reference_elements"], f.Key("reference_elements"), 1, core::kMaxRodElements,
+                 &a->reference_elements)) {
+      return false;
+    }
+    if (j.contains("tuned") && !ReadString(j["tuned"], f.Key("tuned"), &a->tuned)) return false;
+    return true;
+  }
+
+  bool ReadSimulation(const Json& j, const Field& f, double rate_hz, core::ToolStepDef* s,
+                      SceneAccuracySpec* accuracy) {
     if (!CheckObject(j, f,
                      {"model", "solver", "elements", "collide_every", "refactor_every",
                       "newton_iterations", "margin", "max_contacts", "scheme",
-                      "tangential_stiffness_ratio", "filter"})) {
+                      "tangential_stiffness_ratio", "filter", "accuracy"})) {
+      return false;
+    }
+    if (j.contains("accuracy") && !ReadAccuracy(j["accuracy"], f.Key("accuracy"), accuracy)) {
       return false;
     }
     if (j.contains("model")) {
@@ -600,7 +635,7 @@ class Checker : public JsonChecker {
     spec->simulation.filter.dt_s = 1.0 / spec->servo_rate_hz;
     if (j.contains("simulation") &&
         !ReadSimulation(j["simulation"], root.Key("simulation"), spec->servo_rate_hz,
-                        &spec->simulation)) {
+                        &spec->simulation, &spec->accuracy)) {
       return false;
     }
     if (spec->simulation.model == core::ToolModelKind::kCorotational &&

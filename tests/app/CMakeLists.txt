@@ -8,6 +8,8 @@ add_executable(pliant_app_tests
   rod_command_test.cpp
   run_command_test.cpp
   session_commands_test.cpp
+  tune_command_test.cpp
+  ${PROJECT_SOURCE_DIR}/app/tune.cpp
 )
 find_package(SQLite3 REQUIRED)
 find_package(OpenCV 4 REQUIRED CONFIG COMPONENTS core imgproc imgcodecs)

@@ -432,8 +432,12 @@ TEST(InstructorScreenTest, ActionsAuthorMeasureChooseAndSave) {
   // Measure (Busy), choose a row: the scene's model changes and it still validates.
   act("measure", {{"max_ticks", 400}});
   a = annotate();
-  // The 16 standard options for the explorer (16..80 elements) and the scene's own (24, linear).
-  ASSERT_EQ(a["table"].size(), 17u);
+  // The 16 standard options for the explorer (16..80 elements), the scene's own (24, linear) and
+  // the converged reference (co-rotational, doubled from 24 elements).
+  ASSERT_EQ(a["table"].size(), 18u);
+  EXPECT_EQ(a["table"][17]["reference"], true);
+  EXPECT_EQ(a["table"][17]["model"], "corotational");
+  EXPECT_EQ(a["table"][17]["elements"], a["table_reference"]["elements"]);
   EXPECT_EQ(a["table"][16]["elements"], 24);
   EXPECT_EQ(a["table"][16]["model"], "linear");
   EXPECT_EQ(a["table_probe"], "standard probe");

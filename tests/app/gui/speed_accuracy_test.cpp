@@ -1,6 +1,7 @@
-// The speed/accuracy measurement (app/gui/speed_accuracy.h) on a real scanned molar crown with
-// the standard probe: the reference reproduces itself exactly, the other options' errors are
-// finite, non-negative and not below the reference's, and every option costs time.
+// The speed/accuracy measurement (app/gui/speed_accuracy.h, `pliant tune`'s app/tune.h) on a
+// real scanned molar crown with the standard probe: the converged reference reproduces itself
+// exactly, the other options' errors are finite, non-negative and not below the reference's, and
+// every option costs time.
 
 #include "gui/speed_accuracy.h"
 
@@ -16,22 +17,22 @@
 namespace pliant::app::gui {
 namespace {
 
-TEST(SpeedAccuracyTest, StandardOptionsAndTheirReference) {
+TEST(SpeedAccuracyTest, StandardOptions) {
   const std::vector<ModelOption> options = StandardModelOptions();
   EXPECT_EQ(options.size(), 16u);  // 4 element counts x (linear + 3 co-rotational intervals)
-  const ModelOption ref = ReferenceOption(options);
-  EXPECT_EQ(ref.elements, 40);
-  EXPECT_EQ(ref.model, core::ToolModelKind::kCorotational);
-  EXPECT_EQ(ref.refactor_every, 1);
-  // Without a co-rotational option the reference is still co-rotational at the most elements.
-  // A rod that needs 16 elements.
-  const std::vector<ModelOption> bent = StandardModelOptions(16);
+  EXPECT_EQ(options.front().elements, 5);
+  EXPECT_EQ(options.back().elements, 40);
+  for (const ModelOption& o : options) {
+    EXPECT_EQ(o.collide_every, 1);
+    EXPECT_EQ(o.newton_iterations, 2);
+  }
+  // A rod that needs 16 elements; the scene's collision interval and Newton budget carried.
+  const std::vector<ModelOption> bent = StandardModelOptions(16, 2, 3);
   ASSERT_EQ(bent.size(), 16u);
   EXPECT_EQ(bent.front().elements, 16);
   EXPECT_EQ(bent.back().elements, 80);
-  const ModelOption lin = ReferenceOption({{5, core::ToolModelKind::kLinear, 1}, {20, core::ToolModelKind::kLinear, 1}});
-  EXPECT_EQ(lin.elements, 20);
-  EXPECT_EQ(lin.model, core::ToolModelKind::kCorotational);
+  EXPECT_EQ(bent.back().collide_every, 2);
+  EXPECT_EQ(bent.back().newton_iterations, 3);
 }
 
 TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
@@ -51,10 +52,10 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
   SpeedAccuracyResult r;
   const core::Status s = MeasureSpeedAccuracy(loaded->scene, o, &r, [&](double f) { progress.push_back(f); });
   ASSERT_TRUE(s.ok()) << s.message();
-  EXPECT_EQ(r.probe, "standard probe");
-  ASSERT_EQ(r.rows.size(), 16u);  // the reference is one of the standard options
-  ASSERT_EQ(progress.size(), r.rows.size());
+  EXPECT_EQ(r.script, "standard probe");
+  ASSERT_EQ(r.rows.size(), 17u);  // the 16 standard options and the converged reference
   EXPECT_EQ(progress.back(), 1.0);
+  for (std::size_t i = 1; i < progress.size(); ++i) EXPECT_GE(progress[i], progress[i - 1]);
   EXPECT_GT(r.ticks, 800);  // the probe: ~0.3 s down, the press, 0.5 s hold, 0.3 s up
   EXPECT_LE(r.ticks, 1500);
   // The probe pressed: otherwise every error would be zero whatever the models do.
@@ -66,18 +67,26 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
   // The explorer's bent polyline needs 16 elements: the counts are 16, 20, 40, 80.
   EXPECT_EQ(MinimumElements(loaded->scene.spec.instrument.rod), 16);
   EXPECT_EQ(r.rows.front().option.elements, 16);
-  EXPECT_EQ(ref.option.elements, 80);
+  // The reference: converged by doubling from the preset's 24 elements, the last row.
+  EXPECT_EQ(r.reference_row, static_cast<int>(r.rows.size()) - 1);
+  ASSERT_TRUE(r.reference.converged) << r.reference.note;
+  ASSERT_GE(r.reference.sequence.size(), 2u);
+  EXPECT_EQ(r.reference.sequence.front().elements, 24);
+  EXPECT_LT(r.reference.sequence.back().change, 0.01);
+  EXPECT_EQ(ref.option.elements, r.reference.sequence.back().elements);
   EXPECT_EQ(ref.option.model, core::ToolModelKind::kCorotational);
   EXPECT_EQ(ref.option.refactor_every, 1);
+  EXPECT_EQ(ref.option.collide_every, 1);
+  EXPECT_EQ(ref.rms_force_error, 0.0);
   // The reference replaying its own poses reproduces its forces bit for bit.
   EXPECT_EQ(ref.force_error_n, 0.0);
   EXPECT_EQ(ref.max_force_error_n, 0.0);
   // The table, for the record (tick cost is this machine's wall time).
   for (const SpeedAccuracyRow& row : r.rows) {
-    std::printf("  %3d %-12s refactor %2d  p50 %8.1f us  rms error %9.3f mN  max %9.3f mN\n",
+    std::printf("  %3d %-12s refactor %2d  p50 %8.1f us  rms error %9.3f mN (%7.3f %%)  max %9.3f mN\n",
                 row.option.elements, core::ToolModelKindName(row.option.model), row.option.refactor_every,
                 1e-3 * static_cast<double>(row.tick_cost_p50_ns), 1e3 * row.force_error_n,
-                1e3 * row.max_force_error_n);
+                100.0 * row.rms_force_error, 1e3 * row.max_force_error_n);
   }
   std::printf("  reference peak %.3f N over %lld ticks (%lld in contact)\n", r.reference_peak_force_n,
               static_cast<long long>(r.ticks), static_cast<long long>(r.reference_contact_ticks));
@@ -86,6 +95,8 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
     SCOPED_TRACE(std::to_string(row.option.elements) + " " +
                  core::ToolModelKindName(row.option.model) + " " + std::to_string(row.option.refactor_every));
     ASSERT_TRUE(row.error.empty()) << row.error;
+    EXPECT_TRUE(row.eligible());  // finite, within the physical bound
+    EXPECT_NEAR(row.rms_force_error, row.force_error_n / r.reference_rms_force_n, 1e-12);
     EXPECT_TRUE(std::isfinite(row.force_error_n));
     EXPECT_TRUE(std::isfinite(row.max_force_error_n));
     EXPECT_GE(row.force_error_n, ref.force_error_n);
@@ -97,6 +108,9 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
     EXPECT_LT(row.force_error_n, r.reference_peak_force_n);
     if (row.force_error_n > 0.0) ++inexact;
   }
+  // The front is non-empty and the reference (error 0) is on it.
+  EXPECT_FALSE(r.pareto.empty());
+  EXPECT_TRUE(ref.pareto);
   // The 16-element linear rod is not the 80-element co-rotational one: the errors measure something.
   EXPECT_GE(inexact, 10);
 }

@@ -41,7 +41,11 @@
 ///                    "tangential_stiffness_ratio": r,
 ///                    "filter": {"type": "none"|"linear"|"slew"|"critically_damped",
 ///                               "interpolation_ticks": N | "max_change_per_tick": N |
-///                               "natural_frequency_hz": Hz}}
+///                               "natural_frequency_hz": Hz},
+///                    "accuracy": {"rms_force_error": (0, 1],       // target, default 0.05
+///                                 "measured_rms_force_error": x,   // written by `pliant tune`
+///                                 "measured_tick_p50_us": us, "reference_elements": N,
+///                                 "tuned": "text"}}
 ///   }
 ///
 /// Mesh paths are relative to the scene file's directory; "@anatomy/NAME" names the procedural
@@ -57,6 +61,7 @@
 /// The rejected alternative, loading meshes while parsing, would make a scene browser bake every
 /// mesh and would mix text errors with mesh errors.
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -104,6 +109,19 @@ struct DeviceSpec {
   double backdrive_friction_n = 0.06;        ///< Coulomb backdrive friction (N), >= 0.
 };
 
+/// The scene's accuracy target and what `pliant tune` measured when it chose the simulation
+/// settings (app/tune.h; docs/SCENES.md). Errors are relative to the rms handle force of the
+/// scene's converged reference (co-rotational, elements doubled until the force changes < 1 %).
+struct SceneAccuracySpec {
+  /// Target: rms over ticks of |F - F_reference| / rms |F_reference|, in (0, 1]. Default 5 %.
+  double rms_force_error = 0.05;
+  /// Measured by `pliant tune --write` (NaN / 0 / empty when the file does not say):
+  double measured_rms_force_error = std::numeric_limits<double>::quiet_NaN();  ///< same ratio, >= 0.
+  double measured_tick_p50_us = std::numeric_limits<double>::quiet_NaN();      ///< tick cost (us), >= 0.
+  int reference_elements = 0;  ///< elements of the converged reference, 0 = not given.
+  std::string tuned;           ///< when and by what the settings were chosen (free text).
+};
+
 /// A parsed scene. Plain data.
 struct SceneSpec {
   std::string source;        ///< the scene file's path (for messages).
@@ -117,6 +135,8 @@ struct SceneSpec {
   /// Model, solver, filter, budget knobs. Parsed field by field here (ranges in docs/SCENES.md);
   /// filter.dt_s = 1 / servo_rate_hz. ToolStep::Create validates it again.
   core::ToolStepDef simulation;
+  /// simulation.accuracy: the target of `pliant tune` and its last measurement.
+  SceneAccuracySpec accuracy;
 };
 
 /// Directories searched for "@anatomy/NAME" mesh references, in order: those given to
