@@ -3,6 +3,7 @@
 find_package(Threads REQUIRED)
 
 add_library(pliant_haptics STATIC
+  src/budget_governor.cpp
   src/device.cpp
   src/json_source_map.cpp
   src/live_run.cpp

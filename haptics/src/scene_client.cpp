@@ -1,5 +1,7 @@
 #include "pliant/haptics/scene_client.h"
 
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -8,6 +10,18 @@
 
 namespace pliant::haptics {
 
+namespace {
+
+// CPU time of the calling thread (ns), -1 when the clock is unavailable. One clock_gettime call
+// (a system call, no I/O, no lock, no allocation).
+double ThreadCpuNs() noexcept {
+  timespec ts;
+  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return -1.0;
+  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+}
+
+}  // namespace
+
 core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef& def,
                                  std::unique_ptr<SceneClient>* out) {
   if (!(std::isfinite(def.rate_hz) && def.rate_hz >= 500.0 && def.rate_hz <= 10000.0)) {
@@ -15,10 +29,9 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
                                std::to_string(def.rate_hz) + ")");
   }
   if (def.adaptive_budget &&
-      !(def.budget_fraction > 0.0 && def.budget_fraction <= 1.0 && def.budget_window_ticks >= 1 &&
-        def.max_collide_every >= 1)) {
+      !(def.budget_fraction > 0.0 && def.budget_fraction <= 1.0 && def.max_collide_every >= 1)) {
     return core::Status::Error(scene.spec.source +
-                               ": budget: fraction must be in (0, 1], window and max interval >= 1");
+                               ": budget: fraction must be in (0, 1] and max interval >= 1");
   }
   std::unique_ptr<SceneClient> client(new SceneClient());
   client->def_ = def;
@@ -82,6 +95,23 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
   client->out_ = client->tool_.MakeOutput();
   client->mount_ = scene.spec.instrument.mount;
   client->torque_output_ = device.torque_output;
+  // 3. The governor: its budget, this scene's ladder and the rod's element count (the seed).
+  if (def.adaptive_budget) {
+    BudgetGovernorDef g = def.governor;
+    g.budget_ns = def.budget_fraction * client->period_ns_;
+    g.num_rungs = client->num_levels_;
+    g.elements = std::max(client->tool_.rod_model().num_elements, 1);
+    for (int r = 0; r < client->num_levels_; ++r) {
+      // Seed of a rung never run: 0.9 per rung, from the p99 ratios of one knob step in
+      // docs/PERFORMANCE.md's budget table (0.65-0.97); each rung's own fit replaces it once run.
+      g.rungs[r].collide_every = client->levels_[r].collide_every;
+      g.rungs[r].cost_ratio = std::pow(0.9, r);
+    }
+    st = ValidateBudgetGovernorDef(g);
+    if (!st.ok()) return core::Status::Error(scene.spec.source + ": budget: " + st.message());
+    client->governor_ = BudgetGovernor(g);
+    client->ApplyLevel(client->governor_.rung(), true);
+  }
   *out = std::move(client);
   return core::Status::Ok();
 }
@@ -104,11 +134,7 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
     const std::size_t i = std::min(scheduled_tick_, def_.budget_schedule.size() - 1);
     ++scheduled_tick_;
     const int want = def_.budget_schedule[i];
-    if (want != level_) {
-      level_ = want;
-      tool_.set_collide_every(levels_[level_].collide_every);
-      tool_.set_refactor_every(levels_[level_].refactor_every);
-    }
+    if (want != level_) ApplyLevel(want, false);
   }
   out->budget_level = static_cast<std::uint8_t>(level_);
   const auto start = std::chrono::steady_clock::now();
@@ -118,32 +144,20 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
     def_.shape_out->Store(shape_frame_);
   }
   if (def_.adaptive_budget) {
-    // The budget governor: the worst tick of each window decides the next window's interval.
-    const double cost_ns =
+    // The budget governor (budget_governor.h): this tick's cost and contacts in, the next tick's
+    // rung out. The cost is the step's wall time, or the thread's CPU time since the last tick
+    // ended when that is smaller (a preempted tick did no more work).
+    const double wall_ns =
         std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count();
-    window_max_ns_ = std::max(window_max_ns_, cost_ns);
-    if (++window_ticks_ >= def_.budget_window_ticks) {
-      const double budget_ns = def_.budget_fraction * period_ns_;
-      // One rung up the ladder when over budget, one down when well under (the ladder: for the
-      // co-rotational model re-factor every 5, then 20 iterations, which costs little accuracy
-      // (docs/PERFORMANCE.md), before colliding every 2, 4, 8 ticks; for the linear model, whose
-      // factor never changes, only the collision interval).
-      const int before = level_;
-      level_ = NextBudgetLevel(level_, num_levels_, window_max_ns_, budget_ns);
-      if (level_ != before) {
-        const Level& l = levels_[level_];
-        tool_.set_collide_every(l.collide_every);
-        tool_.set_refactor_every(l.refactor_every);
-        collide_every_.store(l.collide_every, std::memory_order_relaxed);
-        refactor_every_.store(l.refactor_every, std::memory_order_relaxed);
-        if (l.collide_every > max_used_.load(std::memory_order_relaxed))
-          max_used_.store(l.collide_every, std::memory_order_relaxed);
-        if (l.refactor_every > max_refactor_used_.load(std::memory_order_relaxed))
-          max_refactor_used_.store(l.refactor_every, std::memory_order_relaxed);
-        budget_changes_.fetch_add(1, std::memory_order_relaxed);
-      }
-      window_ticks_ = 0;
-      window_max_ns_ = 0.0;
+    const double cpu_now = ThreadCpuNs();
+    double cost_ns = wall_ns;
+    if (cpu_now >= 0.0 && last_cpu_ns_ >= 0.0) cost_ns = std::min(wall_ns, cpu_now - last_cpu_ns_);
+    last_cpu_ns_ = cpu_now;
+    governor_.Observe(cost_ns, static_cast<int>(out_.contacts.size()), out_.full_update, level_);
+    const int next = governor_.Decide();
+    if (next != level_) {
+      ApplyLevel(next, true);
+      budget_changes_.fetch_add(1, std::memory_order_relaxed);
     }
   }
   out->force_n = out_.handle_force_n;
@@ -190,6 +204,20 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
   out->ok = out_.handle_force_n.allFinite() && out_.handle_moment_nm.allFinite();
 }
 
+void SceneClient::ApplyLevel(int level, bool publish) {
+  level_ = std::clamp(level, 0, num_levels_ - 1);
+  const Level& l = levels_[level_];
+  tool_.set_collide_every(l.collide_every);
+  tool_.set_refactor_every(l.refactor_every);
+  if (!publish) return;
+  collide_every_.store(l.collide_every, std::memory_order_relaxed);
+  refactor_every_.store(l.refactor_every, std::memory_order_relaxed);
+  if (l.collide_every > max_used_.load(std::memory_order_relaxed))
+    max_used_.store(l.collide_every, std::memory_order_relaxed);
+  if (l.refactor_every > max_refactor_used_.load(std::memory_order_relaxed))
+    max_refactor_used_.store(l.refactor_every, std::memory_order_relaxed);
+}
+
 void SceneClient::Reset() {
   tool_.Reset();
   tool_.set_collide_every(def_.simulation.collide_every);
@@ -198,8 +226,11 @@ void SceneClient::Reset() {
   refactor_every_ = def_.simulation.refactor_every;
   level_ = 0;
   scheduled_tick_ = 0;
-  window_ticks_ = 0;
-  window_max_ns_ = 0.0;
+  last_cpu_ns_ = -1.0;
+  if (def_.adaptive_budget) {
+    governor_.Reset();
+    ApplyLevel(governor_.rung(), true);
+  }
 }
 
 }  // namespace pliant::haptics

@@ -1,6 +1,7 @@
 # pliant_haptics_tests: devices, stylus scripts, scene files, safety and the servo loop.
 add_executable(pliant_haptics_tests
   ../common/allocation_counter.cpp
+  budget_governor_test.cpp
   json_source_map_test.cpp
   live_run_test.cpp
   replay_device_test.cpp

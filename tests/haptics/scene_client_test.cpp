@@ -87,56 +87,112 @@ TEST(SceneClient, TickAllocatesNothingAndSurvivesANonFinitePose) {
   EXPECT_NE(out.flags, 0u);
 }
 
-TEST(SceneClient, BudgetRuleClimbsOverBudgetStepsDownBelowAQuarterAndHoldsBetween) {
-  const double budget = 500e3;  // ns
-  EXPECT_EQ(NextBudgetLevel(0, 4, 40e3, budget), 0) << "well under budget at the scene's settings";
-  EXPECT_EQ(NextBudgetLevel(0, 4, 500e3, budget), 0) << "exactly the budget is not over it";
-  EXPECT_EQ(NextBudgetLevel(0, 4, 500.001e3, budget), 1);
-  EXPECT_EQ(NextBudgetLevel(3, 4, 900e3, budget), 3) << "no rung above the top";
-  EXPECT_EQ(NextBudgetLevel(2, 4, 124.9e3, budget), 1) << "below a quarter: one rung down";
-  EXPECT_EQ(NextBudgetLevel(2, 4, 125e3, budget), 2) << "a quarter holds (hysteresis)";
-  EXPECT_EQ(NextBudgetLevel(2, 4, 300e3, budget), 2);
-  EXPECT_EQ(NextBudgetLevel(0, 1, 1e9, budget), 0) << "a one-rung ladder never moves";
+TEST(SceneClient, BudgetGovernorGetsTheLadderTheBudgetAndTheRodsElements) {
+  // The client hands the governor (budget_governor.h, tested on synthetic costs there) its budget
+  // (fraction x period), this scene's ladder and the rod's element count, and feeds it every tick.
+  LoadedScene scene = PlateScene(1000.0, 0.0);
+  SceneClientDef def;
+  def.adaptive_budget = true;
+  def.budget_fraction = 0.5;
+  def.max_collide_every = 8;
+  std::unique_ptr<SceneClient> client;
+  ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
+  const BudgetGovernorDef& g = client->governor().def();
+  EXPECT_DOUBLE_EQ(g.budget_ns, 0.5e6);
+  EXPECT_EQ(g.elements, client->tool().rod_model().num_elements);
+  ASSERT_EQ(g.num_rungs, 4);  // linear: collide every 1, 2, 4, 8
+  for (int r = 0; r < 4; ++r) EXPECT_EQ(g.rungs[r].collide_every, 1 << r);
+  EXPECT_EQ(client->governor().rung(), 0) << "a 20 mm rod's seed is well within 0.5 ms";
+  ServoClientOutput out;
+  for (int i = 0; i < 20; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+  EXPECT_EQ(client->governor().ticks(), 20);
+  EXPECT_TRUE(client->governor().observed(client->governor().rung()));
+  EXPECT_TRUE(std::isfinite(client->governor().Predict(0)));
+  // The co-rotational ladder re-factors less often first: (1, 1) (1, 5) (1, 20) (2, 20) (4, 20) (8, 20).
+  def.simulation.model = core::ToolModelKind::kCorotational;
+  ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
+  EXPECT_EQ(client->governor().def().num_rungs, 6);
+  EXPECT_EQ(client->governor().def().rungs[2].collide_every, 1);
+  EXPECT_EQ(client->governor().def().rungs[5].collide_every, 8);
 }
 
-TEST(SceneClient, BudgetGovernorClimbsItsLadderWhenAlwaysOverBudget) {
-  // A budget of 1e-9 of the period (1 ps) is always exceeded: the interval doubles every window
-  // up to the cap.
+TEST(SceneClient, BudgetGovernorStartsAtTheTopWhenEvenItsSeedIsOverBudget) {
+  // A budget of 1e-9 of the period (1 ps) is under every rung's seed: the client starts at the top
+  // rung (collide every 8) and stays there; no tick can move it.
   LoadedScene scene = PlateScene(1000.0, 0.0);
   SceneClientDef def;
   def.adaptive_budget = true;
   def.budget_fraction = 1e-9;
-  def.budget_window_ticks = 10;
   def.max_collide_every = 8;
   std::unique_ptr<SceneClient> client;
   ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
+  EXPECT_EQ(client->collide_every(), 8);
   ServoClientOutput out;
-  for (int i = 0; i < 100; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
-  EXPECT_EQ(client->collide_every(), 8);  // 1 -> 2 -> 4 -> 8 in three windows, then capped
+  for (int i = 0; i < 100; ++i) {
+    client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+    EXPECT_EQ(out.budget_level, 3);
+  }
+  EXPECT_EQ(client->collide_every(), 8);
   EXPECT_EQ(client->max_collide_every_used(), 8);
-  EXPECT_EQ(client->budget_changes(), 3);
-  EXPECT_LT(client->tool().full_updates(), 40);
-  // (Staying put under budget is the rule's business, tested on synthetic costs below: a real
-  // tick's wall time can exceed any budget when the thread is preempted.)
-  // The co-rotational model climbs the re-factoring interval first (5, then 20), then collides
-  // less often: six rungs from (collide 1, refactor 1) to (8, 20).
-  def.budget_fraction = 1e-9;
+  EXPECT_EQ(client->budget_changes(), 0);
+  EXPECT_LE(client->tool().full_updates(), 13);
+  // Reset starts there again.
+  client->Reset();
+  EXPECT_EQ(client->collide_every(), 8);
+  // The co-rotational model's top rung: re-factor every 20 iterations, collide every 8 ticks.
   def.simulation.model = core::ToolModelKind::kCorotational;
   ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
   for (int i = 0; i < 10; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
-  EXPECT_EQ(client->refactor_every(), 5);
-  EXPECT_EQ(client->collide_every(), 1);
-  for (int i = 0; i < 10; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
-  EXPECT_EQ(client->refactor_every(), 20);
-  EXPECT_EQ(client->collide_every(), 1);
-  for (int i = 0; i < 100; ++i) client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
   EXPECT_EQ(client->refactor_every(), 20);
   EXPECT_EQ(client->collide_every(), 8);
-  EXPECT_EQ(client->budget_changes(), 5);
+  EXPECT_EQ(client->budget_changes(), 0);
   EXPECT_TRUE(out.force_n.allFinite());
   // Bad governor settings are named.
   def.budget_fraction = 0.0;
   EXPECT_NE(SceneClient::Create(scene, def, &client).message().find("budget"), std::string::npos);
+  def.budget_fraction = 0.5;
+  def.governor.down_hold_ticks = 0;
+  EXPECT_NE(SceneClient::Create(scene, def, &client).message().find("down_hold_ticks"), std::string::npos);
+}
+
+TEST(SceneClient, BudgetGovernorTickAllocatesNothing) {
+  LoadedScene scene = PlateScene(1000.0, 0.5);
+  SceneClientDef def;
+  def.adaptive_budget = true;
+  std::unique_ptr<SceneClient> client;
+  ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
+  ServoClientOutput out;
+  client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+  const long n = test::CountAllocations([&] {
+    for (int i = 0; i < 200; ++i)
+      client->Tick(StylusAt(Eigen::Vector3d(1e-5 * i, 0, 20.1e-3 - 1e-6 * i)), 1e-3, &out);
+  });
+  EXPECT_EQ(n, 0);
+}
+
+TEST(SceneClient, RecordedBudgetScheduleReplacesTheGovernor) {
+  // A replay of a governed run: tick k runs at the rung the recording kept for it, the last rung
+  // past the schedule's end; the governor does not run.
+  LoadedScene scene = PlateScene(1000.0, 0.0);
+  SceneClientDef def;
+  def.budget_schedule = {0, 0, 3, 3, 1};
+  std::unique_ptr<SceneClient> client;
+  ASSERT_TRUE(SceneClient::Create(scene, def, &client).ok());
+  ServoClientOutput out;
+  const int want[] = {0, 0, 3, 3, 1, 1, 1};
+  for (int k : want) {
+    client->Tick(StylusAt(Eigen::Vector3d(0, 0, 20.1e-3)), 1e-3, &out);
+    EXPECT_EQ(out.budget_level, k);
+  }
+  EXPECT_EQ(client->tool().def().collide_every, 2);
+  EXPECT_EQ(client->budget_changes(), 0);
+  EXPECT_EQ(client->governor().ticks(), 0);
+  // With the governor on, or with a rung this ladder does not have: refused.
+  def.adaptive_budget = true;
+  EXPECT_NE(SceneClient::Create(scene, def, &client).message().find("schedule"), std::string::npos);
+  def.adaptive_budget = false;
+  def.budget_schedule = {0, 4};
+  EXPECT_NE(SceneClient::Create(scene, def, &client).message().find("rung 4"), std::string::npos);
 }
 
 }  // namespace

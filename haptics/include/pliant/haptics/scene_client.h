@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "pliant/core/tool_step.h"
+#include "pliant/haptics/budget_governor.h"
 #include "pliant/haptics/live_run.h"
 #include "pliant/haptics/scene.h"
 #include "pliant/haptics/servo_client.h"
@@ -32,13 +33,17 @@ struct SceneClientDef {
   core::ToolStepDef simulation;  ///< usually the scene's; the bench and the budget study vary it.
   double rate_hz = 1000.0;       ///< servo rate (Hz): the tick's dt and the passivity limit.
   bool limit_to_passive = true;  ///< apply the passivity limit to the materials.
-  /// The budget governor (real-time runs): when the tool tick's worst cost over a window of
-  /// budget_window_ticks exceeds budget_fraction of the period it climbs one rung of a ladder of
-  /// cheaper settings, and when it falls below a quarter of that it steps down one. The ladder
-  /// starts at the scene's settings; for the co-rotational model it first re-factors the tangent
-  /// every 5, then 20 iterations, then (both models) collides every 2, 4, ... max_collide_every
-  /// ticks with the tangent-plane contacts between (their force errors: docs/PERFORMANCE.md). Off by default: a virtual-time run must not
-  /// depend on the machine's speed.
+  /// The budget governor (real-time runs; budget_governor.h): after every tick it predicts the next
+  /// tick's cost from the contact count, its trend and a cost model fitted online per rung, and
+  /// when that exceeds budget_fraction of the period it climbs at once to the cheapest rung needed
+  /// of a ladder of cheaper settings; it steps down one rung with hysteresis. The ladder starts at
+  /// the scene's settings; for the co-rotational model it first re-factors the tangent every 5,
+  /// then 20 iterations, then (both models) collides every 2, 4, ... max_collide_every ticks with
+  /// the tangent-plane contacts between (their force errors: docs/PERFORMANCE.md). The cost it
+  /// learns from is the tool step's wall time or, when smaller, the servo thread's CPU time since
+  /// the previous tick ended (CLOCK_THREAD_CPUTIME_ID): a tick the scheduler preempted did not cost
+  /// more work, and a cheaper rung would not have helped it. Off by default: a virtual-time run
+  /// must not depend on the machine's speed.
   bool adaptive_budget = false;
   /// A replay of a governed run: the ladder rung (0 = the scene's settings) each tick used, as the
   /// recording kept it (ServoSample::budget_level); ticks past its end keep the last rung. Not
@@ -47,18 +52,11 @@ struct SceneClientDef {
   /// Optional (not owned): every tick stores the rod's shape here for a renderer (wait-free).
   LatestValue<RodShapeFrame>* shape_out = nullptr;
   double budget_fraction = 0.5;  ///< of the servo period, (0, 1].
-  int budget_window_ticks = 100;  ///< >= 1.
   int max_collide_every = 8;     ///< >= 1.
+  /// The governor's tuning (priors, forgetting, hysteresis). Create() sets its budget_ns
+  /// (budget_fraction x period), its ladder (num_rungs, rungs) and elements (the rod's).
+  BudgetGovernorDef governor;
 };
-
-/// The budget governor's rule, one window at a time: one rung up (towards cheaper settings) when
-/// the window's worst tick cost exceeded the budget and a rung is left, one down when it stayed
-/// below a quarter of the budget, else where it is. Levels in [0, num_levels).
-inline int NextBudgetLevel(int level, int num_levels, double window_max_cost_ns, double budget_ns) {
-  if (window_max_cost_ns > budget_ns && level + 1 < num_levels) return level + 1;
-  if (window_max_cost_ns < 0.25 * budget_ns && level > 0) return level - 1;
-  return level;
-}
 
 /// The scene's tool stepped by the servo loop. Tick() allocates nothing and never throws.
 class SceneClient : public ServoClient {
@@ -88,6 +86,9 @@ class SceneClient : public ServoClient {
   /// Largest collision interval the governor chose, and how often it changed it.
   int max_collide_every_used() const { return max_used_.load(std::memory_order_relaxed); }
   long budget_changes() const { return budget_changes_.load(std::memory_order_relaxed); }
+  /// The budget governor (its fits and predictions; a one-rung default without adaptive_budget).
+  /// Servo thread only while a run is on.
+  const BudgetGovernor& governor() const { return governor_; }
 
  private:
   SceneClient() = default;
@@ -99,9 +100,9 @@ class SceneClient : public ServoClient {
   std::vector<MaterialLimit> limits_;
   SceneClientDef def_;
   double period_ns_ = 1e6;
-  long window_ticks_ = 0;
   std::size_t scheduled_tick_ = 0;  // next index into def_.budget_schedule
-  double window_max_ns_ = 0.0;
+  BudgetGovernor governor_;
+  double last_cpu_ns_ = -1.0;  // servo thread CPU time at the end of the last tick (ns); -1: none
   struct Level {
     int collide_every = 1;
     int refactor_every = 1;
@@ -110,6 +111,8 @@ class SceneClient : public ServoClient {
   Level levels_[kMaxLevels];
   int num_levels_ = 1;
   int level_ = 0;
+  // Sets the tool to rung `level`; `publish`: also the atomics the report reads (not in replays).
+  void ApplyLevel(int level, bool publish);
   std::atomic<int> collide_every_{1};
   std::atomic<int> refactor_every_{1};
   std::atomic<int> max_refactor_used_{1};
