@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -42,8 +43,16 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kElements = 20;            // the element count (20 links)
 constexpr int kStaves = 12;              // capsules around the lumen
 constexpr double kMinStaveRadius = 1e-3;  // staves at least 1 mm thick (see BuildMjcf)
-constexpr double kImpedance = 0.9;       // constant contact impedance d (MuJoCo's default dmin)
-constexpr double kMaxSpeed = 50.0;       // m/s: a body faster than this has diverged
+// Constant contact impedance d. A soft contact's force is -(k/R) r - (b/R) r' - a/R with
+// R = (1 - d)/d / M (engine_core_constraint.c): besides the spring and damper it carries an added
+// mass d/(1 - d) M. At
+// MuJoCo's default 0.9 the canal's 1400 N/m contacts on the file's real translational mass popped
+// through the staves within a tick (penetration 0 to 1 mm); at 0.99 they stay near 0.2 mm.
+constexpr double kImpedance = 0.99;
+// m/s: a rod body faster than this is not following the hand (the scripts move the handle at a
+// few cm/s at most, the handle_speed reported). Runs that met it peaked at 0.02-0.04 m/s; runs that
+// came within 50 m/s but not within this bounced at 1.7-9 m/s with clamp force bursts of 3-12 N.
+constexpr double kMaxSpeed = 0.5;
 constexpr double kMaxForce = 1000.0;     // N: a clamp force above this has diverged
 // MuJoCo's compiler rejects a body whose smallest principal inertia is below mjEPS (1e-14 kg m^2);
 // a 0.3 mm NiTi link's axial inertia is about 6e-15, so real inertia needs this floor.
@@ -192,11 +201,14 @@ std::string BuildMjcf(const core::RodModel& rod, const core::Pose& handle0, cons
   x.imbue(std::locale::classic());
   x << "<mujoco model=\"pliant_peer\">\n"
     << "  <compiler angle=\"radian\" inertiafromgeom=\"false\" fusestatic=\"false\"/>\n"
+    // MuJoCo's defaults but the cone: the pyramidal cone gives each of its 2 (dim - 1) edges the
+    // regulariser 2 mu^2 R, so at mu = 0.05 the normal came out hundreds of times stiffer than asked.
     << "  <option timestep=\"0.001\" gravity=\"0 0 0\" integrator=\"Euler\" solver=\"Newton\""
-       " iterations=\"100\" tolerance=\"1e-8\" cone=\"pyramidal\"/>\n"
-    // MuJoCo 2.2 sizes its stack as 5 (njmax + nv)^2 numbers: 1000 rows (a weld and ~250
-    // pyramidal contacts) is 45 MB; 8000 would be 2.6 GB.
-    << "  <size njmax=\"1000\" nconmax=\"250\"/>\n"
+       " iterations=\"100\" tolerance=\"1e-8\" cone=\"elliptic\"/>\n"
+    // Room for 600 elliptic contacts (3 rows each; the file pressed into the canal touches a few
+    // hundred stave pieces). MuJoCo 2.2's default stack is 5 (njmax + nv)^2 numbers (170 MB here,
+    // zeroed at every reset); the Newton solver needs far less (maxuse_stack is reported).
+    << "  <size njmax=\"2000\" nconmax=\"600\" nstack=\"3000000\"/>\n"
     << "  <worldbody>\n";
 
   // Body frames in the handle frame: origin and rotation.
@@ -329,8 +341,11 @@ std::string BuildMjcf(const core::RodModel& rod, const core::Pose& handle0, cons
   }
   info->stave_geoms = staves;
   x << "  </worldbody>\n"
-    // The clamp: MuJoCo's stiffest reference that its integrator safety allows (2 dt), critically damped.
-    << "  <equality>\n    <weld name=\"clamp\" body1=\"rod0\" body2=\"handle\" solref=\"0.002 1\"/>\n  </equality>\n"
+    // The clamp: MuJoCo's stiffest reference its integrator safety allows (2 dt, critically damped)
+    // at its largest impedance 0.9999. At the default impedance (0.9-0.95) the weld itself yields: a
+    // cantilever's tip deflection came out 18 % over the beam's, against -0.05 % at 0.9999.
+    << "  <equality>\n    <weld name=\"clamp\" body1=\"rod0\" body2=\"handle\" solref=\"0.002 1\""
+       " solimp=\"0.9999 0.9999 0.001 0.5 2\"/>\n  </equality>\n"
     << "</mujoco>\n";
   return x.str();
 }
@@ -397,6 +412,9 @@ struct RunResult {
   int solver_iter_max = 0;
   std::int64_t contact_ticks = 0;
   int max_contacts = 0;
+  int max_efc = 0;
+  std::int64_t max_stack_bytes = 0;
+  double max_speed = 0.0;  // fastest rod body (m/s)
   std::vector<std::string> warnings;
 };
 
@@ -448,6 +466,7 @@ RunResult RunAlong(const mjModel* m, const std::vector<core::Pose>& handle) {
     }
     std::memcpy(prev.data(), d->xpos, sizeof(double) * 3 * m->nbody);
     have_prev = true;
+    r.max_speed = std::max(r.max_speed, vmax);
     if (!(vmax <= kMaxSpeed)) {
       std::ostringstream s;
       s << "body speed " << std::setprecision(3) << vmax << " m/s at tick " << k;
@@ -463,6 +482,8 @@ RunResult RunAlong(const mjModel* m, const std::vector<core::Pose>& handle) {
       break;
     }
   }
+  r.max_efc = d->maxuse_efc;
+  r.max_stack_bytes = static_cast<std::int64_t>(d->maxuse_stack) * static_cast<std::int64_t>(sizeof(mjtNum));
   const char* names[mjNWARNING] = {"inertia", "contactfull", "cnstrfull", "vgeomfull", "badqpos",
                                    "badqvel", "badqacc", "badctrl"};
   for (int w = 0; w < mjNWARNING; ++w)
@@ -562,7 +583,8 @@ MujocoPeerVariant RunVariant(bool mass, double joint_damping_s, const core::RodM
     cfg.armature_scale = mass ? 1.0 : scale;
     MjcfInfo info;
     std::string error;
-    ModelPtr m = LoadModel(BuildMjcf(rod, pliant.handle[0], tube, cfg, &info), &error);
+    const std::string xml = BuildMjcf(rod, pliant.handle[0], tube, cfg, &info);
+    ModelPtr m = LoadModel(xml, &error);
     if (!m) { c->error = error; return v; }
     ApplyContactSolref(m.get(), cfg);
     c->bodies = m->nbody;
@@ -577,6 +599,10 @@ MujocoPeerVariant RunVariant(bool mass, double joint_damping_s, const core::RodM
     t.reason = r.reason;
     v.tries.push_back(t);
     if (r.stable) {
+      // PLIANT_MUJOCO_MJCF_DIR=DIR keeps the model that was timed (DIR/SCENE-VARIANT.xml; the rod
+      // geoms' contact solref is set after loading, see ApplyContactSolref).
+      if (const char* dir = std::getenv("PLIANT_MUJOCO_MJCF_DIR"))
+        std::ofstream(fs::path(dir) / (c->scene + "-" + v.name + ".xml")) << xml;
       v.stable = true;
       v.inertia_scale = scale;
       first = std::move(r);
@@ -611,6 +637,9 @@ MujocoPeerVariant RunVariant(bool mass, double joint_damping_s, const core::RodM
   v.solver_iterations_max = first.solver_iter_max;
   v.contact_ticks = first.contact_ticks;
   v.max_contacts = first.max_contacts;
+  v.max_constraint_rows = first.max_efc;
+  v.max_body_speed = first.max_speed;
+  v.max_stack_bytes = first.max_stack_bytes;
   v.warnings = first.warnings;
   return v;
 }
@@ -633,6 +662,9 @@ MujocoPeerCase RunCase(const MujocoPeerScene& s, bool quick, int runs) {
   if (!pliant.error.empty()) { c.error = pliant.error; return c; }
   if (pliant.handle.empty()) { c.error = "Pliant's run produced no samples"; return c; }
   c.ticks = static_cast<std::int64_t>(pliant.handle.size());
+  for (size_t k = 1; k < pliant.handle.size(); ++k)
+    c.max_handle_speed = std::max(c.max_handle_speed, (pliant.handle[k].position_m - pliant.handle[k - 1].position_m).norm() *
+                                                          spec.servo_rate_hz);
   c.pliant_p50_ns = pliant.p50_ns;
   c.pliant_p99_ns = pliant.p99_ns;
   c.pliant_max_ns = pliant.max_ns;
@@ -700,7 +732,7 @@ nlohmann::json MujocoPeerJson(const MujocoPeerReport& report) {
   for (const MujocoPeerCase& c : report.cases) {
     nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"ticks", c.ticks},
                         {"mujoco_bodies", c.bodies}, {"mujoco_dofs", c.dofs}, {"stave_geoms", c.stave_geoms},
-                        {"inertia_floored_bodies", c.inertia_floored},
+                        {"inertia_floored_bodies", c.inertia_floored}, {"max_handle_speed_m_per_s", c.max_handle_speed},
                         {"contact_stiffness_n_per_m", c.contact_stiffness_n_per_m},
                         {"contact_damping_n_s_per_m", c.contact_damping_n_s_per_m}, {"friction", c.friction},
                         {"pliant", {{"p50_ns", c.pliant_p50_ns}, {"p99_ns", c.pliant_p99_ns}, {"max_ns", c.pliant_max_ns},
@@ -724,6 +756,9 @@ nlohmann::json MujocoPeerJson(const MujocoPeerReport& report) {
         ve["solver_iterations_max"] = v.solver_iterations_max;
         ve["contact_ticks"] = v.contact_ticks;
         ve["max_contacts"] = v.max_contacts;
+        ve["max_constraint_rows"] = v.max_constraint_rows;
+        ve["max_body_speed_m_per_s"] = v.max_body_speed;
+        ve["max_stack_bytes"] = v.max_stack_bytes;
         ve["warnings"] = v.warnings;
       }
       e["mujoco"].push_back(ve);
@@ -767,14 +802,16 @@ void PrintMujocoPeer(const MujocoPeerReport& report, std::ostream& out) {
     }
     out << std::left << std::setw(19) << "" << "  " << c.ticks << " ticks, MuJoCo " << c.bodies << " bodies, "
         << c.dofs << " dofs, " << c.stave_geoms << " staves; contact " << c.contact_stiffness_n_per_m
-        << " N/m; real inertia raised to MuJoCo's 1.5e-14 kg m^2 floor on " << c.inertia_floored << " bodies\n";
+        << " N/m; handle up to " << std::setprecision(3) << c.max_handle_speed << " m/s; real inertia raised to MuJoCo's "
+           "1.5e-14 kg m^2 floor on " << c.inertia_floored << " bodies\n";
     for (const MujocoPeerVariant& v : c.variants) {
       out << std::left << std::setw(19) << "" << "  " << v.name << " sweep:";
       for (const MujocoStabilityTry& t : v.tries)
         out << " 1e" << static_cast<int>(std::lround(std::log10(t.inertia_scale))) << " "
             << (t.stable ? "stable" : "diverged (" + t.reason + ")") << ";";
       if (v.stable)
-        out << " filtered |F_mj - F_pliant| max " << std::setprecision(4) << v.max_diff_from_pliant_n << " N";
+        out << " fastest body " << std::setprecision(3) << v.max_body_speed << " m/s; filtered |F_mj - F_pliant| max "
+            << std::setprecision(4) << v.max_diff_from_pliant_n << " N";
       for (const std::string& w : v.warnings) out << " [" << w << "]";
       out << "\n";
     }
