@@ -43,14 +43,13 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kElements = 20;            // the issue's element count (20 links)
 constexpr int kStaves = 12;              // capsules around the lumen
 constexpr double kMinStaveRadius = 1e-3;  // staves at least 1 mm thick (see BuildMjcf)
-// Constant contact impedance d. A soft contact's force is -(k/R) r - (b/R) r' - a/R with
-// R = (1 - d)/d / M (engine_core_constraint.c): besides the spring and damper it carries an added
-// mass d/(1 - d) M. At
-// MuJoCo's default 0.9 the canal's 1400 N/m contacts on the file's real translational mass popped
-// through the staves within a tick (penetration 0 to 1 mm); at 0.99 they stay near 0.2 mm.
+// Constant contact impedance d. The soft contact carries an added mass d / (1 - d) M besides its
+// spring and damper (ApplyContactSolref). At MuJoCo's default 0.9 the canal's 1400 N/m contacts on
+// the file's real translational mass popped through the staves within a tick (penetration 0 to
+// 1 mm); at 0.99 they stay near 0.2 mm.
 constexpr double kImpedance = 0.99;
 // m/s: a rod body faster than this is not following the hand (the scripts move the handle at a
-// few cm/s at most, the handle_speed reported). Runs that met it peaked at 0.02-0.04 m/s; runs that
+// few cm/s at most, the handle speed reported). Runs that met it peaked at 0.02-0.13 m/s; runs that
 // came within 50 m/s but not within this bounced at 1.7-9 m/s with clamp force bursts of 3-12 N.
 constexpr double kMaxSpeed = 0.5;
 constexpr double kMaxForce = 1000.0;     // N: a clamp force above this has diverged
@@ -180,7 +179,6 @@ Inertial CylindersInertial(const std::vector<Segment>& local, double density) {
 
 // What BuildMjcf made, for the run and the report.
 struct MjcfInfo {
-  int rod_bodies = 0;
   int stave_geoms = 0;
   int inertia_floored = 0;  // bodies whose principal inertia was raised to kInertiaFloor
 };
@@ -303,7 +301,6 @@ std::string BuildMjcf(const core::RodModel& rod, const core::Pose& handle0, cons
     }
   }
   for (int j = n; j >= 0; --j) x << std::string(4 + 2 * j, ' ') << "</body>\n";
-  info->rod_bodies = n + 1;
 
   // The handle (mocap) at the first pose.
   x << "    <body name=\"handle\" mocap=\"true\" pos=\"" << Vec(handle0.position_m) << "\" quat=\""
@@ -383,13 +380,12 @@ ModelPtr LoadModel(const std::string& xml, std::string* error) {
 }
 
 // The scene's contact stiffness K and damping B (N/m, N s/m) as MuJoCo's direct reference per rod
-// geom (engine_core_constraint.c: k = K' / d^2, b = B' / d with K', B' = -solref). A soft constraint
-// obeys a1 = (1 - d) a0 + d (-b v - k r); on a body of effective mass M under a force F that is
-// M / (1 - d) r'' = F - M d k / (1 - d) r - M d b / (1 - d) r', so K = M K' / (d (1 - d)) and
-// B = M B' / (1 - d): K' = K d (1 - d) / M, B' = B (1 - d) / M. M is MuJoCo's own 1 / body_invweight0,
-// the one its solver regularises the constraint with (exact for one contact on a free body, an
-// estimate in a chain). The staves keep the default (positive) solref: for a direct reference
-// MuJoCo takes the smaller of the two geoms' values, the rod's.
+// geom. MuJoCo's soft contact force (engine_core_constraint.c) is f = (a_ref - a) / R with
+// a_ref = -b v - k r, k = K' / d^2, b = B' / d (K', B' = -solref) and R = (1 - d) / (d M), M the
+// solver's own estimate of the contact's mass, 1 / body_invweight0: a spring k / R, a damper b / R
+// and an added mass 1 / R. So K' = K d (1 - d) / M and B' = B (1 - d) / M. The staves keep the
+// default (positive) solref: for a direct reference MuJoCo takes the smaller of the two geoms'
+// values, the rod's.
 void ApplyContactSolref(mjModel* m, const PeerConfig& cfg) {
   const double d = kImpedance;
   for (int g = 0; g < m->ngeom; ++g) {
@@ -416,10 +412,20 @@ struct RunResult {
   std::int64_t max_stack_bytes = 0;
   double max_speed = 0.0;  // fastest rod body (m/s)
   std::vector<std::string> warnings;
+  MujocoStepProfile profile;  // with `profile` only
 };
 
-RunResult RunAlong(const mjModel* m, const std::vector<core::Pose>& handle) {
+// MuJoCo's own timers (mjcb_time) in microseconds.
+mjtNum TimerMicroseconds() {
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// One run along the handle poses from rest. `profile`: with MuJoCo's timers on (a separate run:
+// they add clock reads to the step), their means per step in r.profile.
+RunResult RunAlong(const mjModel* m, const std::vector<core::Pose>& handle, bool profile = false) {
   RunResult r;
+  mjfTime old_time = mjcb_time;
+  if (profile) mjcb_time = TimerMicroseconds;
   DataPtr d(mj_makeData(m));
   mj_resetData(m, d.get());
   const int weld = mj_name2id(m, mjOBJ_EQUALITY, "clamp");
@@ -481,6 +487,14 @@ RunResult RunAlong(const mjModel* m, const std::vector<core::Pose>& handle) {
       r.reason = s.str();
       break;
     }
+  }
+  mjcb_time = old_time;
+  if (profile && r.ticks > 0) {
+    const double n = static_cast<double>(r.ticks);
+    r.profile.step_us = d->timer[mjTIMER_STEP].duration / n;
+    r.profile.collision_us = d->timer[mjTIMER_POS_COLLISION].duration / n;
+    r.profile.make_constraint_us = (d->timer[mjTIMER_POS_MAKE].duration + d->timer[mjTIMER_POS_PROJECT].duration) / n;
+    r.profile.solver_us = d->timer[mjTIMER_CONSTRAINT].duration / n;
   }
   r.max_efc = d->maxuse_efc;
   r.max_stack_bytes = static_cast<std::int64_t>(d->maxuse_stack) * static_cast<std::int64_t>(sizeof(mjtNum));
@@ -623,6 +637,7 @@ MujocoPeerVariant RunVariant(bool mass, double joint_damping_s, const core::RodM
   v.p50_ns = Median(p50);
   v.p99_ns = Median(p99);
   v.max_ns = Median(mx);
+  v.profile = RunAlong(model.get(), pliant.handle, true).profile;
   // The clamp force: raw, and through the scene's filter (what Pliant's handle force went through).
   v.weld = Jumps(first.force);
   core::ForceFilter filter;
@@ -758,6 +773,8 @@ nlohmann::json MujocoPeerJson(const MujocoPeerReport& report) {
         ve["max_contacts"] = v.max_contacts;
         ve["max_constraint_rows"] = v.max_constraint_rows;
         ve["max_body_speed_m_per_s"] = v.max_body_speed;
+        ve["profile_mean_us"] = {{"step", v.profile.step_us}, {"collision", v.profile.collision_us},
+                                 {"make_constraint", v.profile.make_constraint_us}, {"solver", v.profile.solver_us}};
         ve["max_stack_bytes"] = v.max_stack_bytes;
         ve["warnings"] = v.warnings;
       }
@@ -810,7 +827,10 @@ void PrintMujocoPeer(const MujocoPeerReport& report, std::ostream& out) {
         out << " 1e" << static_cast<int>(std::lround(std::log10(t.inertia_scale))) << " "
             << (t.stable ? "stable" : "diverged (" + t.reason + ")") << ";";
       if (v.stable)
-        out << " fastest body " << std::setprecision(3) << v.max_body_speed << " m/s; filtered |F_mj - F_pliant| max "
+        out << " mean step " << std::setprecision(1) << v.profile.step_us << " us (collision "
+            << v.profile.collision_us << ", constraints " << v.profile.make_constraint_us << ", solver "
+            << v.profile.solver_us << ");"
+            << " fastest body " << std::setprecision(3) << v.max_body_speed << " m/s; filtered |F_mj - F_pliant| max "
             << std::setprecision(4) << v.max_diff_from_pliant_n << " N";
       for (const std::string& w : v.warnings) out << " [" << w << "]";
       out << "\n";

@@ -76,6 +76,14 @@ struct ForceJumps {
   double jump_max_n = 0.0;  ///< max of |F_k - F_{k-1}|.
 };
 
+/// Means per mj_step of MuJoCo's own timers (mjcb_time) over a separate run (us).
+struct MujocoStepProfile {
+  double step_us = 0.0;             ///< the whole mj_step.
+  double collision_us = 0.0;        ///< broad and narrow phase (mjTIMER_POS_COLLISION).
+  double make_constraint_us = 0.0;  ///< constraint rows and their projection (POS_MAKE + POS_PROJECT).
+  double solver_us = 0.0;           ///< the constraint solver (mjTIMER_CONSTRAINT).
+};
+
 /// One MuJoCo configuration (joint damping) on one scene: the sweep and, at the smallest stable
 /// inertia scale, the cost per mj_step and the clamp force.
 struct MujocoPeerVariant {
@@ -97,6 +105,7 @@ struct MujocoPeerVariant {
   int max_contacts = 0;
   int max_constraint_rows = 0;        ///< mjData::maxuse_efc.
   double max_body_speed = 0.0;        ///< fastest rod body over the run (m/s).
+  MujocoStepProfile profile;          ///< where the step goes (a separate run with timers on).
   std::int64_t max_stack_bytes = 0;   ///< mjData::maxuse_stack in bytes.
   std::vector<std::string> warnings;  ///< MuJoCo warnings raised (capacity, bad numbers).
 };
