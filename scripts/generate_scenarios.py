@@ -158,7 +158,7 @@ write('scripts', 'cavity_exploration-good', script(
   "frame %s mm; stylus = point target - R point; crown at %s mm, floor at z %.4f mm (crown frame)."
   % (HOVER_Z, r4(TIP_H), MOL_POS, floor_z), cav_start, start_q, good + cav_end))
 write('scripts', 'cavity_exploration-bad', script(
-  "Bad cavity exploration: presses the floor with 1.5 N (over the 1 N limit), touches the mesial, distal and "
+  "Bad cavity exploration: presses the floor with 1.2 N (over the 1 N limit), touches the mesial, distal and "
   "buccal walls but never the lingual one, then presses the gingiva's oral slope beside the mesial surface "
   "(crown frame %s mm, halfway between crest and outer edge) with 0.3 N." % r4(g_touch),
   cav_start, start_q, bad + cav_end))
@@ -336,30 +336,30 @@ write('scripts', 'canal_negotiation-good', script(
 write('scripts', 'canal_negotiation-bad', script(
   "Bad canal negotiation: rushes down the canal to d = %.1f mm in 0.6 s (15 mm/s), 4.5 mm short of working "
   "length, and levers the handle sideways (+x) at 5 mm/s until the stylus feels 2.5 N (over the 2 N limit; the "
-  "axial part of the reaction passes the 1.5 N apical limit), holds 0.5 s, withdraws." % CANAL_BAD_D,
+  "axial part of the reaction passes the 1.2 N apical limit), holds 0.5 s, withdraws." % CANAL_BAD_D,
   canal_start, QV, bad))
 canal_scenario = {
   "schema": 1, "name": "canal_negotiation", "title": "Canal negotiation with a NiTi 25/.02 file",
   "description": "Negotiate a 30 deg curved canal of a premolar to working length (20.5 mm from the occlusal "
   "reference along the canal centreline) with an ISO 25/.02 NiTi file, following the canal. Apical force is "
-  "penalised over 1.5 N: NiTi files are advanced with light apical pressure, and a file forced into a curve "
-  "binds, which risks torsional separation, ledging and transportation; 1.5 N is a conservative threshold of "
+  "penalised over 1.2 N: NiTi files are advanced with light apical pressure, and a file forced into a curve "
+  "binds, which risks torsional separation, ledging and transportation; 1.2 N is a conservative threshold of "
   "the order of the apical forces reported in in-vitro rotary shaping (a few newtons), a teaching limit rather "
-  "than a failure load. The tip should stay within 0.5 mm of the centreline (the canal's radius is 0.4 mm at "
+  "than a failure load. The tip should stay within 0.6 mm of the centreline (the canal's radius is 0.4 mm at "
   "the orifice, 0.15 mm apically). Working length counts within 1 mm short of it (the apical constriction lies "
   "0.5-1 mm from the foramen; also the simulated 1400 N/m wall cannot bend the file's stiff tip into the last "
-  "degrees of the curve). Band 0.05-1.0 N, limit 2.0 N on the whole handle force. Time target 20 s, limit 90 s.",
+  "degrees of the curve). Band 0.02-1.0 N, limit 2.0 N on the whole handle force. Time target 20 s, limit 90 s.",
   "difficulty": 4, "type": "canal", "scene": "@scenes/canal_niti.json",
   "instructions": {
-    "en": "Advance the file slowly down the canal to the working length (20.5 mm). Let it follow the curve; do not force it (apical force under 1.5 N).",
-    "de": "Schieben Sie die Feile langsam im Kanal bis zur Arbeitslänge (20,5 mm) vor. Lassen Sie sie der Krümmung folgen; nicht forcieren (apikale Kraft unter 1,5 N).",
-    "es": "Avance la lima lentamente por el conducto hasta la longitud de trabajo (20,5 mm). Deje que siga la curva; no la fuerce (fuerza apical por debajo de 1,5 N).",
-    "fr": "Avancez lentement la lime dans le canal jusqu'à la longueur de travail (20,5 mm). Laissez-la suivre la courbure ; ne forcez pas (force apicale sous 1,5 N).",
-    "zh_CN": "将锉沿根管缓慢推进至工作长度（20.5 mm）。让它顺着弯曲前进，不要用力（根尖向力小于 1.5 N）。"},
-  "force": {"band": [0.05, 1.0], "limit": 2.0, "apical_limit": 1.5, "contact_threshold": 0.02},
+    "en": "Advance the file slowly down the canal to the working length (20.5 mm). Let it follow the curve; do not force it (apical force under 1.2 N).",
+    "de": "Schieben Sie die Feile langsam im Kanal bis zur Arbeitslänge (20,5 mm) vor. Lassen Sie sie der Krümmung folgen; nicht forcieren (apikale Kraft unter 1,2 N).",
+    "es": "Avance la lima lentamente por el conducto hasta la longitud de trabajo (20,5 mm). Deje que siga la curva; no la fuerce (fuerza apical por debajo de 1,2 N).",
+    "fr": "Avancez lentement la lime dans le canal jusqu'à la longueur de travail (20,5 mm). Laissez-la suivre la courbure ; ne forcez pas (force apicale sous 1,2 N).",
+    "zh_CN": "将锉沿根管缓慢推进至工作长度（20.5 mm）。让它顺着弯曲前进，不要用力（根尖向力小于 1.2 N）。"},
+  "force": {"band": [0.02, 1.0], "limit": 2.0, "apical_limit": 1.2, "contact_threshold": 0.02},
   "time": {"target": 20, "limit": 90},
   "weights": {"coverage": 45, "force_band": 10, "overshoot": 20, "forbidden": 0, "time": 5, "path": 10, "smoothness": 10},
-  "path": {"object": "tooth", "points": [r7(p) for p in can['centreline_m']], "deviation_limit": 0.0005,
+  "path": {"object": "tooth", "points": [r7(p) for p in can['centreline_m']], "deviation_limit": 0.0006,
            "working_length": can['working_length_m'], "working_length_tolerance": 0.001}}
 write('scenarios', 'canal_negotiation', canal_scenario)
 

@@ -127,6 +127,8 @@ struct Slot {
   double pen_prev = 0.0;  // max(0, last tick's penetration)
   bool slipping_prev = false;
   bool latched = false;  // broke away this tick
+  bool active = false;   // carries a normal force (pressed; or frozen on, see Impl::freeze)
+  bool frozen_on = false;  // pressed when the active set was frozen
   // Handle frame, this tick.
   Vector3d n_h = Vector3d::UnitZ();
   double plane_h = 0.0;
@@ -159,6 +161,10 @@ struct CorotationalContactStep::Impl {
   std::uint64_t factor_signature = 0;  // pressed contacts in the current factor
   double residual = 0.0;
   double residual_force_n = 0.0;  // the last evaluation's unit-scaled max residual (N)
+  // Recovery's last resort against Newton cycling across contact switches: the pressed set is
+  // frozen (a contact pressed then keeps its spring even at a negative gap, one that was not stays
+  // off), which makes the tick's problem smooth; set per tick.
+  bool freeze = false;
   int restarts_in_row = 0;        // consecutive implausible ticks (the second restarts from rest)
   int held_in_row = 0;            // consecutive held ticks
   Vector3d last_force = Vector3d::Zero(), last_moment = Vector3d::Zero();  // last accepted raw (N, N m)
@@ -343,7 +349,8 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     const double ln = c.k_n * c.pen - c.b_hat;
     c.on_cone = false;
     c.tangential_h.setZero();
-    if (!(ln > 0.0)) {
+    c.active = freeze ? c.frozen_on : ln > 0.0;
+    if (!c.active) {
       c.lambda_n = 0.0;
       c.force_h.setZero();
       c.a.setZero();
@@ -353,7 +360,7 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     const Matrix3d nn = c.n_h * c.n_h.transpose();
     c.a = c.k_n * nn;
     // 2. Friction: stick trial from the anchor, radial return onto the disk when outside.
-    if (c.mu_s > 0.0) {
+    if (c.mu_s > 0.0 && ln > 0.0) {
       const Vector3d d = c.x_h - c.anchor_h;
       const Vector3d trial = -c.k_t * (d - c.n_h.dot(d) * c.n_h);
       const double tt = trial.norm();
@@ -387,7 +394,7 @@ double CorotationalContactStep::Impl::AddContacts(bool tangent) {
   const int count = static_cast<int>(contacts.size());
   for (int i = 0; i < count; ++i) {
     const Slot& c = slots[i];
-    if (!c.valid || !(c.lambda_n > 0.0)) continue;
+    if (!c.valid || !c.active) continue;
     const int e = c.element;
     const Vector3d& e1 = s.chord[e];
     const double l = s.chord_length[e], t = c.t;
@@ -646,6 +653,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   bool factored_this_tick = false, recovering = false, failed = false, stepped = false;
   double rho_before_step = std::numeric_limits<double>::infinity(), step_alpha = 1.0;
   int backtracks = 0;
+  m.freeze = false;
   for (int it = 0;; ++it) {
     const std::uint64_t signature = m.EvaluateContacts();
     bool last = it >= limit;
@@ -655,8 +663,18 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     rho = m.EvaluateAll(refactor);
     if (it == 0) first_rho = rho;
     bool converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+    if (recovering && !m.freeze && !last && !converged && it >= budget + kFreeRecoveryIterations) {
+      // Still not converged: freeze the pressed set for the rest of the tick and re-evaluate.
+      m.freeze = true;
+      for (int i = 0; i < count; ++i) m.slots[i].frozen_on = m.slots[i].valid && m.slots[i].lambda_n > 0.0;
+      m.EvaluateContacts();
+      rho = m.EvaluateAll(true);
+      refactor = true;
+      stepped = false;
+      converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+    }
     if (recovering && stepped && !last && !converged && !(rho < rho_before_step) &&
-        it >= budget + kFreeRecoveryIterations && backtracks < kMaxBacktracks) {
+        it >= budget + kFreeRecoveryIterations + 2 && backtracks < kMaxBacktracks) {
       // Recovery backtracks: a step that did not lower the residual is halved. Newton across a
       // contact's on/off switch or a stick/slip switch can cycle between two shapes (measured: a
       // single explorer contact in the molar alternating at a residual of 1.8 for 8 iterations);

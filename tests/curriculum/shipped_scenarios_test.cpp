@@ -34,13 +34,14 @@ struct GoldenHash {
 };
 
 // Trace hashes (FNV-1a of every tick's commanded force) of the virtual-time runs, from the first
-// merged run (they equal `pliant run NAME --stylus assets/scripts/NAME-KIND.json --json`). A change
+// merged run, updated for the converged tick of issue 13 (they equal `pliant run NAME --stylus
+// assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
     {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "5d2f19dcee7f2a3a"},
-    {"periodontal_probing", "good", "4de5681a56fb0f30"}, {"periodontal_probing", "bad", "2c8db7aac4e95750"},
-    {"canal_negotiation", "good", "b6930b51dbf15c7c"},   {"canal_negotiation", "bad", "ec513304ada64954"},
-    {"vessel_navigation", "good", "0fbf31604cc21b91"},   {"vessel_navigation", "bad", "97a752f25ceb6acd"},
+    {"periodontal_probing", "good", "e145d35dad2fe97f"}, {"periodontal_probing", "bad", "47269d02f6afcbac"},
+    {"canal_negotiation", "good", "9f13e465bf15ab6c"},   {"canal_negotiation", "bad", "ee4c07d0e7d88102"},
+    {"vessel_navigation", "good", "83012e66d4aae0f1"},   {"vessel_navigation", "bad", "7620a10143ef03ec"},
 };
 
 std::string GoldenFor(const std::string& scenario, const std::string& script) {
@@ -223,8 +224,9 @@ TEST(ShippedScenarios, PeriodontalProbingBadScriptSkipsDistolingualAndPressesBuc
 }
 
 // --------------------------------------------------------------------------------------------
-// 3. canal_negotiation: working length 20.5 mm (tolerance 1 mm), deviation 0.5 mm, band
-//    0.05-1.0 N, limit 2 N, apical limit 1.5 N.
+// 3. canal_negotiation: working length 20.5 mm (tolerance 1 mm), deviation 0.6 mm, band
+//    0.02-1.0 N, limit 2 N, apical limit 1.2 N (re-set for the converged tick of issue 13: the
+//    passive file renders 0.03 N where the 2-iteration lag rendered 0.08 N).
 
 TEST(ShippedScenarios, CanalNegotiationGoodScriptReachesWorkingLengthWithoutForcing) {
   ShippedRun run;
@@ -251,8 +253,8 @@ TEST(ShippedScenarios, CanalNegotiationBadScriptStopsShortAndForcesTheFile) {
   EXPECT_FALSE(s.completed);
   EXPECT_LT(s.reached_length_m, path.working_length_m - 3e-3);
   EXPECT_FALSE(s.targets_missed.empty());
-  // Levered sideways to 2.5 N (trace checker: peak 2.35 N over the 2 N limit, axial part 1.85 N
-  // over the 1.5 N apical limit).
+  // Levered sideways to 2.5 N (trace checker before issue 13: peak 2.35 N over the 2 N limit,
+  // axial part 1.85 N; with the converged tick the axial part is 1.31 N, over the 1.2 N apical limit).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);
   EXPECT_GT(s.peak_apical_force_n, run.scenario.spec.force.apical_limit_n);

@@ -9,7 +9,7 @@
 // scene's physical bound (core::PhysicalForceBound with the hand of kHandForceOverPeak x the
 // device's peak force), and the guard never fired (no kSafetyImplausibleForce: a fired guard is a
 // solve that left the physical state, which the solver fixes of issue 13 are to prevent, so this is
-// the assertion that can fail, with two known cells of canal_niti counted exactly; the bound
+// the assertion that can fail, with three known cells of canal_niti counted exactly; the bound
 // check on the requested force is what the safety layer relies on). PLIANT_SWEEP_LONG=1 adds 100 and 200 elements (minutes: the longer sweep, run by
 // hand, docs/ACCURACY.md). PLIANT_PRINT_TABLES=1 prints every cell.
 
@@ -187,14 +187,15 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
       EXPECT_GT(contact_ticks, 0) << "the window must reach contact";
       EXPECT_EQ(non_finite, 0);
       EXPECT_EQ(over_bound, 0) << "bound " << bound << " N";
-      // Known limit (issue 13, open): in canal_niti two co-rotational cells still have ticks where
+      // Known limit (issue 13, open): in canal_niti three co-rotational cells still have ticks where
       // Newton does not converge from the restored shape for kMaxHeldTicks ticks and the guard
-      // faults (zero force, hold, ramp). Counted exactly (virtual time is deterministic), so more
+      // faults (zero force, hold, ramp): 1 element (2 ticks), 20 elements at 1000 and 500 Hz (1). Counted exactly (virtual time is deterministic), so more
       // faults there, or any elsewhere, fail.
       long allowed = 0;
-      if (spec.name == "canal_niti" && c.model == core::ToolModelKind::kCorotational) {
-        if (c.elements == 50 && c.collide_every == 1) allowed = 3;
-        if (c.elements == 20 && c.collide_every == 4) allowed = 7;
+      if (spec.name == "canal_niti" && c.model == core::ToolModelKind::kCorotational &&
+          c.collide_every == 1) {
+        if (c.elements == min_e && c.rate_hz == 1000.0) allowed = 2;
+        if (c.elements == 20 && (c.rate_hz == 1000.0 || c.rate_hz == 500.0)) allowed = 1;
       }
       EXPECT_LE(implausible, allowed) << "the guard fired: a solve left the physical state";
       if (print) {

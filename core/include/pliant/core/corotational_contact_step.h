@@ -57,7 +57,7 @@ struct CorotationalContactStepDef {
   /// Contact patch length (m), >= 0: contacts of one object closer than this along the rod share
   /// its stiffness (ContactLengthWeights, rod_collision.h), so a wall's stiffness per metre of
   /// rod does not grow with the element count; 0 = every contact the full stiffness (the seed's).
-  double contact_patch_m = 1e-3;
+  double contact_patch_m = 0.5e-3;
   /// Step limit of each Newton iteration: the largest nodal spin increment (rad), > 0.
   double max_step_rotation_rad = 0.5;
   ForceFilterDef filter;      ///< handle force and moment smoothing.

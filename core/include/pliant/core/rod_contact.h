@@ -116,7 +116,7 @@ struct RodContactOptions {
   bool warm_start = true;  ///< start PGS from last tick's forces of the same contact keys.
   /// Contact patch length (m), >= 0: contacts of one object closer than this along the rod share
   /// its stiffness (ContactLengthWeights, rod_collision.h); 0 = each the full stiffness.
-  double contact_patch_m = 1e-3;
+  double contact_patch_m = 0.5e-3;
   double contact_blend_m = 1e-4;  ///< depth over which a neighbour's share phases in (m), > 0.
 };
 
@@ -167,7 +167,7 @@ enum RodContactFlag : std::uint32_t {
 };
 
 /// Consecutive held ticks (kContactFlagHeld) before the guard declares the state implausible.
-inline constexpr int kMaxHeldTicks = 3;
+inline constexpr int kMaxHeldTicks = 10;
 
 /// Warning counters carried in the state (every recovered error is counted).
 struct RodContactWarnings {

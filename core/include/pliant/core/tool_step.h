@@ -42,7 +42,7 @@ struct ToolStepDef {
   ForceFilterDef filter;  ///< handle force smoothing (dt_s is set from the servo rate).
   /// Contact patch length (m), >= 0: the line-contact correction of both models
   /// (ContactLengthWeights, rod_collision.h); 0 = a full spring per contact (the seed's).
-  double contact_patch_m = 1e-3;
+  double contact_patch_m = 0.5e-3;
   /// The guard's bound on the raw handle force (N), >= 0; 0 = none. A tick whose raw force is
   /// above it is implausible: zero force, kContactFlagImplausible, the rod restarted (the
   /// co-rotational one from its last good shape). The servo client sets it from
