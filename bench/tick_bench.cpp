@@ -74,10 +74,20 @@ struct TickCase {
   int elements = 0;
   std::string model;
   std::int64_t p50_ns = 0, p99_ns = 0, max_ns = 0;
+  // Cost per part (issue 13): the collision on ticks that collide, the rest of the tool tick
+  // (prediction, contact set-up, Newton or PGS, filter) on every tick.
+  std::int64_t collision_p50_ns = 0, collision_p99_ns = 0, solve_p50_ns = 0, solve_p99_ns = 0;
   std::int64_t ticks = 0, contact_ticks = 0;
   double peak_force_n = 0.0;
   std::string error;
 };
+
+std::int64_t Percentile(std::vector<std::int64_t>* v, double q) {
+  if (v->empty()) return 0;
+  const std::size_t k = std::min(v->size() - 1, static_cast<std::size_t>(q * static_cast<double>(v->size())));
+  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(k), v->end());
+  return (*v)[k];
+}
 
 // Runs `scene` with its script (scripted device, virtual time) `runs` times; medians of the
 // per-run percentiles.
@@ -87,9 +97,16 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
   c.scene = s.name;
   c.elements = elements;
   c.model = core::ToolModelKindName(model);
-  std::vector<std::int64_t> p50, p99, mx;
+  std::vector<std::int64_t> p50, p99, mx, cp50, cp99, sp50, sp99;
   for (int r = 0; r < runs; ++r) {
     SceneRunOptions o = DefaultRunOptions(s.spec);
+    std::vector<std::int64_t> coll, solve;
+    coll.reserve(static_cast<std::size_t>(max_ticks > 0 ? max_ticks : 20000));
+    solve.reserve(coll.capacity());
+    o.consumer = [&](const ServoSample& x) {
+      if (x.full_update) coll.push_back(x.collision_ns);
+      solve.push_back(x.solve_ns);
+    };
     o.device = DeviceKind::kScripted;
     o.realtime = false;
     o.client.simulation.model = model;
@@ -102,6 +119,10 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
     p50.push_back(d.p50_ns);
     p99.push_back(d.p99_ns);
     mx.push_back(d.max_ns);
+    cp50.push_back(Percentile(&coll, 0.5));
+    cp99.push_back(Percentile(&coll, 0.99));
+    sp50.push_back(Percentile(&solve, 0.5));
+    sp99.push_back(Percentile(&solve, 0.99));
     c.ticks = result.summary.ticks();
     c.contact_ticks = result.summary.contact_ticks();
     c.peak_force_n = result.summary.peak_force_n();
@@ -109,6 +130,10 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
   c.p50_ns = Median(p50);
   c.p99_ns = Median(p99);
   c.max_ns = Median(mx);
+  c.collision_p50_ns = Median(cp50);
+  c.collision_p99_ns = Median(cp99);
+  c.solve_p50_ns = Median(sp50);
+  c.solve_p99_ns = Median(sp99);
   return c;
 }
 
@@ -285,6 +310,8 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
       nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"model", c.model},
                           {"p50_ns", c.p50_ns}, {"p99_ns", c.p99_ns}, {"max_ns", c.max_ns},
                           {"p99_fraction_of_tick", c.p99_ns / 1e6}, {"ticks", c.ticks},
+                          {"collision_p50_ns", c.collision_p50_ns}, {"collision_p99_ns", c.collision_p99_ns},
+                          {"solve_p50_ns", c.solve_p50_ns}, {"solve_p99_ns", c.solve_p99_ns},
                           {"contact_ticks", c.contact_ticks}, {"peak_force_n", c.peak_force_n}};
       if (!c.error.empty()) e["error"] = c.error;
       j["cases"].push_back(e);
@@ -321,14 +348,18 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
   out << "Full tick (scripted stylus, virtual time; medians of " << runs << " runs of each demo script)\n";
   out << std::left << std::setw(21) << "scene" << std::setw(14) << "model" << std::right << std::setw(9)
       << "elements" << std::setw(11) << "p50 (us)" << std::setw(11) << "p99 (us)" << std::setw(11)
-      << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << "\n";
+      << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << std::setw(16)
+      << "collide p50/p99" << std::setw(14) << "solve p50/p99" << "\n";
   for (const TickCase& c : cases) {
     out << std::left << std::setw(21) << c.scene << std::setw(14) << c.model << std::right << std::setw(9)
         << c.elements;
     if (!c.error.empty()) { out << "  error: " << c.error << "\n"; continue; }
     out << std::fixed << std::setprecision(1) << std::setw(11) << c.p50_ns / 1e3 << std::setw(11)
         << c.p99_ns / 1e3 << std::setw(11) << c.max_ns / 1e3 << std::setw(11) << std::setprecision(2)
-        << 100.0 * c.p99_ns / 1e6 << "%" << std::setw(10) << c.contact_ticks << "\n";
+        << 100.0 * c.p99_ns / 1e6 << "%" << std::setw(10) << c.contact_ticks << std::setprecision(1)
+        << std::setw(9) << c.collision_p50_ns / 1e3 << "/" << std::left << std::setw(6)
+        << c.collision_p99_ns / 1e3 << std::right << std::setw(7) << c.solve_p50_ns / 1e3 << "/"
+        << std::left << std::setw(6) << c.solve_p99_ns / 1e3 << std::right << "\n";
   }
   if (default_case != nullptr)
     out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3

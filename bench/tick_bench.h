@@ -4,6 +4,8 @@
 /// safety) of every shipped scene with its demo script, at 10, 20 and 50 elements, linear and
 /// co-rotational; the budget approximations' force error against a full update every tick on the
 /// same poses; and the real-time servo thread's period jitter with and without a competing load.
+/// Each tick case also gives the cost per part (issue 13): the collision on the ticks that collide
+/// and the rest of the tool tick (prediction, contact set-up, Newton or PGS, filter), p50/p99.
 /// Not Google Benchmark: a tick's cost depends on where the script is (free, touching, pressing),
 /// so the distribution over a whole script is what is reported (p50, p99, max; medians of runs).
 

@@ -59,6 +59,7 @@
 #include "pliant/core/corotational_contact_step.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -165,6 +166,7 @@ struct CorotationalContactStep::Impl {
   // frozen (a contact pressed then keeps its spring even at a negative gap, one that was not stays
   // off), which makes the tick's problem smooth; set per tick.
   bool freeze = false;
+  int last_tick_steps = -1;  // Newton steps of the last tick (-1: none yet)
   int restarts_in_row = 0;        // consecutive implausible ticks (the second restarts from rest)
   int held_in_row = 0;            // consecutive held ticks
   Vector3d last_force = Vector3d::Zero(), last_moment = Vector3d::Zero();  // last accepted raw (N, N m)
@@ -563,11 +565,16 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   m.rod->Fill(s, handle, &out->predicted);
 
   // 2. Collide it every collide_every ticks; between, keep the last collision's contacts.
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point t_start = Clock::now();
+  out->collision_ns = 0;
+  out->solve_ns = 0;
   const bool collide = !m.have_collision || m.since_collision >= m.def.collide_every;
   m.since_collision = collide ? 1 : m.since_collision + 1;
   out->full_update = collide;
   if (collide) {
     m.collider.Collide(m.objects, m.capsules, &m.contacts, &out->collision);
+    out->collision_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t_start).count();
     m.have_collision = !out->collision.rejected_input;
     if (out->collision.dropped_contacts > 0) {
       out->solve.flags |= kContactFlagOverflow;
@@ -660,7 +667,15 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     bool refactor = !last && (!s.factor_valid ||
                               s.iterations_since_factor >= m.def.refactor_every ||
                               signature != m.factor_signature);
-    rho = m.EvaluateAll(refactor);
+    if (it == 0 && refactor && m.last_tick_steps == 0) {
+      // Last tick needed no step (a free rod carried rigidly by the handle, a held press): try the
+      // forces alone first; the tangent is assembled only if this tick needs a step after all.
+      rho = m.EvaluateAll(false);
+      const bool done = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+      if (!done) rho = m.EvaluateAll(true);
+    } else {
+      rho = m.EvaluateAll(refactor);
+    }
     if (it == 0) first_rho = rho;
     bool converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
     if (recovering && !m.freeze && !last && !converged && it >= budget + kFreeRecoveryIterations) {
@@ -734,6 +749,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     m.cached = false;
     ++iterations;
   }
+  m.last_tick_steps = iterations;
   if (recovering) {
     out->solve.flags |= kContactFlagRecovered;
     ++m.warnings.recovered;
@@ -849,6 +865,8 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   // 6. Smooth what the device renders.
   out->handle_force_n = m.force_filter.Update(out->solve.handle_force_n);
   out->handle_moment_nm = m.moment_filter.Update(out->solve.handle_moment_nm);
+  out->solve_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t_start).count() -
+                  out->collision_ns;
   ++m.tick;
 }
 

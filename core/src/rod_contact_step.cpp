@@ -1,5 +1,6 @@
 #include "pliant/core/rod_contact_step.h"
 
+#include <chrono>
 #include <string>
 #include <utility>
 
@@ -51,8 +52,11 @@ RodContactStepOutput RodContactStep::MakeOutput() const {
 
 void RodContactStep::Step(const Pose& handle, const NodalLoads& external_loads, double dt_s,
                           RodContactStepOutput* out) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point t0 = Clock::now();
   // 1. The predicted shape: this pose, last tick's contact forces.
   contact_.Predict(handle, external_loads, &state_, &out->predicted);
+  const Clock::time_point t1 = Clock::now();
   // 2. Collide its capsules with the objects (every collide_every ticks; between, the last
   //    collision's contacts are re-measured on their tangent planes).
   capsules_.node_position_m = out->predicted.node_position_m;  // same size: copies, no allocation
@@ -63,11 +67,15 @@ void RodContactStep::Step(const Pose& handle, const NodalLoads& external_loads, 
   } else {
     UpdateContactsOnTangentPlanes(capsules_, &out->contacts);
   }
+  const Clock::time_point t2 = Clock::now();
   // 3. Contact forces and rod together (a bad pose or dt is a flagged tick with zero force).
   contact_.Solve(handle, external_loads, out->contacts, materials_, dt_s, &state_, &out->solve);
   // 4. Smooth what the device renders.
   out->handle_force_n = force_filter_.Update(out->solve.handle_force_n);
   out->handle_moment_nm = moment_filter_.Update(out->solve.handle_moment_nm);
+  const Clock::time_point t3 = Clock::now();
+  out->collision_ns = out->full_update ? std::chrono::duration_cast<std::chrono::nanoseconds>(t2 - t1).count() : 0;
+  out->solve_ns = std::chrono::duration_cast<std::chrono::nanoseconds>((t1 - t0) + (t3 - t2)).count();
 }
 
 void RodContactStep::Reset() {

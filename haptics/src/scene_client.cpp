@@ -213,6 +213,8 @@ void SceneClient::Tick(const DeviceSample& sample, double /*dt_s*/, ServoClientO
   out->full_update = out_.full_update;
   out->flags = out_.solve.flags;
   out->implausible = (out_.solve.flags & core::kContactFlagImplausible) != 0;
+  out->collision_ns = out_.collision_ns;
+  out->solve_ns = out_.solve_ns;
   out->force_bound_n = force_bound_n_;
   out->ok = out_.handle_force_n.allFinite() && out_.handle_moment_nm.allFinite();
 }

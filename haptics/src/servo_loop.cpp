@@ -242,6 +242,8 @@ void ServoLoop::Tick(double time_s, std::int64_t period_ns, double lateness_s, b
   s.contact = out.contact;
   s.budget_level = out.budget_level;
   s.full_update = out.full_update;
+  s.collision_ns = out.collision_ns;
+  s.solve_ns = out.solve_ns;
   s.force_scale = governor_.force_scale() * user_scale_;
   s.safety_events = governor_.tick_events();
   s.device_error = sample.error;

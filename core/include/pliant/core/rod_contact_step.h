@@ -56,6 +56,11 @@ struct RodContactStepOutput {
   RodContactResult solve;            ///< contact forces, rod solution, raw handle force.
   RodSolution predicted;             ///< the predicted shape the collider ran on.
   bool full_update = true;           ///< the collider ran this tick (false: tangent-plane contacts).
+  /// Cost of the tick's parts (wall time, ns; for the benchmark's cost per part): the collision
+  /// (0 on a tick without), and the rest of the step (prediction, contact set-up, the solve, the
+  /// filter). Measured with the steady clock; nothing depends on them.
+  std::int64_t collision_ns = 0;
+  std::int64_t solve_ns = 0;
   Eigen::Vector3d handle_force_n = Eigen::Vector3d::Zero();    ///< filtered, world (N).
   Eigen::Vector3d handle_moment_nm = Eigen::Vector3d::Zero();  ///< filtered, world (N m).
 };

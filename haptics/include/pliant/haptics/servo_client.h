@@ -41,6 +41,8 @@ struct ServoClientOutput {
   /// Rung of the budget governor's ladder this tick ran at (0: the scene's own settings).
   std::uint8_t budget_level = 0;
   std::uint32_t flags = 0;           ///< client warning bits (core flags); non-zero is counted.
+  std::int64_t collision_ns = 0;     ///< the tool tick's collision cost (ns), for the benchmark.
+  std::int64_t solve_ns = 0;         ///< the rest of the tool tick (ns).
   /// The client's own guard found its state implausible (core kContactFlagImplausible): a fault.
   bool implausible = false;
   /// The largest force the scene can physically produce (N, core::PhysicalForceBound); a request
@@ -79,6 +81,8 @@ struct ServoSample {
   std::uint32_t safety_events = 0;   ///< SafetyEvent bits raised this tick (safety.h).
   std::uint32_t device_error = 0;    ///< DeviceError bits read this tick.
   std::int64_t tick_cost_ns = 0;     ///< wall time of the tick's work (ns).
+  std::int64_t collision_ns = 0;     ///< of it, the tool tick's collision (ns; ServoClientOutput).
+  std::int64_t solve_ns = 0;         ///< of it, the rest of the tool tick (ns).
   std::int64_t period_ns = 0;        ///< wall time since the previous tick started (ns); 0 in virtual time.
 };
 
