@@ -94,6 +94,9 @@ bool PoseOk(const Pose& p) {
 
 // Backward error at which Newton stops: round-off (as CorotationalRod::Solve's accept floor).
 constexpr double kRoundOffBackwardError = 1e-13;
+// An unbalanced force below this (N) is converged whatever the load: a nanonewton, six orders
+// below the device's force resolution.
+constexpr double kAbsoluteResidualForceN = 1e-9;
 // The guard's residual test is relative to the load, which is tiny as a contact fades: a relative
 // residual above implausible_residual is implausible only when the unbalanced force itself is
 // above this (N), a tenth of the smallest force steps a hand resolves at the fingertip (about
@@ -212,6 +215,15 @@ struct CorotationalContactStep::Impl {
   double AddContacts(bool tangent);
   // Evaluate() of the current shape (or its cached copy) plus the contacts.
   double EvaluateAll(bool tangent);
+  // The stop rule: the force residual at the tolerance, or the backward error at round-off, or
+  // the unbalanced force itself below kAbsoluteResidualForceN (at rest the load and the
+  // displacements vanish, so both relative measures degenerate: a hooked explorer's kinked rest
+  // shape carries round-off internal forces of about 1e-10 N, relative residual ~1, and every
+  // tick ran the whole recovery).
+  bool Converged(double rho) const {
+    return rho <= def.tolerance || state.backward_error <= kRoundOffBackwardError ||
+           residual_force_n <= kAbsoluteResidualForceN;
+  }
   void BadTick(RodContactStepOutput* out);
   // The guard: back to the last good shape (rest before any), history and filters forgotten.
   void Restore();
@@ -671,13 +683,13 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       // Last tick needed no step (a free rod carried rigidly by the handle, a held press): try the
       // forces alone first; the tangent is assembled only if this tick needs a step after all.
       rho = m.EvaluateAll(false);
-      const bool done = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+      const bool done = m.Converged(rho);
       if (!done) rho = m.EvaluateAll(true);
     } else {
       rho = m.EvaluateAll(refactor);
     }
     if (it == 0) first_rho = rho;
-    bool converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+    bool converged = m.Converged(rho);
     if (recovering && !m.freeze && !last && !converged && it >= budget + kFreeRecoveryIterations) {
       // Still not converged: freeze the pressed set for the rest of the tick and re-evaluate.
       m.freeze = true;
@@ -686,7 +698,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       rho = m.EvaluateAll(true);
       refactor = true;
       stepped = false;
-      converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+      converged = m.Converged(rho);
     }
     if (recovering && stepped && !last && !converged && !(rho < rho_before_step) &&
         it >= budget + kFreeRecoveryIterations + 2 && backtracks < kMaxBacktracks) {
@@ -718,7 +730,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       refactor = true;
       rho = m.EvaluateAll(true);
     }
-    converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+    converged = m.Converged(rho);
     previous_rho = rho;
     if (last && !factored_this_tick && std::isfinite(rho) && rho > first_rho && !converged) {
       s.factor_valid = false;
@@ -812,7 +824,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   out->solve.handle_force_n = -out->solve.rod.reaction_force_n;
   out->solve.handle_moment_nm = -out->solve.rod.reaction_moment_nm;
   out->solve.sweeps = iterations;
-  out->solve.converged = rho <= m.def.tolerance || s.backward_error <= kRoundOffBackwardError;
+  out->solve.converged = m.Converged(rho);
   out->solve.max_force_change_n = 0.0;
   out->solve.residual_m = 0.0;
   out->solve.contacts.resize(count);

@@ -40,8 +40,8 @@ struct GoldenHash {
 constexpr GoldenHash kGoldenHashes[] = {
     {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "5d2f19dcee7f2a3a"},
     {"periodontal_probing", "good", "e145d35dad2fe97f"}, {"periodontal_probing", "bad", "47269d02f6afcbac"},
-    {"canal_negotiation", "good", "9f13e465bf15ab6c"},   {"canal_negotiation", "bad", "ee4c07d0e7d88102"},
-    {"vessel_navigation", "good", "83012e66d4aae0f1"},   {"vessel_navigation", "bad", "7620a10143ef03ec"},
+    {"canal_negotiation", "good", "00e27d8da15c1721"},   {"canal_negotiation", "bad", "7e9f42d55b96d63b"},
+    {"vessel_navigation", "good", "ceda06f37dcd1ee5"},   {"vessel_navigation", "bad", "3b2ce42427588fd0"},
 };
 
 std::string GoldenFor(const std::string& scenario, const std::string& script) {

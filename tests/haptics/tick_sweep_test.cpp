@@ -9,7 +9,7 @@
 // scene's physical bound (core::PhysicalForceBound with the hand of kHandForceOverPeak x the
 // device's peak force), and the guard never fired (no kSafetyImplausibleForce: a fired guard is a
 // solve that left the physical state, which the solver fixes of issue 13 are to prevent, so this is
-// the assertion that can fail, with three known cells of canal_niti counted exactly; the bound
+// the assertion that can fail; the bound
 // check on the requested force is what the safety layer relies on). PLIANT_SWEEP_LONG=1 adds 100 and 200 elements (minutes: the longer sweep, run by
 // hand, docs/ACCURACY.md). PLIANT_PRINT_TABLES=1 prints every cell.
 
@@ -187,17 +187,7 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
       EXPECT_GT(contact_ticks, 0) << "the window must reach contact";
       EXPECT_EQ(non_finite, 0);
       EXPECT_EQ(over_bound, 0) << "bound " << bound << " N";
-      // Known limit (issue 13, open): in canal_niti three co-rotational cells still have ticks where
-      // Newton does not converge from the restored shape for kMaxHeldTicks ticks and the guard
-      // faults (zero force, hold, ramp): 1 element (2 ticks), 20 elements at 1000 and 500 Hz (1). Counted exactly (virtual time is deterministic), so more
-      // faults there, or any elsewhere, fail.
-      long allowed = 0;
-      if (spec.name == "canal_niti" && c.model == core::ToolModelKind::kCorotational &&
-          c.collide_every == 1) {
-        if (c.elements == min_e && c.rate_hz == 1000.0) allowed = 2;
-        if (c.elements == 20 && (c.rate_hz == 1000.0 || c.rate_hz == 500.0)) allowed = 1;
-      }
-      EXPECT_LE(implausible, allowed) << "the guard fired: a solve left the physical state";
+      EXPECT_EQ(implausible, 0) << "the guard fired: a solve left the physical state";
       if (print) {
         std::printf("%-22s %-44s ticks %6ld contact %6ld peak %7.3f N bound %6.1f N implausible %ld\n",
                     spec.name.c_str(), Name(c).c_str(), ticks, contact_ticks, peak, bound, implausible);
