@@ -222,7 +222,8 @@ void Extremes(const curriculum::LoadedScenario& s, Eigen::Vector3d* top, Eigen::
 TEST(ScenarioEditorTest, ScenarioFromARealMeshValidatesSavesAndRuns) {
   // molar_crown_fdi36.obj: MIT, SJTUzhou/3D-Teeth-Reconstruction-from-Five-Intra-oral-Images.
   const std::string mesh_path = std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj";
-  ASSERT_TRUE(fs::exists(mesh_path)) << mesh_path;
+  if (!fs::exists(mesh_path))
+    GTEST_SKIP() << "needs " << mesh_path << " (../shared is not beside this clone)";
   // 1. Import + bake with progress.
   std::vector<double> fractions;
   core::BakedMesh baked;
@@ -374,6 +375,9 @@ class HeadlessImGui {
 };
 
 TEST(InstructorScreenTest, ActionsAuthorMeasureChooseAndSave) {
+  // A real scan from ../shared/meshes (MIT licence): not in a bare clone, where this test skips.
+  if (!std::filesystem::exists(std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj"))
+    GTEST_SKIP() << "needs " << PLIANT_SHARED_MESH_DIR << "/molar_crown_fdi36.obj (../shared is not beside this clone)";
   const fs::path dir = TempDir("screen");
   AppContext ctx;
   ctx.db_path = (dir / "trainees.sqlite").string();

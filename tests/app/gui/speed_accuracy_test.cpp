@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -36,6 +38,9 @@ TEST(SpeedAccuracyTest, StandardOptions) {
 }
 
 TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
+  // A real scan from ../shared/meshes (MIT licence): not in a bare clone, where this test skips.
+  if (!std::filesystem::exists(std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj"))
+    GTEST_SKIP() << "needs " << PLIANT_SHARED_MESH_DIR << "/molar_crown_fdi36.obj (../shared is not beside this clone)";
   // molar_crown_fdi36.obj: MIT, SJTUzhou/3D-Teeth-Reconstruction-from-Five-Intra-oral-Images.
   core::BakedMesh baked;
   ASSERT_TRUE(ImportAndBakeMesh(std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj", "mm",
