@@ -64,7 +64,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstdlib>
 #include <limits>
 #include <string>
 #include <utility>
