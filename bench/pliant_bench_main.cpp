@@ -4,7 +4,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <iostream>
@@ -42,6 +44,9 @@ constexpr const char* kUsage =
     "  fraction of the 1 ms budget; the budget approximations' force error against a full update\n"
     "  every tick on the same poses; the real-time servo thread's period jitter with and without\n"
     "  a competing busy thread; where built with MuJoCo, the mujoco peer's rows after them.\n"
+    "  Also at 10 kHz for the dental scenes (linear, 20 elements), and the issue-13 cost targets\n"
+    "  evaluated on the same run. --ticks-only: the tick table and targets only; --runs N: runs\n"
+    "  per case (default 5); --elements A,B,..: element counts (default 10,20,50).\n"
     "mujoco:\n"
     "  MuJoCo as a peer of the tick (built only with libmujoco-dev; also part of tick): the\n"
     "  20-element rod as capsule links with joint springs in a tube of capsule staves, driven\n"
@@ -98,10 +103,44 @@ int main(int argc, char** argv) {
     return 2;
   }
   bool json = false, quick = false, long_phases = false;
+  pliant::bench::TickBenchOptions tick;
   std::vector<std::string> user_flags;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--json") {
+    if (which == "tick" && (a == "--runs" || a == "--elements")) {
+      if (i + 1 >= argc) {
+        std::cerr << "pliant_bench tick: " << a << " needs a value\n";
+        return 2;
+      }
+      const std::string v = argv[++i];
+      std::vector<int> values;
+      std::size_t pos = 0;
+      while (pos <= v.size()) {
+        const std::size_t comma = std::min(v.find(',', pos), v.size());
+        const std::string item = v.substr(pos, comma - pos);
+        char* end = nullptr;
+        const long n = std::strtol(item.c_str(), &end, 10);
+        if (item.empty() || end == nullptr || *end != '\0' || n < 1 || n > 1000) {
+          std::cerr << "pliant_bench tick: " << a << " \"" << v
+                    << "\": expected " << (a == "--runs" ? "an integer" : "integers separated by commas")
+                    << " from 1 to 1000\n";
+          return 2;
+        }
+        values.push_back(static_cast<int>(n));
+        pos = comma + 1;
+      }
+      if (a == "--runs") {
+        if (values.size() != 1) {
+          std::cerr << "pliant_bench tick: --runs \"" << v << "\": expected one integer from 1 to 1000\n";
+          return 2;
+        }
+        tick.runs = values[0];
+      } else {
+        tick.elements = values;
+      }
+    } else if (which == "tick" && a == "--ticks-only") {
+      tick.ticks_only = true;
+    } else if (a == "--json") {
       json = true;
     } else if (a == "--quick") {
       quick = true;
@@ -122,7 +161,9 @@ int main(int argc, char** argv) {
       std::cerr << "pliant_bench tick: --benchmark_* flags do not apply (it is not a Google Benchmark run)\n";
       return 2;
     }
-    return pliant::bench::RunTickBench(json, quick, std::cout);
+    tick.json = json;
+    tick.quick = quick;
+    return pliant::bench::RunTickBench(tick, std::cout);
   }
   if (which == "mujoco") {
     if (!user_flags.empty()) {

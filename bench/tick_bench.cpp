@@ -72,6 +72,7 @@ bool LoadShippedScenes(std::vector<ShippedScene>* scenes, std::string* error) {
 struct TickCase {
   std::string scene;
   int elements = 0;
+  double rate_hz = 0.0;
   std::string model;
   std::int64_t p50_ns = 0, p99_ns = 0, max_ns = 0;
   // Cost per part (issue 13): the collision on ticks that collide, the rest of the tool tick
@@ -92,7 +93,7 @@ std::int64_t Percentile(std::vector<std::int64_t>* v, double q) {
 // Runs `scene` with its script (scripted device, virtual time) `runs` times; medians of the
 // per-run percentiles.
 TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind model, int runs,
-                     std::int64_t max_ticks) {
+                     std::int64_t max_ticks, double rate_hz = 0.0) {
   TickCase c;
   c.scene = s.name;
   c.elements = elements;
@@ -112,6 +113,8 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
     o.client.simulation.model = model;
     o.client.simulation.elements = elements;
     o.max_ticks = max_ticks;
+    if (rate_hz > 0.0) o.rate_hz = rate_hz;
+    c.rate_hz = o.rate_hz;
     SceneRunResult result;
     const core::Status st = RunScene(s.loaded, s.script, o, &result);
     if (!st.ok()) { c.error = st.message(); return c; }
@@ -261,9 +264,62 @@ JitterCase MeasureJitter(const ShippedScene& s, double seconds, int busy_threads
   return c;
 }
 
+// The cost targets of issue 13, evaluated on one run's cases.
+struct TickTarget {
+  std::string name;
+  double value_us = 0.0, limit_us = 0.0;  // for the ratio target: value and limit are ratios
+  bool met = false;
+  std::string where;  // the worst case
+};
+
+bool IsDentalScene(const std::string& name) { return name.rfind("vessel", 0) != 0; }
+
+std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, const TickCase* linear_default,
+                                        const TickCase* corot_default) {
+  std::vector<TickTarget> t;
+  // p99 <= limit for every case of one kind; the worst case named.
+  auto worst = [&](const std::string& name, double limit_us, auto pick) {
+    TickTarget x;
+    x.name = name;
+    x.limit_us = limit_us;
+    bool any = false;
+    for (const TickCase& c : cases) {
+      if (!pick(c)) continue;
+      const double v = c.error.empty() ? c.p99_ns / 1e3 : 1e300;
+      if (!any || v > x.value_us) {
+        x.value_us = v;
+        x.where = c.scene + " " + c.model + " " + std::to_string(c.elements) + " el";
+        if (c.rate_hz != 1000.0) x.where += " at " + std::to_string(static_cast<int>(c.rate_hz)) + " Hz";
+      }
+      any = true;
+    }
+    if (!any) return;
+    x.met = x.value_us <= limit_us;
+    t.push_back(x);
+  };
+  worst("p99 <= 100 us, every scene, both models, 20 elements, 1 kHz", 100.0,
+        [](const TickCase& c) { return c.elements == 20 && c.rate_hz == 1000.0; });
+  worst("p99 <= 250 us, every scene, both models, 50 elements, 1 kHz", 250.0,
+        [](const TickCase& c) { return c.elements == 50 && c.rate_hz == 1000.0; });
+  worst("p99 <= 50 us, dental scenes, linear, 20 elements, 10 kHz", 50.0, [](const TickCase& c) {
+    return c.elements == 20 && c.rate_hz == 10000.0 && c.model == "linear" && IsDentalScene(c.scene);
+  });
+  if (linear_default != nullptr && corot_default != nullptr && linear_default->p99_ns > 0) {
+    TickTarget x;
+    x.name = "default scene: co-rotational p99 <= 2.5 x linear p99";
+    x.value_us = static_cast<double>(corot_default->p99_ns) / static_cast<double>(linear_default->p99_ns);
+    x.limit_us = 2.5;
+    x.met = x.value_us <= x.limit_us;
+    x.where = corot_default->scene + " " + std::to_string(corot_default->elements) + " el";
+    t.push_back(x);
+  }
+  return t;
+}
+
 }  // namespace
 
-int RunTickBench(bool json, bool quick, std::ostream& out) {
+int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
+  const bool json = options.json, quick = options.quick;
   std::vector<ShippedScene> scenes;
   std::string error;
   if (!LoadShippedScenes(&scenes, &error)) {
@@ -272,33 +328,51 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
   }
   // Quick (the CI smoke test): one run of the first 1.5 s of each script at 20 elements (the
   // explorer's hooked rest shape has 16 segments, so it cannot run at 10).
-  const int runs = quick ? 1 : 5;
+  const int runs = options.runs > 0 ? options.runs : (quick ? 1 : 5);
   const std::int64_t max_ticks = quick ? 1500 : -1;
-  const std::vector<int> elements = quick ? std::vector<int>{20} : std::vector<int>{10, 20, 50};
+  const std::vector<int> elements =
+      !options.elements.empty() ? options.elements : (quick ? std::vector<int>{20} : std::vector<int>{10, 20, 50});
   std::vector<TickCase> cases;
   for (const ShippedScene& s : scenes)
     for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
-      for (const int e : elements) cases.push_back(MeasureTick(s, e, m, runs, max_ticks));
+      for (const int e : elements) cases.push_back(MeasureTick(s, e, m, runs, max_ticks, 1000.0));
+  // 10 kHz for the dental scenes (issue 13: linear at 20 elements; the co-rotational row beside it).
+  if (std::find(elements.begin(), elements.end(), 20) != elements.end())
+    for (const ShippedScene& s : scenes)
+      if (IsDentalScene(s.name))
+        for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
+          cases.push_back(MeasureTick(s, 20, m, runs, max_ticks < 0 ? -1 : 10 * max_ticks, 10000.0));
   std::vector<BudgetCase> budget;
-  for (const ShippedScene& s : scenes) MeasureBudget(s, max_ticks, &budget);
-  const double jitter_s = quick ? 0.5 : 5.0;
-  std::vector<JitterCase> jitter = {MeasureJitter(scenes[0], jitter_s, 0), MeasureJitter(scenes[0], jitter_s, 1)};
+  std::vector<JitterCase> jitter;
+  if (!options.ticks_only) {
+    for (const ShippedScene& s : scenes) MeasureBudget(s, max_ticks, &budget);
+    const double jitter_s = quick ? 0.5 : 5.0;
+    jitter = {MeasureJitter(scenes[0], jitter_s, 0), MeasureJitter(scenes[0], jitter_s, 1)};
+  }
 
   const TickCase* default_case = nullptr;
   for (const TickCase& c : cases)
     if (c.scene == scenes[0].name && c.model == core::ToolModelKindName(scenes[0].spec.simulation.model) &&
-        c.elements == scenes[0].spec.instrument.rod.elements)
+        c.elements == scenes[0].spec.instrument.rod.elements && c.rate_hz == 1000.0)
       default_case = &c;
   if (default_case == nullptr)
     for (const TickCase& c : cases)
-      if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear") default_case = &c;
+      if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear" && c.rate_hz == 1000.0)
+        default_case = &c;
+  // The default scene's two models at the same element count and rate (the 2.5x target).
+  const TickCase *linear_default = nullptr, *corot_default = nullptr;
+  if (default_case != nullptr)
+    for (const TickCase& c : cases)
+      if (c.scene == default_case->scene && c.elements == default_case->elements && c.rate_hz == default_case->rate_hz)
+        (c.model == "linear" ? linear_default : corot_default) = &c;
+  const std::vector<TickTarget> targets = EvaluateTargets(cases, linear_default, corot_default);
 
 #ifdef PLIANT_HAVE_MUJOCO
   // ---- MuJoCo peer (issue 13, bench/mujoco_peer.h): the tube scenes at 20 elements, printed
   // ---- after the tables and added to the JSON as "mujoco_peer".
   std::vector<MujocoPeerScene> peer_scenes;
   for (const ShippedScene& s : scenes)
-    if (IsMujocoPeerScene(s.name)) peer_scenes.push_back({s.name, &s.loaded, &s.script});
+    if (IsMujocoPeerScene(s.name) && !options.ticks_only) peer_scenes.push_back({s.name, &s.loaded, &s.script});
   const MujocoPeerReport mujoco_peer = RunMujocoPeer(peer_scenes, quick);
   // ---- end MuJoCo peer
 #endif
@@ -307,7 +381,7 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
     nlohmann::json j;
     j["cases"] = nlohmann::json::array();
     for (const TickCase& c : cases) {
-      nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"model", c.model},
+      nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"model", c.model}, {"rate_hz", c.rate_hz},
                           {"p50_ns", c.p50_ns}, {"p99_ns", c.p99_ns}, {"max_ns", c.max_ns},
                           {"p99_fraction_of_tick", c.p99_ns / 1e6}, {"ticks", c.ticks},
                           {"collision_p50_ns", c.collision_p50_ns}, {"collision_p99_ns", c.collision_p99_ns},
@@ -339,20 +413,24 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
       j["target"] = {{"default_scene_p99_ns", default_case->p99_ns}, {"limit_ns", 50000},
                      {"met", default_case->p99_ns <= 50000}};
     }
+    j["issue13_targets"] = nlohmann::json::array();
+    for (const TickTarget& t : targets)
+      j["issue13_targets"].push_back({{"target", t.name}, {"value", t.value_us}, {"limit", t.limit_us},
+                                      {"met", t.met}, {"worst_case", t.where}});
 #ifdef PLIANT_HAVE_MUJOCO
-    j["mujoco_peer"] = MujocoPeerJson(mujoco_peer);  // MuJoCo peer (issue 13)
+    if (!options.ticks_only) j["mujoco_peer"] = MujocoPeerJson(mujoco_peer);  // MuJoCo peer (issue 13)
 #endif
     out << j.dump(2) << "\n";
     return 0;
   }
   out << "Full tick (scripted stylus, virtual time; medians of " << runs << " runs of each demo script)\n";
   out << std::left << std::setw(21) << "scene" << std::setw(14) << "model" << std::right << std::setw(9)
-      << "elements" << std::setw(11) << "p50 (us)" << std::setw(11) << "p99 (us)" << std::setw(11)
+      << "elements" << std::setw(7) << "Hz" << std::setw(11) << "p50 (us)" << std::setw(11) << "p99 (us)" << std::setw(11)
       << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << std::setw(16)
       << "collide p50/p99" << std::setw(14) << "solve p50/p99" << "\n";
   for (const TickCase& c : cases) {
     out << std::left << std::setw(21) << c.scene << std::setw(14) << c.model << std::right << std::setw(9)
-        << c.elements;
+        << c.elements << std::setw(7) << static_cast<int>(c.rate_hz);
     if (!c.error.empty()) { out << "  error: " << c.error << "\n"; continue; }
     out << std::fixed << std::setprecision(1) << std::setw(11) << c.p50_ns / 1e3 << std::setw(11)
         << c.p99_ns / 1e3 << std::setw(11) << c.max_ns / 1e3 << std::setw(11) << std::setprecision(2)
@@ -364,6 +442,10 @@ int RunTickBench(bool json, bool quick, std::ostream& out) {
   if (default_case != nullptr)
     out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3
         << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";
+  for (const TickTarget& t : targets)
+    out << "target (issue 13): " << t.name << ": " << std::setprecision(t.limit_us < 10 ? 2 : 1) << t.value_us
+        << (t.limit_us < 10 ? "x" : " us") << " (" << t.where << "): " << (t.met ? "PASS" : "MISS") << "\n";
+  if (options.ticks_only) return 0;
   out << "\nBudget approximations against a full update every tick, same poses (replayed)\n";
   out << std::left << std::setw(21) << "scene" << std::setw(20) << "knob" << std::right << std::setw(14)
       << "max |dF| (mN)" << std::setw(14) << "rms |dF| (mN)" << std::setw(12) << "peak (mN)" << std::setw(11)

@@ -678,9 +678,13 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     bool refactor = !last && (!s.factor_valid ||
                               s.iterations_since_factor >= m.def.refactor_every ||
                               signature != m.factor_signature);
-    if (it == 0 && refactor && m.last_tick_steps == 0) {
-      // Last tick needed no step (a free rod carried rigidly by the handle, a held press): try the
-      // forces alone first; the tangent is assembled only if this tick needs a step after all.
+    if (refactor && ((it == 0 && m.last_tick_steps == 0) || (it > 0 && !recovering))) {
+      // Lazy tangent: the forces alone first, the tangent only if a step is needed after all.
+      // At the first iteration when last tick needed no step (a free rod carried rigidly by the
+      // handle, a held press); after a full Newton step with a fresh tangent (outside recovery),
+      // which usually converges: a tangent assembled for a converged shape is thrown away (at 20
+      // elements about 20 us of the tick; the force evaluation it costs otherwise is about a
+      // third of that). The forces are the same either way, so the answer is the same to the bit.
       rho = m.EvaluateAll(false);
       const bool done = m.Converged(rho);
       if (!done) rho = m.EvaluateAll(true);
@@ -725,7 +729,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       refactor = true;
       rho = m.EvaluateAll(true);
     }
-    if (recovering && !refactor && !last) {
+    if (recovering && !refactor && !last && !converged) {
       refactor = true;
       rho = m.EvaluateAll(true);
     }

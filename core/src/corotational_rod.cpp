@@ -78,45 +78,49 @@ void CorotationalElementForce(const Vector3d& chord, double stretch, const Matri
   const Vector3d m1 = ti1.transpose() * mbar.head<3>();
   const Vector3d m2 = ti2.transpose() * mbar.tail<3>();
 
-  // 4. G^T: spin of the co-rotated frame per global DOF, in local components (eq. 27).
-  const Vector3d ql = rr.transpose() * q, q1l = rr.transpose() * q1, q2l = rr.transpose() * q2;
-  const double eta = ql(0) / ql(1);
-  const double e11 = q1l(0) / ql(1), e12 = q1l(1) / ql(1);
-  const double e21 = q2l(0) / ql(1), e22 = q2l(1) / ql(1);
-  Eigen::Matrix<double, 3, 12> gt = Eigen::Matrix<double, 3, 12>::Zero();
-  gt(0, 2) = eta / ln;
-  gt(0, 3) = 0.5 * e12;
-  gt(0, 4) = -0.5 * e11;
-  gt(0, 8) = -eta / ln;
-  gt(0, 9) = 0.5 * e22;
-  gt(0, 10) = -0.5 * e21;
-  gt(1, 2) = 1.0 / ln;
-  gt(1, 8) = -1.0 / ln;
-  gt(2, 1) = -1.0 / ln;
-  gt(2, 7) = 1.0 / ln;
+  // 4. G^T: spin of the co-rotated frame per global DOF, in local components (eq. 27). Its 3 x 3
+  //    blocks times E^T (the blocks of G^T E^T, written `g` below) are rank one or two in the frame
+  //    axes: (u1) rows (eta r3, r3, -r2) / l, (w1) row 0 only: a1 = (e12 r1 - e11 r2) / 2,
+  //    (u2) minus the u1 block, (w2) row 0 only: a2. Everything below is built from these outer
+  //    products instead of the dense 3 x 12 products of the paper's notation (a third of the
+  //    flops; the same quantities to round-off, checked against finite differences in
+  //    corotational_element_test.cpp).
+  const double inv_l = 1.0 / ln;
+  const double qx = r1.dot(q), qy = r2.dot(q), qz = r3.dot(q);  // q in local axes (qz ~ 0)
+  const double eta = qx / qy;
+  const double e11 = r1.dot(q1) / qy, e12 = r2.dot(q1) / qy;
+  const double e21 = r1.dot(q2) / qy, e22 = r2.dot(q2) / qy;
+  const Vector3d a1 = 0.5 * (e12 * r1 - e11 * r2), a2 = 0.5 * (e22 * r1 - e21 * r2);
+  Matrix3d g0;  // the u1 block of G^T E^T (the u2 block is -g0)
+  g0.row(0) = (eta * inv_l) * r3.transpose();
+  g0.row(1) = inv_l * r3.transpose();
+  g0.row(2) = -inv_l * r2.transpose();
 
-  // 5. P = [0 I 0 0; 0 0 0 I] - [G^T; G^T]: local spins of the nodes relative to the frame.
-  Eigen::Matrix<double, 6, 12> p;
-  p.topRows<3>() = -gt;
-  p.bottomRows<3>() = -gt;
-  p.block<3, 3>(0, 3) += Matrix3d::Identity();
-  p.block<3, 3>(3, 9) += Matrix3d::Identity();
-
-  // 6. B_a = [r; P E^T] maps global increments (u1, w1, u2, w2) to (ubar, spins).
+  // 5.-6. B_a = [r; P E^T] maps global increments (u1, w1, u2, w2) to (ubar, spins), with
+  //    P E^T = [0 E^T 0 0; 0 0 0 E^T] - [G^T E^T; G^T E^T] (E^T = rr^T on each node's block).
   Eigen::Matrix<double, 6, 12> pet;
-  Eigen::Matrix<double, 3, 12> gtet;
-  for (int j = 0; j < 4; ++j) {
-    pet.block<6, 3>(0, 3 * j) = p.block<6, 3>(0, 3 * j) * rr.transpose();
-    gtet.block<3, 3>(0, 3 * j) = gt.block<3, 3>(0, 3 * j) * rr.transpose();
+  for (int half = 0; half < 2; ++half) {
+    auto rows = pet.middleRows<3>(3 * half);
+    rows.block<3, 3>(0, 0) = -g0;
+    rows.block<3, 3>(0, 3).setZero();
+    rows.block<3, 3>(0, 6) = g0;
+    rows.block<3, 3>(0, 9).setZero();
+    rows.block<1, 3>(0, 3) = -a1.transpose();
+    rows.block<1, 3>(0, 9) = -a2.transpose();
+    rows.block<3, 3>(0, half == 0 ? 3 : 9) += rr.transpose();
   }
-  Eigen::Matrix<double, 1, 12> r = Eigen::Matrix<double, 1, 12>::Zero();
-  r.segment<3>(0) = -r1.transpose();
-  r.segment<3>(6) = r1.transpose();
-  Vector6d m;
-  m << m1, m2;
+  const Vector3d mu = m1 + m2;  // local components
+  //    G^T E^T applied to mu: the u1 block is h_u1 = (-mu_z r2 + (mu_y + mu_x eta) r3) / l.
+  const double c = mu(1) + mu(0) * eta;
+  const Vector3d h_u1 = (-mu(2) * r2 + c * r3) * inv_l;
+  const Vector3d s1 = rr * m1, s2 = rr * m2;  // end moments in global components
 
-  // 7. Global internal force f_g = B_a^T f_a.
-  *force = r.transpose() * n_axial + pet.transpose() * m;
+  // 7. Global internal force f_g = B_a^T f_a = n r^T + (P E^T)^T m.
+  Vector12d& f = *force;
+  f.segment<3>(0) = -n_axial * r1 - h_u1;
+  f.segment<3>(3) = s1 - mu(0) * a1;
+  f.segment<3>(6) = n_axial * r1 + h_u1;
+  f.segment<3>(9) = s2 - mu(0) * a2;
   if (tangent == nullptr) return;
 
   // 8. Consistent tangent K_g = B_a^T K_a B_a + K_m (eqs. 47-57).
@@ -132,53 +136,80 @@ void CorotationalElementForce(const Vector3d& chord, double stretch, const Matri
   //    (lazyProduct: at these sizes Eigen would otherwise take its cache-blocked GEMM path, whose
   //    set-up costs more than the product.)
   const Eigen::Matrix<double, 6, 12> kpet = krr.lazyProduct(pet);
-  Matrix12d k;
+  Matrix12d& k = *tangent;
   k.noalias() = pet.transpose().lazyProduct(kpet);
-  k.noalias() += (ka * r.transpose()) * r;
-  //    Axial force times the rotation of the chord: D N.
-  const Matrix3d d3 = (Matrix3d::Identity() - r1 * r1.transpose()) * (n_axial / ln);
-  k.block<3, 3>(0, 0) += d3;
-  k.block<3, 3>(6, 6) += d3;
-  k.block<3, 3>(0, 6) -= d3;
-  k.block<3, 3>(6, 0) -= d3;
+  //    Axial stiffness ka r^T r and the axial force times the rotation of the chord, D N.
+  const Matrix3d dr = (Matrix3d::Identity() - r1 * r1.transpose()) * inv_l;
+  const Matrix3d axial = ka * (r1 * r1.transpose()) + n_axial * dr;
+  k.block<3, 3>(0, 0) += axial;
+  k.block<3, 3>(6, 6) += axial;
+  k.block<3, 3>(0, 6) -= axial;
+  k.block<3, 3>(6, 0) -= axial;
   //    Moments times the change of E P^T: E P^T m = [0; Rr m1; 0; Rr m2] - h with
   //    h = E G (m1 + m2). Both parts are differentiated exactly through the frame spin
   //    dw_r = W dd (W = Rr G^T E^T) and the nodal spins; this replaces the E Q G^T E^T + E G a r
   //    terms of the paper, which leave out the change of eta and of the frame axes in h.
-  using M312 = Eigen::Matrix<double, 3, 12>;
-  const M312 w = rr * gtet;
-  const Vector3d mu = m1 + m2;  // local components
-  M312 j_r1 = M312::Zero();
-  {
-    const Matrix3d dr = (Matrix3d::Identity() - r1 * r1.transpose()) / ln;
-    j_r1.block<3, 3>(0, 0) = -dr;
-    j_r1.block<3, 3>(0, 6) = dr;
+  //    Per node block j (u1, w1, u2, w2; the u2 blocks are minus the u1 blocks unless said):
+  //      W_j        = Rr g_j:        ((eta r1 + r2) r3^T - r3 r2^T) / l,  r1 a1^T,  .., r1 a2^T
+  //      dr2/dd_j   = -S(r2) W_j:    (eta r3 r3^T + r1 r2^T) / l,  r3 a1^T,  .., r3 a2^T
+  //      dr3/dd_j   = -S(r3) W_j:    (r1 - eta r2) r3^T / l,  -r2 a1^T,  .., -r2 a2^T
+  //      dq/dd_j    = -S(q_i) / 2 at w_i, 0 at the translations
+  //    and the derivatives of q_x = r1.q, q_y = r2.q, eta = q_x / q_y and h follow by the product
+  //    rule.
+  using Row3 = Eigen::Matrix<double, 1, 3>;
+  const Matrix3d w0 = ((eta * r1 + r2) * r3.transpose() - r3 * r2.transpose()) * inv_l;
+  const Matrix3d b0 = (eta * r3 * r3.transpose() + r1 * r2.transpose()) * inv_l;
+  const Vector3d c0v = (r1 - eta * r2) * inv_l;  // dr3/dd_u1 = c0v r3^T
+  //    d q_x and d q_y per block.
+  const Row3 qx_u = -((q - qx * r1) * inv_l).transpose();
+  const Row3 qx_w1 = -0.5 * r1.cross(q1).transpose(), qx_w2 = -0.5 * r1.cross(q2).transpose();
+  const Row3 qy_u = q.transpose() * b0;
+  const Row3 qy_w1 = -0.5 * r2.cross(q1).transpose() + qz * a1.transpose();
+  const Row3 qy_w2 = -0.5 * r2.cross(q2).transpose() + qz * a2.transpose();
+  const double iqy2 = 1.0 / (qy * qy);
+  const Row3 eta_u = (qx_u * qy - qx * qy_u) * iqy2;
+  const Row3 eta_w1 = (qx_w1 * qy - qx * qy_w1) * iqy2;
+  const Row3 eta_w2 = (qx_w2 * qy - qx * qy_w2) * iqy2;
+  //    dh_u1/dd: -h_u1 r / l + (-mu_z dr2 + c dr3 + mu_x r3 deta) / l.
+  const Matrix3d hu = (h_u1 * r1.transpose() - mu(2) * b0 + c * c0v * r3.transpose() +
+                       mu(0) * r3 * eta_u) * inv_l;
+  const Matrix3d hw1 = (-mu(2) * r3 * a1.transpose() - c * r2 * a1.transpose() +
+                        mu(0) * r3 * eta_w1) * inv_l;
+  const Matrix3d hw2 = (-mu(2) * r3 * a2.transpose() - c * r2 * a2.transpose() +
+                        mu(0) * r3 * eta_w2) * inv_l;
+  k.block<3, 3>(0, 0) -= hu;
+  k.block<3, 3>(0, 3) -= hw1;
+  k.block<3, 3>(0, 6) += hu;
+  k.block<3, 3>(0, 9) -= hw2;
+  k.block<3, 3>(6, 0) += hu;
+  k.block<3, 3>(6, 3) += hw1;
+  k.block<3, 3>(6, 6) -= hu;
+  k.block<3, 3>(6, 9) += hw2;
+  //    Spin rows of node i (q_i, v_i = q_i x r3, s_i = Rr m_i):
+  //      S(s_i) W + mu_x / 2 ((-S(r3) dq_i + S(q_i) dr3) / q_y - v_i dq_y / q_y^2).
+  const Vector3d qn[2] = {q1, q2}, sn[2] = {s1, s2};
+  const Matrix3d sr3 = Skew(r3);
+  const double hm = 0.5 * mu(0);
+  for (int i = 0; i < 2; ++i) {
+    const Vector3d& qi = qn[i];
+    const Vector3d& si = sn[i];
+    const Vector3d vi = qi.cross(r3);
+    const Vector3d qi_r2 = qi.cross(r2);
+    //      u1 block (u2: minus).
+    const Matrix3d pu = Skew(si) * w0 +
+                        hm * (qi.cross(c0v) * r3.transpose() / qy - vi * qy_u * iqy2);
+    //      w1 and w2 blocks.
+    Matrix3d pw1 = si.cross(r1) * a1.transpose() +
+                   hm * (-qi_r2 * a1.transpose() / qy - vi * qy_w1 * iqy2);
+    Matrix3d pw2 = si.cross(r1) * a2.transpose() +
+                   hm * (-qi_r2 * a2.transpose() / qy - vi * qy_w2 * iqy2);
+    (i == 0 ? pw1 : pw2) += (hm / qy) * (sr3 * Skew(qi));
+    const int row = 3 + 6 * i;
+    k.block<3, 3>(row, 0) -= pu;
+    k.block<3, 3>(row, 3) -= pw1;
+    k.block<3, 3>(row, 6) += pu;
+    k.block<3, 3>(row, 9) -= pw2;
   }
-  const M312 j_r2 = -Skew(r2) * w;
-  const M312 j_r3 = -Skew(r3) * w;
-  M312 j_q1 = M312::Zero(), j_q2 = M312::Zero();
-  j_q1.block<3, 3>(0, 3) = -Skew(q1);
-  j_q2.block<3, 3>(0, 9) = -Skew(q2);
-  const M312 j_q = 0.5 * (j_q1 + j_q2);
-  const double qx = ql(0), qy = ql(1);
-  const Eigen::Matrix<double, 1, 12> j_qx = r1.transpose() * j_q + q.transpose() * j_r1;
-  const Eigen::Matrix<double, 1, 12> j_qy = r2.transpose() * j_q + q.transpose() * j_r2;
-  const Eigen::Matrix<double, 1, 12> j_eta = (j_qx * qy - qx * j_qy) / (qy * qy);
-  //    h at the translations: (-mu_z r2 + (mu_y + mu_x eta) r3) / ln, opposite at node 2.
-  const double c = mu(1) + mu(0) * eta;
-  const Vector3d h_u1 = (-mu(2) * r2 + c * r3) / ln;
-  const M312 j_hu1 = -h_u1 * r / ln + (-mu(2) * j_r2 + c * j_r3 + mu(0) * r3 * j_eta) / ln;
-  //    h at the spins: mu_x / (2 q_y) (q_i x r3).
-  const Vector3d v1 = q1.cross(r3), v2 = q2.cross(r3);
-  const M312 j_hw1 =
-      0.5 * mu(0) * ((-Skew(r3) * j_q1 + Skew(q1) * j_r3) / qy - v1 * j_qy / (qy * qy));
-  const M312 j_hw2 =
-      0.5 * mu(0) * ((-Skew(r3) * j_q2 + Skew(q2) * j_r3) / qy - v2 * j_qy / (qy * qy));
-  k.block<3, 12>(0, 0) -= j_hu1;
-  k.block<3, 12>(6, 0) += j_hu1;
-  k.block<3, 12>(3, 0) -= Skew(rr * m1) * w + j_hw1;
-  k.block<3, 12>(9, 0) -= Skew(rr * m2) * w + j_hw2;
-  *tangent = k;
 }
 
 Status CorotationalRod::Create(const RodModel& model, CorotationalRod* out) {

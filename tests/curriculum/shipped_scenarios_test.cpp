@@ -40,8 +40,8 @@ struct GoldenHash {
 constexpr GoldenHash kGoldenHashes[] = {
     {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "5d2f19dcee7f2a3a"},
     {"periodontal_probing", "good", "e145d35dad2fe97f"}, {"periodontal_probing", "bad", "47269d02f6afcbac"},
-    {"canal_negotiation", "good", "00e27d8da15c1721"},   {"canal_negotiation", "bad", "7e9f42d55b96d63b"},
-    {"vessel_navigation", "good", "ceda06f37dcd1ee5"},   {"vessel_navigation", "bad", "3b2ce42427588fd0"},
+    {"canal_negotiation", "good", "934d9c31b39b290b"},   {"canal_negotiation", "bad", "5890fecefe3092f1"},
+    {"vessel_navigation", "good", "9b95be59c7f266e1"},   {"vessel_navigation", "bad", "1b0a3e5da5835eb3"},
 };
 
 std::string GoldenFor(const std::string& scenario, const std::string& script) {
