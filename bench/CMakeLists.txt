@@ -64,15 +64,18 @@ if(PLIANT_BUILD_TESTS)
            COMMAND pliant_bench contact --quick --json --benchmark_min_time=0.001)
   set_tests_properties(BenchRodSmoke BenchRodSmokeJson PROPERTIES TIMEOUT 60)
   add_test(NAME BenchTickSmoke COMMAND pliant_bench tick --quick --json)
+  add_test(NAME BenchTickTargetsJson
+           COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:pliant_bench>
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_tick_json.cmake)
   add_test(NAME BenchRecordSmoke COMMAND pliant_bench record --quick --json)
   # Needs a display: the one there is, or a private Xvfb (the GUI tests' wrapper).
   add_test(NAME BenchFrameSmoke COMMAND ${PROJECT_SOURCE_DIR}/tests/app/gui/with_display.sh
                                         $<TARGET_FILE:pliant_bench> frame --quick --json)
   set_tests_properties(BenchFrameSmoke PROPERTIES TIMEOUT 120)
   set_tests_properties(BenchRecordSmoke PROPERTIES TIMEOUT 120)
-  set_tests_properties(BenchContactSmoke BenchTickSmoke PROPERTIES TIMEOUT 120)
+  set_tests_properties(BenchContactSmoke BenchTickSmoke BenchTickTargetsJson PROPERTIES TIMEOUT 120)
   if(PLIANT_SANITIZE)
     # Under ASan + UBSan the quick tick benchmark (every scene, both models) runs about 5x slower.
-    set_tests_properties(BenchTickSmoke PROPERTIES TIMEOUT 900)
+    set_tests_properties(BenchTickSmoke BenchTickTargetsJson PROPERTIES TIMEOUT 900)
   endif()
 endif()
