@@ -178,6 +178,36 @@ ReplayStats Replay(const LoadedScene& scene, const haptics::StylusScript& script
   return st;
 }
 
+// `scene` without friction (mu_static = mu_dynamic = 0 on every object), sharing its collision
+// bodies (the view's objects point into `scene`'s bodies, so `scene` must outlive it). True when
+// `scene` had friction on some object.
+bool FrictionlessView(const LoadedScene& scene, LoadedScene* view) {
+  view->spec = scene.spec;
+  view->objects = scene.objects;
+  view->triangles = scene.triangles;
+  bool had = false;
+  for (core::CollisionObject& o : view->objects) {
+    had = had || o.material.mu_static != 0.0 || o.material.mu_dynamic != 0.0;
+    o.material.mu_static = o.material.mu_dynamic = 0.0;
+  }
+  for (haptics::SceneObjectSpec& o : view->spec.objects) {
+    o.material.mu_static = o.material.mu_dynamic = 0.0;
+  }
+  return had;
+}
+
+// The change between two levels (tune.h, step 1): `rs` the coarser model on `level`'s poses.
+void LevelChange(const ReplayStats& rs, const LevelRun& level, double* rms_change, double* peak_change,
+                 double* change) {
+  if (!rs.error.empty() || !rs.finite) {
+    *rms_change = *peak_change = *change = kInf;
+    return;
+  }
+  *rms_change = level.rms_force_n > 0.0 ? rs.rms_error_n / level.rms_force_n : kInf;
+  *peak_change = level.peak_force_n > 0.0 ? std::abs(rs.peak_force_n - level.peak_force_n) / level.peak_force_n : kInf;
+  *change = std::max(*rms_change, *peak_change);
+}
+
 // The next element count after n: doubled, capped, the largest that compiles.
 int NextElements(const core::RodDef& rod, int n) {
   int m = std::min(2 * n, kMaxReferenceElements);
@@ -384,6 +414,13 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
     if (min_e == 0) return Status::Error(where + "the instrument's rod does not compile");
     const double per_contact = ContactBound(scene).per_contact_n;
     Reference ref;
+    // The doubling runs without friction (file comment in tune.h: the path-dependent part of
+    // Coulomb friction does not converge tick by tick in the element count); the reference is
+    // then the scene with its friction at the converged count.
+    LoadedScene frictionless;
+    ref.frictionless_sequence = FrictionlessView(scene, &frictionless);
+    const LoadedScene& seq_scene = ref.frictionless_sequence ? frictionless : scene;
+    int prev_prev_elements = 0;
     int n = std::max(min_e, std::min(SceneOption(scene.spec).elements, kMaxReferenceElements));
     LevelRun prev;
     int prev_elements = 0;
@@ -394,7 +431,7 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
     for (;;) {
       if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
       // 1. The script on the scripted device at n elements.
-      LevelRun level = RunLevel(scene, *settings.script, ReferenceOptionAt(n), settings.max_ticks, per_contact);
+      LevelRun level = RunLevel(seq_scene, *settings.script, ReferenceOptionAt(n), settings.max_ticks, per_contact);
       ReferenceLevel row;
       row.elements = n;
       row.ticks = static_cast<std::int64_t>(level.poses.size());
@@ -424,22 +461,14 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       bool converged = false;
       if (prev_elements > 0) {
         if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
-        const ReplayStats rs = Replay(scene, *settings.script, ReferenceOptionAt(prev_elements), level.poses,
+        const ReplayStats rs = Replay(seq_scene, *settings.script, ReferenceOptionAt(prev_elements), level.poses,
                                       level.forces, per_contact);
-        if (!rs.error.empty()) {
-          row.rms_change = row.peak_change = row.change = kInf;
-        } else {
-          row.rms_change = level.rms_force_n > 0.0 ? rs.rms_error_n / level.rms_force_n : kInf;
-          row.peak_change = level.peak_force_n > 0.0
-                                ? std::abs(rs.peak_force_n - level.peak_force_n) / level.peak_force_n
-                                : kInf;
-          if (!rs.finite) row.rms_change = row.peak_change = kInf;
-          row.change = std::max(row.rms_change, row.peak_change);
-        }
+        LevelChange(rs, level, &row.rms_change, &row.peak_change, &row.change);
         converged = row.change < settings.tolerance;
       }
       ref.sequence.push_back(row);
       prev = std::move(level);
+      prev_prev_elements = prev_elements;
       prev_elements = n;
       ++done;
       if (progress) progress(std::min(1.0, static_cast<double>(done) / expected));
@@ -461,6 +490,28 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       n = next;
     }
     ref.option = ReferenceOptionAt(prev_elements);
+    if (ref.frictionless_sequence) {
+      // 4. The scene with its friction at the converged count: the reference. Its change against
+      //    the level before (the same metric, on its own poses) is the friction's path change.
+      if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
+      LevelRun level = RunLevel(scene, *settings.script, ref.option, settings.max_ticks, per_contact);
+      if (!level.error.empty()) {
+        *out = std::move(ref);
+        return Status::Error(where + "co-rotational with friction, " + std::to_string(prev_elements) +
+                             " elements: " + level.error);
+      }
+      if (prev_prev_elements > 0) {
+        const ReplayStats rs = Replay(scene, *settings.script, ReferenceOptionAt(prev_prev_elements), level.poses,
+                                      level.forces, per_contact);
+        double rms_change = 0.0, peak_change = 0.0;
+        LevelChange(rs, level, &rms_change, &peak_change, &ref.friction_change);
+        ref.friction_compare_elements = prev_prev_elements;
+      }
+      prev = std::move(level);
+    } else if (ref.sequence.size() >= 2) {
+      ref.friction_change = ref.sequence.back().change;
+      ref.friction_compare_elements = prev_prev_elements;
+    }
     ref.poses = std::move(prev.poses);
     ref.forces = std::move(prev.forces);
     ref.rms_force_n = prev.rms_force_n;
@@ -472,6 +523,10 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
   } catch (const std::exception& e) {
     return Status::Error(scene.spec.source + ": reference: " + e.what());
   }
+}
+
+bool ReferenceResolves(const Reference& ref, double target) {
+  return ref.converged && (std::isnan(ref.friction_change) || ref.friction_change <= 0.5 * target);
 }
 
 // ---- Pareto front and choice ------------------------------------------------------------------
@@ -504,7 +559,8 @@ int ChooseRow(const std::vector<TuneRow>& rows, double target) {
   int best = -1;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const TuneRow& r = rows[i];
-    if (!r.eligible() || !(r.rms_force_error <= target)) continue;
+    // Within the servo period: a scene must run its option at its rate (tune.h).
+    if (!r.eligible() || !(r.rms_force_error <= target) || r.fraction_of_tick > 1.0) continue;
     if (best < 0) {
       best = static_cast<int>(i);
       continue;

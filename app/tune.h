@@ -19,6 +19,22 @@
 ///     its forces the yardstick. Comparing whole-run scalars of separate script runs instead was
 ///     rejected: a press segment holds the force at its target whatever the model (the stylus
 ///     goes deeper into a softer model), so the force would "converge" at any element count.
+///     Friction. The doubling runs on the scene with its friction switched off (mu_s = mu_d = 0
+///     on every object); the reference is then the scene with its friction at the count where
+///     that converged (its poses and forces are the yardstick), and its change against the level
+///     before, with friction, on its own poses (the same measure) is reported as the friction's
+///     path change. Why: a Coulomb contact's tangential force in stick depends on where and when
+///     it latched, which moves with the contact discretisation, so the tick-by-tick change with
+///     friction stalls at a floor instead of falling with h (measured, sulcus_probe whole script:
+///     1.9 %, 1.6 %, 2.2 % at 160 -> 320 -> 640 -> 800 elements, while the same script without
+///     friction fell to 0.81 % at 640 -> 800, first order in h). The discretisation error is what
+///     the element count controls, so it is what must converge; the friction's floor is the
+///     reference's own uncertainty. `--write` needs it to be at most half the target
+///     (ReferenceResolves), so at least half the error budget is left to the option. Rejected:
+///     a looser tolerance (it would hide the floor), and the cap alone (the floor does not fall).
+///     The cap is kMaxReferenceElements (800; 200 stopped periodontal_probing at 4.7 %, first
+///     order in h with the contact quantised at the nodes: 9.9 %, 4.1 %, 2.0 %, 0.63 % from 80 to
+///     800 elements).
 ///  2. Every option (model x elements x collide_every x refactor_every x newton_iterations)
 ///     replays the reference's poses (ReplayDevice, hold interpolation: the recorded pose bit for
 ///     bit at each tick) and its force before safety (ServoSample::client_force_n) is compared
@@ -29,7 +45,8 @@
 ///     (determinism); it is one of the rows.
 ///  3. The Pareto front: the options (finite, within the bound) that no other option beats in both
 ///     p50 cost and rms error. The choice: the cheapest option whose rms error meets the scene's
-///     target (simulation.accuracy.rms_force_error, default 5 %); it is on the front.
+///     target (simulation.accuracy.rms_force_error, default 5 %) and whose p50 tick cost fits in
+///     the servo period; it is on the front.
 ///
 /// The physical bound (PhysicalForceBound). The rod is quasi-static and massless, without
 /// gravity, so the handle force is the sum of the contact forces. One contact is a penalty
@@ -71,8 +88,8 @@
 
 namespace pliant::app {
 
-/// Largest element count the reference doubles to.
-inline constexpr int kMaxReferenceElements = 200;
+/// Largest element count the reference doubles to (file comment: why 800).
+inline constexpr int kMaxReferenceElements = 800;
 /// Newton iterations per tick of the reference (it stops early once converged).
 inline constexpr int kReferenceNewtonIterations = 8;
 /// The reference has converged when the force changes by less than this between doublings.
@@ -148,7 +165,7 @@ struct ReferenceLevel {
 /// The converged reference.
 struct Reference {
   TuneOption option;                       ///< co-rotational, collide 1, refactor 1, newton 8.
-  std::vector<ReferenceLevel> sequence;    ///< every level run, in order (the last valid one is it).
+  std::vector<ReferenceLevel> sequence;    ///< every level run, in order (the last valid one is its count).
   bool converged = false;                  ///< the last change was below the tolerance.
   std::string note;                        ///< why not converged (diverged, cap reached).
   std::vector<haptics::TimedPose> poses;   ///< the reference's stylus poses, one per tick.
@@ -156,7 +173,19 @@ struct Reference {
   double rms_force_n = 0.0;
   double peak_force_n = 0.0;
   std::int64_t contact_ticks = 0;
+  /// The doubling (`sequence`) ran on the scene without friction (the scene has friction); the
+  /// reference itself (poses, forces, the fields above) is the scene with its friction.
+  bool frictionless_sequence = false;
+  /// The reference (with friction) against the level before it with friction, on the reference's
+  /// poses, by the same measure as ReferenceLevel::change: the friction's path change (NaN when
+  /// only one level ran). Without friction in the scene: the sequence's last change.
+  double friction_change = std::numeric_limits<double>::quiet_NaN();
+  int friction_compare_elements = 0;       ///< the level before (0: none).
 };
+
+/// The reference may stand for a choice at `target`: converged, and its friction path change at
+/// most half the target (file comment; NaN counts as none).
+bool ReferenceResolves(const Reference& ref, double target);
 
 /// What to measure.
 struct TuneSettings {
@@ -227,7 +256,9 @@ core::Status ComputeReference(const haptics::LoadedScene& scene, const TuneSetti
 /// (ties by error). A row is off the front when another eligible row is no worse in both and
 /// better in one.
 std::vector<int> ParetoFront(const std::vector<TuneRow>& rows);
-/// The cheapest eligible row whose rms error is <= target (ties: the smaller error); -1 if none.
+/// The cheapest eligible row whose rms error is <= target and whose p50 cost fits in the servo
+/// period (fraction_of_tick <= 1: a scene must run its option at its rate; the 800-element
+/// reference of the probing scenes costs about 3 ms a tick) (ties: the smaller error); -1 if none.
 int ChooseRow(const std::vector<TuneRow>& rows, double target);
 
 /// The whole measurement (file comment). `progress` (may be empty) gets the fraction done;

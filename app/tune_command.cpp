@@ -35,7 +35,8 @@ constexpr const char* kTuneUsage =
     "\n"
     "Speed against accuracy, measured. The scene's script runs with a converged reference\n"
     "(co-rotational, full collision and re-factoring every tick, elements doubled from the scene's\n"
-    "until the force changes by less than 1 %), then every option replays the reference's stylus\n"
+    "until the force without friction changes by less than 1 %, then the scene with its friction at\n"
+    "that count), then every option replays the reference's stylus\n"
     "poses: model (linear, co-rotational) x elements {min, 10, 20, 40} x collide_every {1, 2, 4}\n"
     "x refactor_every {1, 5, 20} x newton_iterations {1, 2, 3} (the last two co-rotational only),\n"
     "the scene's own settings and the reference. Per option: the tick cost (p50, p99; wall time on\n"
@@ -58,7 +59,8 @@ constexpr const char* kTuneUsage =
     "  --plot FILE.png   draw cost against error (log-log), the front, the choice, the target\n"
     "  --write           store the chosen option in the scene file (its simulation keys and\n"
     "                    simulation.accuracy with the measured error and cost); needs a\n"
-    "                    converged reference and an option that meets the target\n"
+    "                    converged reference whose friction path change is at most half the\n"
+    "                    target, and an option that meets the target\n"
     "  -h, --help        this help\n"
     "\n"
     "exit codes: 0 ok, 2 bad input (command line, scene, script), 3 the reference failed or\n"
@@ -253,6 +255,9 @@ nlohmann::json ResultJson(const TuneResult& r) {
   reference["peak_force_n"] = r.reference.peak_force_n;
   reference["contact_ticks"] = r.reference.contact_ticks;
   reference["sequence"] = seq;
+  reference["frictionless_sequence"] = r.reference.frictionless_sequence;
+  reference["friction_change"] = Finite(r.reference.friction_change);
+  reference["friction_compare_elements"] = r.reference.friction_compare_elements;
   nlohmann::json rows = nlohmann::json::array();
   for (const TuneRow& row : r.rows) {
     nlohmann::json j = OptionJson(row.option);
@@ -266,6 +271,7 @@ nlohmann::json ResultJson(const TuneResult& r) {
       continue;
     }
     j["tick_cost"] = {{"p50_ns", row.tick_cost_p50_ns}, {"p99_ns", row.tick_cost_p99_ns}};
+    j["fraction_of_tick"] = row.fraction_of_tick;
     j["fraction_of_period"] = row.fraction_of_tick;
     j["rms_force_error"] = Finite(row.rms_force_error);
     j["max_force_error"] = Finite(row.max_force_error);
@@ -301,7 +307,8 @@ void PrintText(const TuneResult& r, const std::string& scene_name, const std::st
             << r.reference.contact_ticks << " in contact\n";
   std::cout << "reference: co-rotational, collide 1, refactor 1, newton " << kReferenceNewtonIterations
             << " (to convergence); elements doubled until the force changes < "
-            << Fixed(100.0 * kConvergenceTolerance, 0) << " %:\n";
+            << Fixed(100.0 * kConvergenceTolerance, 0) << " %"
+            << (r.reference.frictionless_sequence ? " (without friction)" : "") << ":\n";
   for (const ReferenceLevel& l : r.reference.sequence) {
     std::cout << "  " << std::setw(4) << l.elements << " el: ";
     if (!l.error.empty()) {
@@ -318,6 +325,12 @@ void PrintText(const TuneResult& r, const std::string& scene_name, const std::st
             << (r.reference.converged ? " (converged)" : " (NOT CONVERGED: " + r.reference.note + ")") << ", rms "
             << Fixed(1e3 * r.reference.rms_force_n, 2) << " mN, peak " << Fixed(1e3 * r.reference.peak_force_n, 2)
             << " mN\n";
+  if (r.reference.frictionless_sequence || r.reference.friction_compare_elements > 0) {
+    std::cout << "  friction's path change (with friction, " << r.reference.friction_compare_elements << " el against "
+              << r.reference.option.elements << " el on the reference's poses): "
+              << (std::isnan(r.reference.friction_change) ? std::string("n/a") : Percent(r.reference.friction_change) + " %")
+              << (ReferenceResolves(r.reference, r.target) ? "" : " (more than half the target: --write refuses)") << "\n";
+  }
   std::cout << "physical bound: " << Fixed(r.bound.per_contact_n, 3) << " N per contact (object " << r.bound.object
             << ": k " << r.bound.stiffness_n_per_m << " N/m, damping " << r.bound.damping_n_s_per_m
             << " N s/m, mu_s " << r.bound.mu_static << ", depth at most the rod's length + radius "
@@ -469,6 +482,9 @@ int RunTuneCommand(const std::vector<std::string>& argv) {
   if (a.write) {
     if (!r.reference.converged) {
       write_error = "--write: the reference did not converge (" + r.reference.note + "): nothing written";
+    } else if (!ReferenceResolves(r.reference, r.target)) {
+      write_error = "--write: the reference's friction path change " + Percent(r.reference.friction_change) +
+                    " % is more than half the target " + Percent(r.target) + " %: nothing written";
     } else if (r.chosen_row < 0) {
       write_error = "--write: no option meets the target rms error " + Percent(r.target) + " %: nothing written";
     } else if (core::Status ws = WriteTunedScene(scene_path, r, r.rows[static_cast<std::size_t>(r.chosen_row)],

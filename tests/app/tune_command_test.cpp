@@ -1,6 +1,7 @@
 // `pliant tune` as a real process on a short slice of cavity_molar (its demo script's first 2 s:
 // 1.5 s of approach, then the press): the converged reference reproduces itself exactly, its
-// convergence ends with a change under 1 %, every error is >= 0, the Pareto front is
+// convergence (without friction) ends with a change under 1 %, the reference runs with the
+// scene's friction and its friction path change is reported, every error is >= 0, the Pareto front is
 // non-dominated, --write stores the cheapest option meeting the target in a scene that parses,
 // --plot writes a PNG, and bad flags exit 2 naming the flag. The library (app/tune.h) directly:
 // the physical bound's formula, the front and the choice on made-up rows, the scene text rewrite.
@@ -60,15 +61,28 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
   const double target = j["target"]["rms_force_error"].get<double>();
   EXPECT_EQ(target, 0.05);  // the default
 
-  // 1. The reference: doubled from the preset's 24 elements until the force changed < 1 %.
+  // The scene's own option (the shipped file: its elements start the doubling).
+  haptics::SceneSpec shipped;
+  ASSERT_TRUE(haptics::ParseSceneText(original, scene, PLIANT_ASSET_DIR, &shipped).ok());
+  const app::TuneOption own = app::SceneOption(shipped);
+
+  // 1. The reference: doubled from the scene's elements until the force without friction changed
+  // < 1 %; then the scene with its friction at that count.
   const nlohmann::json& ref = j["reference"];
   ASSERT_TRUE(ref["converged"].get<bool>()) << ref["note"];
   const nlohmann::json& seq = ref["sequence"];
   ASSERT_GE(seq.size(), 2u);
-  EXPECT_EQ(seq[0]["elements"], 24);
+  EXPECT_EQ(seq[0]["elements"], std::max(own.elements, app::MinimumElements(shipped.instrument.rod)));
   EXPECT_TRUE(seq[0]["change"].is_null());
+  EXPECT_TRUE(ref["frictionless_sequence"].get<bool>()) << "the crown has friction (mu_s 0.2)";
+  EXPECT_EQ(ref["friction_compare_elements"], seq[seq.size() - 2]["elements"]);
+  EXPECT_GE(ref["friction_change"].get<double>(), 0.0);
+  EXPECT_LE(ref["friction_change"].get<double>(), 0.5 * target) << "--write succeeded: the reference resolves";
+  EXPECT_NE(ref["rms_force_n"].get<double>(), seq.back()["rms_force_n"].get<double>())
+      << "the reference runs with the scene's friction, the doubling without";
   for (std::size_t i = 1; i < seq.size(); ++i) {
-    EXPECT_EQ(seq[i]["elements"].get<int>(), std::min(2 * seq[i - 1]["elements"].get<int>(), 200));
+    EXPECT_EQ(seq[i]["elements"].get<int>(),
+              std::min(2 * seq[i - 1]["elements"].get<int>(), app::kMaxReferenceElements));
     EXPECT_FALSE(seq[i].contains("error")) << seq[i].dump();
     EXPECT_EQ(seq[i]["change"].get<double>(),
               std::max(seq[i]["rms_change"].get<double>(), seq[i]["peak_change"].get<double>()));
@@ -108,8 +122,9 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
     }
     if (row["current"].get<bool>()) {
       ++currents;
-      EXPECT_EQ(row["model"], "linear");
-      EXPECT_EQ(row["elements"], 24);
+      EXPECT_EQ(row["model"], core::ToolModelKindName(own.model));
+      EXPECT_EQ(row["elements"], own.elements);
+      EXPECT_EQ(row["collide_every"], own.collide_every);
     }
     inexact += row["rms_force_error"].get<double>() > 0.0;
   }
@@ -132,16 +147,17 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
               rows[front[k]]["tick_cost"]["p50_ns"].get<std::int64_t>());
   }
 
-  // 4. The choice: the cheapest row meeting the target, on the front.
+  // 4. The choice: the cheapest row meeting the target within the servo period, on the front.
   ASSERT_TRUE(j["chosen"].is_number_integer());
   const int chosen = j["chosen"].get<int>();
   const nlohmann::json& c = rows[chosen];
   EXPECT_TRUE(c["chosen"].get<bool>());
   EXPECT_TRUE(c["meets_target"].get<bool>());
   EXPECT_LE(c["rms_force_error"].get<double>(), target);
+  EXPECT_LE(c["fraction_of_tick"].get<double>(), 1.0);
   EXPECT_TRUE(c["pareto"].get<bool>());
   for (const nlohmann::json& row : rows) {
-    if (row["rms_force_error"].get<double>() <= target) {
+    if (row["rms_force_error"].get<double>() <= target && row["fraction_of_tick"].get<double>() <= 1.0) {
       EXPECT_GE(row["tick_cost"]["p50_ns"].get<std::int64_t>(), c["tick_cost"]["p50_ns"].get<std::int64_t>());
     }
   }
@@ -304,6 +320,13 @@ TEST(TuneLibrary, ParetoFrontAndChoiceOnMadeUpRows) {
   EXPECT_EQ(app::ChooseRow(rows, 0.1), 0);
   EXPECT_EQ(app::ChooseRow(rows, 1e-4), 3);
   EXPECT_EQ(app::ChooseRow({Row(5, 0.5)}, 0.05), -1);
+  // An option over the servo period is never chosen, however exact.
+  std::vector<app::TuneRow> slow = rows;
+  slow[3].fraction_of_tick = 3.0;
+  EXPECT_EQ(app::ChooseRow(slow, 1e-4), -1);
+  EXPECT_EQ(app::ChooseRow(slow, 0.05), 2);
+  slow[3].fraction_of_tick = 1.0;
+  EXPECT_EQ(app::ChooseRow(slow, 1e-4), 3);
 }
 
 TEST(TuneLibrary, StandardOptionsAndNormalization) {
