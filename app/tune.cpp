@@ -450,6 +450,16 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
                    " elements, not converged";
         break;
       }
+      if (prev_elements > 0 && level.contact_ticks == 0) {
+        // The coarser levels touched, this one never did: the collider lost the rod (canal_niti at
+        // 800 elements, 0.03 mm capsules), not a converging level.
+        row.error = "no contact in " + std::to_string(row.ticks) + " ticks where " +
+                    std::to_string(prev_elements) + " elements touched";
+        ref.sequence.push_back(row);
+        ref.note = "the run at " + std::to_string(n) + " elements failed (" + row.error +
+                   "): the reference is the run at " + std::to_string(prev_elements) + " elements, not converged";
+        break;
+      }
       if (prev_elements == 0 && level.rms_force_n <= 0.0) {
         ref.sequence.push_back(row);
         *out = std::move(ref);
@@ -481,9 +491,12 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       if (next <= n) {
         ref.note = "the force still changed by " + Num(100.0 * row.change) + " % at " + std::to_string(n) +
                    " elements, the cap (" + std::to_string(kMaxReferenceElements) + "): not converged";
-        if (!std::isfinite(row.change)) {
+        if (ref.sequence.size() < 2) {
           ref.note = "only one level ran below the cap of " + std::to_string(kMaxReferenceElements) +
                      " elements: not converged";
+        } else if (!std::isfinite(row.change)) {
+          ref.note = "the change at " + std::to_string(n) + " elements is not finite (the coarser replay failed "
+                     "or diverged): not converged";
         }
         break;
       }
@@ -559,8 +572,8 @@ int ChooseRow(const std::vector<TuneRow>& rows, double target) {
   int best = -1;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const TuneRow& r = rows[i];
-    // Within the servo period: a scene must run its option at its rate (tune.h).
-    if (!r.eligible() || !(r.rms_force_error <= target) || r.fraction_of_tick > 1.0) continue;
+    // Within the servo period at its p99: a scene must run its option at its rate (tune.h).
+    if (!r.eligible() || !(r.rms_force_error <= target) || r.p99_fraction_of_tick > 1.0) continue;
     if (best < 0) {
       best = static_cast<int>(i);
       continue;
@@ -645,6 +658,7 @@ Status MeasureTune(const LoadedScene& scene, const TuneSettings& settings, TuneR
       row.tick_cost_p50_ns = Median(p50);
       row.tick_cost_p99_ns = Median(p99);
       row.fraction_of_tick = static_cast<double>(row.tick_cost_p50_ns) / period_ns;
+      row.p99_fraction_of_tick = static_cast<double>(row.tick_cost_p99_ns) / period_ns;
       if (row.error.empty()) {
         row.rms_force_error = row.force_error_n / rms_ref;
         row.max_force_error = row.max_force_error_n / rms_ref;

@@ -45,7 +45,7 @@
 ///     (determinism); it is one of the rows.
 ///  3. The Pareto front: the options (finite, within the bound) that no other option beats in both
 ///     p50 cost and rms error. The choice: the cheapest option whose rms error meets the scene's
-///     target (simulation.accuracy.rms_force_error, default 5 %) and whose p50 tick cost fits in
+///     target (simulation.accuracy.rms_force_error, default 5 %) and whose p99 tick cost fits in
 ///     the servo period; it is on the front.
 ///
 /// The physical bound (PhysicalForceBound). The rod is quasi-static and massless, without
@@ -209,6 +209,7 @@ struct TuneRow {
   std::int64_t tick_cost_p50_ns = 0;  ///< median tick cost (wall time, this machine) (ns).
   std::int64_t tick_cost_p99_ns = 0;  ///< (ns).
   double fraction_of_tick = 0.0;      ///< p50 / servo period.
+  double p99_fraction_of_tick = 0.0;  ///< p99 / servo period (the choice needs <= 1).
   double rms_force_error = 0.0;       ///< rms |F - F_ref| / rms |F_ref| (dimensionless).
   double max_force_error = 0.0;       ///< max |F - F_ref| / rms |F_ref|.
   double peak_force_error = 0.0;      ///< (peak |F| - peak |F_ref|) / peak |F_ref| (signed).
@@ -256,9 +257,10 @@ core::Status ComputeReference(const haptics::LoadedScene& scene, const TuneSetti
 /// (ties by error). A row is off the front when another eligible row is no worse in both and
 /// better in one.
 std::vector<int> ParetoFront(const std::vector<TuneRow>& rows);
-/// The cheapest eligible row whose rms error is <= target and whose p50 cost fits in the servo
-/// period (fraction_of_tick <= 1: a scene must run its option at its rate; the 800-element
-/// reference of the probing scenes costs about 3 ms a tick) (ties: the smaller error); -1 if none.
+/// The cheapest eligible row whose rms error is <= target and whose p99 cost fits in the servo
+/// period (p99_fraction_of_tick <= 1: a scene must run its option at its rate, and the servo
+/// trusts its worst case, not its median; periodontal_probing's 800-element reference has p50
+/// 487 us but p99 8.7 ms) (ties: the smaller error); -1 if none.
 int ChooseRow(const std::vector<TuneRow>& rows, double target);
 
 /// The whole measurement (file comment). `progress` (may be empty) gets the fraction done;

@@ -154,10 +154,10 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
   EXPECT_TRUE(c["chosen"].get<bool>());
   EXPECT_TRUE(c["meets_target"].get<bool>());
   EXPECT_LE(c["rms_force_error"].get<double>(), target);
-  EXPECT_LE(c["fraction_of_tick"].get<double>(), 1.0);
+  EXPECT_LE(c["p99_fraction_of_tick"].get<double>(), 1.0);
   EXPECT_TRUE(c["pareto"].get<bool>());
   for (const nlohmann::json& row : rows) {
-    if (row["rms_force_error"].get<double>() <= target && row["fraction_of_tick"].get<double>() <= 1.0) {
+    if (row["rms_force_error"].get<double>() <= target && row["p99_fraction_of_tick"].get<double>() <= 1.0) {
       EXPECT_GE(row["tick_cost"]["p50_ns"].get<std::int64_t>(), c["tick_cost"]["p50_ns"].get<std::int64_t>());
     }
   }
@@ -253,7 +253,11 @@ TEST_F(TuneCommand, BadFlagsExitTwoNamingTheFlag) {
 }
 
 TEST_F(TuneCommand, SceneAccuracyBlockIsValidated) {
-  const std::string original = ReadAll(fs::path(PLIANT_ASSET_DIR) / "scenes" / "cavity_molar.json");
+  // The shipped scene without its accuracy block (pliant tune --write stored one in it).
+  const std::string shipped = ReadAll(fs::path(PLIANT_ASSET_DIR) / "scenes" / "cavity_molar.json");
+  nlohmann::ordered_json plain = nlohmann::ordered_json::parse(shipped);
+  plain["simulation"].erase("accuracy");
+  const std::string original = plain.dump(2);
   const std::string anchor = "\"simulation\": {";
   ASSERT_NE(original.find(anchor), std::string::npos);
   auto with = [&](const std::string& accuracy) {
@@ -298,6 +302,11 @@ TEST_F(TuneCommand, SceneAccuracyBlockIsValidated) {
   EXPECT_EQ(spec.accuracy.rms_force_error, 0.05);
   EXPECT_TRUE(std::isnan(spec.accuracy.measured_rms_force_error));
   EXPECT_EQ(spec.accuracy.reference_elements, 0);
+  // The shipped file as pliant tune wrote it: its measurement parses and meets its target.
+  st = haptics::ParseSceneText(shipped, "s.json", PLIANT_ASSET_DIR, &spec);
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_LE(spec.accuracy.measured_rms_force_error, spec.accuracy.rms_force_error);
+  EXPECT_GT(spec.accuracy.reference_elements, 0);
 }
 
 // ---- The library ------------------------------------------------------------------------------
@@ -322,10 +331,10 @@ TEST(TuneLibrary, ParetoFrontAndChoiceOnMadeUpRows) {
   EXPECT_EQ(app::ChooseRow({Row(5, 0.5)}, 0.05), -1);
   // An option over the servo period is never chosen, however exact.
   std::vector<app::TuneRow> slow = rows;
-  slow[3].fraction_of_tick = 3.0;
+  slow[3].p99_fraction_of_tick = 3.0;
   EXPECT_EQ(app::ChooseRow(slow, 1e-4), -1);
   EXPECT_EQ(app::ChooseRow(slow, 0.05), 2);
-  slow[3].fraction_of_tick = 1.0;
+  slow[3].p99_fraction_of_tick = 1.0;
   EXPECT_EQ(app::ChooseRow(slow, 1e-4), 3);
 }
 
