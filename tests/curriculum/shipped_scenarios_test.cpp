@@ -38,10 +38,10 @@ struct GoldenHash {
 // assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
-    {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "5d2f19dcee7f2a3a"},
-    {"periodontal_probing", "good", "e145d35dad2fe97f"}, {"periodontal_probing", "bad", "47269d02f6afcbac"},
-    {"canal_negotiation", "good", "00e27d8da15c1721"},   {"canal_negotiation", "bad", "7e9f42d55b96d63b"},
-    {"vessel_navigation", "good", "ceda06f37dcd1ee5"},   {"vessel_navigation", "bad", "3b2ce42427588fd0"},
+    {"cavity_exploration", "good", "dfb344d88f9865b5"},  {"cavity_exploration", "bad", "071e6c1b369cef07"},
+    {"periodontal_probing", "good", "1aee1a78a9eef4d3"}, {"periodontal_probing", "bad", "b8e30bc22b95a6d4"},
+    {"canal_negotiation", "good", "1c0907821f4e45a4"},   {"canal_negotiation", "bad", "fa2a5135d77361f0"},
+    {"vessel_navigation", "good", "ceda06f37dcd1ee5"},   {"vessel_navigation", "bad", "97bca19fc82c3862"},
 };
 
 std::string GoldenFor(const std::string& scenario, const std::string& script) {
