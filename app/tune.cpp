@@ -25,6 +25,7 @@ using core::Status;
 using haptics::LoadedScene;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kContactsPerElement = 8;
 constexpr double kPi = 3.14159265358979323846;
 
 std::int64_t Median(std::vector<std::int64_t> v) {
@@ -40,6 +41,12 @@ haptics::SceneRunOptions OptionRun(const LoadedScene& scene, const TuneOption& o
   run.realtime = false;
   run.client.adaptive_budget = false;
   ApplyOption(o, &run.client.simulation);
+  // Contact capacity (not physics): at least kContactsPerElement per element, so a fine
+  // reference level is not cut off (canal_niti at 800 elements with the scene's 256 made no
+  // contact at all, with 4096 up to 107 contacts on 1403 ticks). Options up to 32 elements keep
+  // the scene's 256.
+  run.client.simulation.max_contacts =
+      std::max(run.client.simulation.max_contacts, kContactsPerElement * o.elements);
   return run;
 }
 
