@@ -32,9 +32,13 @@
 ///     reference's own uncertainty. `--write` needs it to be at most half the target
 ///     (ReferenceResolves), so at least half the error budget is left to the option. Rejected:
 ///     a looser tolerance (it would hide the floor), and the cap alone (the floor does not fall).
-///     The cap is kMaxReferenceElements (800; 200 stopped periodontal_probing at 4.7 %, first
-///     order in h with the contact quantised at the nodes: 9.9 %, 4.1 %, 2.0 %, 0.63 % from 80 to
-///     800 elements).
+///     The cap is kMaxReferenceElements (800): the probing scenes converge first order in h (the
+///     collider's contacts sit at the element ends, sampling a 0.3-1.4 mm deep indentation of
+///     the gingiva every h): periodontal_probing without friction 14.6 %, 4.8 %, 2.3 %, 0.96 % at
+///     80 -> 160 -> 320 -> 640 -> 800, so 200 stopped it short. Caveat: a last step of 640 -> 800
+///     is x1.25, not x2; by first order the finer level's own error is about 4x that change.
+///     Runs get a contact capacity of at least 8 per element (the scene's 256 cut the 800-element
+///     canal off entirely).
 ///  2. Every option (model x elements x collide_every x refactor_every x newton_iterations)
 ///     replays the reference's poses (ReplayDevice, hold interpolation: the recorded pose bit for
 ///     bit at each tick) and its force before safety (ServoSample::client_force_n) is compared
