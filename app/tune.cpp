@@ -99,7 +99,12 @@ LevelRun RunLevel(const LoadedScene& scene, const haptics::StylusScript& script,
   run.max_ticks = max_ticks;
   BoundCheck bound{per_contact_n};
   double sum_sq = 0.0;
+  std::int64_t faults = 0, first_fault = -1;
   run.consumer = [&](const haptics::ServoSample& x) {
+    if ((x.safety_events & haptics::kSafetyImplausibleForce) != 0) {
+      if (first_fault < 0) first_fault = x.tick;
+      ++faults;
+    }
     haptics::TimedPose p;
     p.time_s = x.time_s;
     p.pose = x.pose;
@@ -127,6 +132,11 @@ LevelRun RunLevel(const LoadedScene& scene, const haptics::StylusScript& script,
     level.error = "diverged: |F| = " + Num(bound.first_force_n) + " N at tick " +
                   std::to_string(bound.first_violation) + ", above the physical bound " +
                   Num(bound.first_bound_n) + " N";
+  } else if (faults > 0) {
+    // The tool's guard fired (implausible_force: the solver could not bring the state back; the
+    // force is zeroed, held and ramped): not a force the model computed, so not a reference.
+    level.error = "guard fault (implausible_force) from tick " + std::to_string(first_fault) + " (" +
+                  std::to_string(faults) + " ticks flagged)";
   }
   return level;
 }

@@ -38,7 +38,12 @@
 ///     80 -> 160 -> 320 -> 640 -> 800, so 200 stopped it short. Caveat: a last step of 640 -> 800
 ///     is x1.25, not x2; by first order the finer level's own error is about 4x that change.
 ///     Runs get a contact capacity of at least 8 per element (the scene's 256 cut the 800-element
-///     canal off entirely).
+///     canal off entirely). A level whose run trips the tool's guard (safety event
+///     implausible_force: the solver could not bring the state back, the force is zeroed, held
+///     and ramped) is a failed level like a diverged one: its forces are not the model's. Found
+///     on vessel_probe: the whole 15 % change of 480 -> 800 elements without friction came from
+///     7 ticks where the 800-element run's guard had zeroed the force and the 480-element run's
+///     had not yet (both faulted after a release at 5.57 s with raw forces of 3-9 N).
 ///  2. Every option (model x elements x collide_every x refactor_every x newton_iterations)
 ///     replays the reference's poses (ReplayDevice, hold interpolation: the recorded pose bit for
 ///     bit at each tick) and its force before safety (ServoSample::client_force_n) is compared
