@@ -430,6 +430,8 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
     const int min_e = MinimumElements(rod);
     if (min_e == 0) return Status::Error(where + "the instrument's rod does not compile");
     const double per_contact = ContactBound(scene).per_contact_n;
+    const double rod_length_m = ContactBound(scene).rod_length_m;
+    const double patch_m = scene.spec.simulation.contact_patch_m;
     Reference ref;
     // The doubling runs without friction (file comment in tune.h: the path-dependent part of
     // Coulomb friction does not converge tick by tick in the element count); the reference is
@@ -491,7 +493,12 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
         const ReplayStats rs = Replay(seq_scene, *settings.script, ReferenceOptionAt(prev_elements), level.poses,
                                       level.forces, per_contact);
         LevelChange(rs, level, &row.rms_change, &row.peak_change, &row.change);
-        converged = row.change < settings.tolerance;
+        // Not before the elements are shorter than half the contact patch: above P each contact
+        // keeps the full spring (K / h per metre of a line contact), so two coarse levels can
+        // agree on a plateau that the contact law leaves once h < P (cavity_exploration: 24 -> 48
+        // elements changed 0.16 %, 64 -> 128 then 7.5 %).
+        const double h = rod_length_m / static_cast<double>(n);
+        converged = row.change < settings.tolerance && !(h > 0.5 * patch_m);
       }
       ref.sequence.push_back(row);
       prev = std::move(level);

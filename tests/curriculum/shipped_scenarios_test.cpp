@@ -38,7 +38,7 @@ struct GoldenHash {
 // assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
-    {"cavity_exploration", "good", "dfb344d88f9865b5"},  {"cavity_exploration", "bad", "071e6c1b369cef07"},
+    {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "5d2f19dcee7f2a3a"},
     {"periodontal_probing", "good", "1aee1a78a9eef4d3"}, {"periodontal_probing", "bad", "b8e30bc22b95a6d4"},
     {"canal_negotiation", "good", "1c0907821f4e45a4"},   {"canal_negotiation", "bad", "fa2a5135d77361f0"},
     {"vessel_navigation", "good", "ceda06f37dcd1ee5"},   {"vessel_navigation", "bad", "97bca19fc82c3862"},
