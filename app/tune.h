@@ -37,6 +37,10 @@
 ///     the gingiva every h): periodontal_probing without friction 14.6 %, 4.8 %, 2.3 %, 0.96 % at
 ///     80 -> 160 -> 320 -> 640 -> 800, so 200 stopped it short. Caveat: a last step of 640 -> 800
 ///     is x1.25, not x2; by first order the finer level's own error is about 4x that change.
+///     The doubling does not stop before the elements are shorter than half the contact patch
+///     (h <= P / 2): above P each contact keeps the full spring (K / h per metre of a line
+///     contact), so two coarse levels can agree on a plateau the contact law leaves once h < P
+///     (cavity_molar: 24 -> 48 elements 0.0025 %, then 96 9.3 %, 192 11.6 %, 768 converged).
 ///     Runs get a contact capacity of at least 8 per element (the scene's 256 cut the 800-element
 ///     canal off entirely). A level whose run trips the tool's guard (safety event
 ///     implausible_force: the solver could not bring the state back, the force is zeroed, held
