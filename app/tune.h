@@ -40,7 +40,7 @@
 ///     The doubling does not stop before the elements are shorter than half the contact patch
 ///     (h <= P / 2): above P each contact keeps the full spring (K / h per metre of a line
 ///     contact), so two coarse levels can agree on a plateau the contact law leaves once h < P
-///     (cavity_molar: 24 -> 48 elements 0.0025 %, then 96 9.3 %, 192 11.6 %, 768 converged).
+///     (cavity_molar: 24 -> 48 elements 0.0025 %, then 96 13.4 %, 192 11.6 %, 768 converged).
 ///     Runs get a contact capacity of at least 8 per element (the scene's 256 cut the 800-element
 ///     canal off entirely). A level whose run trips the tool's guard (safety event
 ///     implausible_force: the solver could not bring the state back, the force is zeroed, held
