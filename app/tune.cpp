@@ -25,6 +25,7 @@ using core::Status;
 using haptics::LoadedScene;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kContactsPerElement = 8;
 constexpr double kPi = 3.14159265358979323846;
 
 std::int64_t Median(std::vector<std::int64_t> v) {
@@ -40,6 +41,12 @@ haptics::SceneRunOptions OptionRun(const LoadedScene& scene, const TuneOption& o
   run.realtime = false;
   run.client.adaptive_budget = false;
   ApplyOption(o, &run.client.simulation);
+  // Contact capacity (not physics): at least kContactsPerElement per element, so a fine
+  // reference level is not cut off (canal_niti at 800 elements with the scene's 256 made no
+  // contact at all, with 4096 up to 107 contacts on 1403 ticks). Options up to 32 elements keep
+  // the scene's 256.
+  run.client.simulation.max_contacts =
+      std::max(run.client.simulation.max_contacts, kContactsPerElement * o.elements);
   return run;
 }
 
@@ -92,7 +99,12 @@ LevelRun RunLevel(const LoadedScene& scene, const haptics::StylusScript& script,
   run.max_ticks = max_ticks;
   BoundCheck bound{per_contact_n};
   double sum_sq = 0.0;
+  std::int64_t faults = 0, first_fault = -1;
   run.consumer = [&](const haptics::ServoSample& x) {
+    if ((x.safety_events & haptics::kSafetyImplausibleForce) != 0) {
+      if (first_fault < 0) first_fault = x.tick;
+      ++faults;
+    }
     haptics::TimedPose p;
     p.time_s = x.time_s;
     p.pose = x.pose;
@@ -120,6 +132,11 @@ LevelRun RunLevel(const LoadedScene& scene, const haptics::StylusScript& script,
     level.error = "diverged: |F| = " + Num(bound.first_force_n) + " N at tick " +
                   std::to_string(bound.first_violation) + ", above the physical bound " +
                   Num(bound.first_bound_n) + " N";
+  } else if (faults > 0) {
+    // The tool's guard fired (implausible_force: the solver could not bring the state back; the
+    // force is zeroed, held and ramped): not a force the model computed, so not a reference.
+    level.error = "guard fault (implausible_force) from tick " + std::to_string(first_fault) + " (" +
+                  std::to_string(faults) + " ticks flagged)";
   }
   return level;
 }
@@ -176,6 +193,36 @@ ReplayStats Replay(const LoadedScene& scene, const haptics::StylusScript& script
   st.p50_ns = d.p50_ns;
   st.p99_ns = d.p99_ns;
   return st;
+}
+
+// `scene` without friction (mu_static = mu_dynamic = 0 on every object), sharing its collision
+// bodies (the view's objects point into `scene`'s bodies, so `scene` must outlive it). True when
+// `scene` had friction on some object.
+bool FrictionlessView(const LoadedScene& scene, LoadedScene* view) {
+  view->spec = scene.spec;
+  view->objects = scene.objects;
+  view->triangles = scene.triangles;
+  bool had = false;
+  for (core::CollisionObject& o : view->objects) {
+    had = had || o.material.mu_static != 0.0 || o.material.mu_dynamic != 0.0;
+    o.material.mu_static = o.material.mu_dynamic = 0.0;
+  }
+  for (haptics::SceneObjectSpec& o : view->spec.objects) {
+    o.material.mu_static = o.material.mu_dynamic = 0.0;
+  }
+  return had;
+}
+
+// The change between two levels (tune.h, step 1): `rs` the coarser model on `level`'s poses.
+void LevelChange(const ReplayStats& rs, const LevelRun& level, double* rms_change, double* peak_change,
+                 double* change) {
+  if (!rs.error.empty() || !rs.finite) {
+    *rms_change = *peak_change = *change = kInf;
+    return;
+  }
+  *rms_change = level.rms_force_n > 0.0 ? rs.rms_error_n / level.rms_force_n : kInf;
+  *peak_change = level.peak_force_n > 0.0 ? std::abs(rs.peak_force_n - level.peak_force_n) / level.peak_force_n : kInf;
+  *change = std::max(*rms_change, *peak_change);
 }
 
 // The next element count after n: doubled, capped, the largest that compiles.
@@ -383,7 +430,16 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
     const int min_e = MinimumElements(rod);
     if (min_e == 0) return Status::Error(where + "the instrument's rod does not compile");
     const double per_contact = ContactBound(scene).per_contact_n;
+    const double rod_length_m = ContactBound(scene).rod_length_m;
+    const double patch_m = scene.spec.simulation.contact_patch_m;
     Reference ref;
+    // The doubling runs without friction (file comment in tune.h: the path-dependent part of
+    // Coulomb friction does not converge tick by tick in the element count); the reference is
+    // then the scene with its friction at the converged count.
+    LoadedScene frictionless;
+    ref.frictionless_sequence = FrictionlessView(scene, &frictionless);
+    const LoadedScene& seq_scene = ref.frictionless_sequence ? frictionless : scene;
+    int prev_prev_elements = 0;
     int n = std::max(min_e, std::min(SceneOption(scene.spec).elements, kMaxReferenceElements));
     LevelRun prev;
     int prev_elements = 0;
@@ -394,7 +450,7 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
     for (;;) {
       if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
       // 1. The script on the scripted device at n elements.
-      LevelRun level = RunLevel(scene, *settings.script, ReferenceOptionAt(n), settings.max_ticks, per_contact);
+      LevelRun level = RunLevel(seq_scene, *settings.script, ReferenceOptionAt(n), settings.max_ticks, per_contact);
       ReferenceLevel row;
       row.elements = n;
       row.ticks = static_cast<std::int64_t>(level.poses.size());
@@ -413,6 +469,16 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
                    " elements, not converged";
         break;
       }
+      if (prev_elements > 0 && level.contact_ticks == 0) {
+        // The coarser levels touched, this one never did: the collider lost the rod (canal_niti at
+        // 800 elements, 0.03 mm capsules), not a converging level.
+        row.error = "no contact in " + std::to_string(row.ticks) + " ticks where " +
+                    std::to_string(prev_elements) + " elements touched";
+        ref.sequence.push_back(row);
+        ref.note = "the run at " + std::to_string(n) + " elements failed (" + row.error +
+                   "): the reference is the run at " + std::to_string(prev_elements) + " elements, not converged";
+        break;
+      }
       if (prev_elements == 0 && level.rms_force_n <= 0.0) {
         ref.sequence.push_back(row);
         *out = std::move(ref);
@@ -424,22 +490,19 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       bool converged = false;
       if (prev_elements > 0) {
         if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
-        const ReplayStats rs = Replay(scene, *settings.script, ReferenceOptionAt(prev_elements), level.poses,
+        const ReplayStats rs = Replay(seq_scene, *settings.script, ReferenceOptionAt(prev_elements), level.poses,
                                       level.forces, per_contact);
-        if (!rs.error.empty()) {
-          row.rms_change = row.peak_change = row.change = kInf;
-        } else {
-          row.rms_change = level.rms_force_n > 0.0 ? rs.rms_error_n / level.rms_force_n : kInf;
-          row.peak_change = level.peak_force_n > 0.0
-                                ? std::abs(rs.peak_force_n - level.peak_force_n) / level.peak_force_n
-                                : kInf;
-          if (!rs.finite) row.rms_change = row.peak_change = kInf;
-          row.change = std::max(row.rms_change, row.peak_change);
-        }
-        converged = row.change < settings.tolerance;
+        LevelChange(rs, level, &row.rms_change, &row.peak_change, &row.change);
+        // Not before the elements are shorter than half the contact patch: above P each contact
+        // keeps the full spring (K / h per metre of a line contact), so two coarse levels can
+        // agree on a plateau that the contact law leaves once h < P (cavity_exploration: 24 -> 48
+        // elements changed 0.16 %, 64 -> 128 then 7.5 %).
+        const double h = rod_length_m / static_cast<double>(n);
+        converged = row.change < settings.tolerance && !(h > 0.5 * patch_m);
       }
       ref.sequence.push_back(row);
       prev = std::move(level);
+      prev_prev_elements = prev_elements;
       prev_elements = n;
       ++done;
       if (progress) progress(std::min(1.0, static_cast<double>(done) / expected));
@@ -452,15 +515,40 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       if (next <= n) {
         ref.note = "the force still changed by " + Num(100.0 * row.change) + " % at " + std::to_string(n) +
                    " elements, the cap (" + std::to_string(kMaxReferenceElements) + "): not converged";
-        if (!std::isfinite(row.change)) {
+        if (ref.sequence.size() < 2) {
           ref.note = "only one level ran below the cap of " + std::to_string(kMaxReferenceElements) +
                      " elements: not converged";
+        } else if (!std::isfinite(row.change)) {
+          ref.note = "the change at " + std::to_string(n) + " elements is not finite (the coarser replay failed "
+                     "or diverged): not converged";
         }
         break;
       }
       n = next;
     }
     ref.option = ReferenceOptionAt(prev_elements);
+    if (ref.frictionless_sequence) {
+      // 4. The scene with its friction at the converged count: the reference. Its change against
+      //    the level before (the same metric, on its own poses) is the friction's path change.
+      if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
+      LevelRun level = RunLevel(scene, *settings.script, ref.option, settings.max_ticks, per_contact);
+      if (!level.error.empty()) {
+        *out = std::move(ref);
+        return Status::Error(where + "co-rotational with friction, " + std::to_string(prev_elements) +
+                             " elements: " + level.error);
+      }
+      if (prev_prev_elements > 0) {
+        const ReplayStats rs = Replay(scene, *settings.script, ReferenceOptionAt(prev_prev_elements), level.poses,
+                                      level.forces, per_contact);
+        double rms_change = 0.0, peak_change = 0.0;
+        LevelChange(rs, level, &rms_change, &peak_change, &ref.friction_change);
+        ref.friction_compare_elements = prev_prev_elements;
+      }
+      prev = std::move(level);
+    } else if (ref.sequence.size() >= 2) {
+      ref.friction_change = ref.sequence.back().change;
+      ref.friction_compare_elements = prev_prev_elements;
+    }
     ref.poses = std::move(prev.poses);
     ref.forces = std::move(prev.forces);
     ref.rms_force_n = prev.rms_force_n;
@@ -472,6 +560,10 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
   } catch (const std::exception& e) {
     return Status::Error(scene.spec.source + ": reference: " + e.what());
   }
+}
+
+bool ReferenceResolves(const Reference& ref, double target) {
+  return ref.converged && (std::isnan(ref.friction_change) || ref.friction_change <= 0.5 * target);
 }
 
 // ---- Pareto front and choice ------------------------------------------------------------------
@@ -504,7 +596,8 @@ int ChooseRow(const std::vector<TuneRow>& rows, double target) {
   int best = -1;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const TuneRow& r = rows[i];
-    if (!r.eligible() || !(r.rms_force_error <= target)) continue;
+    // Within the servo period at its p99: a scene must run its option at its rate (tune.h).
+    if (!r.eligible() || !(r.rms_force_error <= target) || r.p99_fraction_of_tick > 1.0) continue;
     if (best < 0) {
       best = static_cast<int>(i);
       continue;
@@ -589,6 +682,7 @@ Status MeasureTune(const LoadedScene& scene, const TuneSettings& settings, TuneR
       row.tick_cost_p50_ns = Median(p50);
       row.tick_cost_p99_ns = Median(p99);
       row.fraction_of_tick = static_cast<double>(row.tick_cost_p50_ns) / period_ns;
+      row.p99_fraction_of_tick = static_cast<double>(row.tick_cost_p99_ns) / period_ns;
       if (row.error.empty()) {
         row.rms_force_error = row.force_error_n / rms_ref;
         row.max_force_error = row.max_force_error_n / rms_ref;
