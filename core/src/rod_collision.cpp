@@ -646,12 +646,7 @@ void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_
       const double g = std::abs(d);
       if (!(g < patch_m)) continue;
       // b counts in proportion to its depth relative to a's own (fully once it presses as deep).
-      // Two features of one element end (g = 0: an edge or a vertex of the mesh, not a line along
-      // the rod) keep the absolute blend over blend_m: their number does not depend on the
-      // element count, and sharing them changed the canal's tip stiffness (canal_negotiation's
-      // good script then faulted once in the co-rotational Newton).
-      const double s = g == 0.0 ? std::clamp(b.penetration_depth_m / blend_m, 0.0, 1.0)
-                                : std::clamp(b.penetration_depth_m * inv_ref, 0.0, 1.0);
+      const double s = std::clamp(b.penetration_depth_m * inv_ref, 0.0, 1.0);
       const double eff = std::min(patch_m, g + (1.0 - s) * patch_m);
       // Equal arc lengths (two features of one element end): split between the sides by index.
       if (d > 0.0 || (d == 0.0 && j > i)) {

@@ -1035,11 +1035,6 @@ TEST(ContactLengthWeights, AShallowLineSharesAndAWedgeIsIndependentOfTheElementC
     const double integral = 0.5 * (1e-5 + 2e-5) * length;
     EXPECT_NEAR(sum, integral / p + 2e-5, 1e-9 * (integral / p)) << n;
   }
-  // Two features at one element end (the same arc length: a mesh edge or vertex) keep the
-  // absolute blend: at 5 um each counts the other for 5 um / 0.1 mm.
-  ContactLengthWeights({WeightContact(0.010, 5e-6), WeightContact(0.010, 5e-6)}, p, blend, &w);
-  EXPECT_NEAR(w[0], (p + 0.95 * p) / (2.0 * p), 1e-12);
-  EXPECT_NEAR(w[1], (p + 0.95 * p) / (2.0 * p), 1e-12);
 }
 
 }  // namespace

@@ -336,9 +336,7 @@ class RodCollider {
 /// rejected: stiff walls are pressed 1-20 um deep, so every neighbour counted for a few percent,
 /// each contact kept w ~ 1, and a line's stiffness still grew as K / h with the element count:
 /// pliant tune's reference did not converge in sulcus_probe, periodontal_probing, canal_niti and
-/// vessel_probe.) Two features at the same arc length (an element end on a mesh edge or vertex)
-/// keep the absolute blend, s = clamp(d_b / blend_m, 0, 1): their count is the mesh's, not the
-/// element count's. In the limit h -> 0 a smooth depth profile d(s) gets K / P d per metre plus
+/// vessel_probe.) In the limit h -> 0 a smooth depth profile d(s) gets K / P d per metre plus
 /// K |d'| / 2 (the patch's end correction, h-independent). `weights` is resized to
 /// contacts.size() (capacity reserved: no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives
 /// every weight 1. O(m^2) in the contacts (m <= max_contacts).
