@@ -622,20 +622,15 @@ void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_
                           std::vector<double>* weights) {
   // A floor: the contact solves divide by the stiffness (compliance 1 / k, anchors F / k_t).
   constexpr double kMinContactWeight = 1e-3;
-  // The reference depth's floor as a fraction of blend_m (0.1 um at the shipped 0.1 mm margin).
-  constexpr double kReferenceDepthFloor = 1e-3;
   const int m = static_cast<int>(contacts.size());
   weights->resize(m);
   if (!(patch_m > 0.0)) {
     for (int i = 0; i < m; ++i) (*weights)[i] = 1.0;
     return;
   }
-  // The floor of the reference depth (only against division by zero: the Lipschitz constant of a
-  // contact's force in its neighbour's depth is K / 2 whatever the floor).
-  const double floor_m = blend_m > 0.0 ? kReferenceDepthFloor * blend_m : 1e-12;
+  const double inv_blend = blend_m > 0.0 ? 1.0 / blend_m : 1e300;
   for (int i = 0; i < m; ++i) {
     const RodContact& a = contacts[i];
-    const double inv_ref = 1.0 / std::max(a.penetration_depth_m, floor_m);
     // Effective gap to the nearest pressing neighbour on each side (rest arc length, m).
     double left = patch_m, right = patch_m;
     for (int j = 0; j < m; ++j) {
@@ -645,9 +640,8 @@ void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_
       const double d = b.arc_length_m - a.arc_length_m;
       const double g = std::abs(d);
       if (!(g < patch_m)) continue;
-      // b counts in proportion to its depth relative to a's own (fully once it presses as deep).
-      const double s = std::clamp(b.penetration_depth_m * inv_ref, 0.0, 1.0);
-      const double eff = std::min(patch_m, g + (1.0 - s) * patch_m);
+      const double s = std::clamp(b.penetration_depth_m * inv_blend, 0.0, 1.0);
+      const double eff = g + (1.0 - s) * (patch_m - g);
       // Equal arc lengths (two features of one element end): split between the sides by index.
       if (d > 0.0 || (d == 0.0 && j > i)) {
         right = std::min(right, eff);

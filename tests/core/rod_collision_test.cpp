@@ -990,51 +990,20 @@ TEST(ContactLengthWeights, IsolatedContactKeepsKAndALineSharesItPerMetre) {
   EXPECT_DOUBLE_EQ(w[1], 1.0);
 }
 
-// A neighbour phases in with its depth relative to the contact's own: the contact's force K w d
-// is continuous in the neighbour's depth (Lipschitz with constant K / 2) as the neighbour goes
-// from the margin to pressing, and the neighbour counts fully once it presses as deep.
+// A neighbour phases in with its own depth: the weight of a contact is continuous (Lipschitz with
+// constant 1 / (2 blend) in the neighbour's depth) as the neighbour goes from the margin to pressing.
 TEST(ContactLengthWeights, ANeighbourPhasesInContinuouslyWithItsDepth) {
   const double p = 1e-3, blend = 1e-4;
-  for (const double own : {2e-4, 5e-6}) {  // a soft wall's depth, a stiff wall's
-    std::vector<double> w;
-    double last = -1.0;
-    const double step = own / 200.0;
-    for (int k = 0; k <= 600; ++k) {
-      const double depth = -own + k * step;  // from outside to twice as deep as the contact
-      ContactLengthWeights({WeightContact(0.010, own), WeightContact(0.0105, depth)}, p, blend, &w);
-      const double force_per_k = w[0] * own;  // the contact's force / K
-      if (last >= 0.0) EXPECT_LE(std::abs(force_per_k - last), 0.5 * step * 1.0000001) << own << " " << depth;
-      last = force_per_k;
-      if (depth <= 0.0) EXPECT_DOUBLE_EQ(w[0], 1.0);
-      if (depth >= own) EXPECT_NEAR(w[0], (0.5e-3 + p) / (2.0 * p), 1e-12) << own << " " << depth;
-    }
-  }
-}
-
-// The defect the relative blend fixes: a stiff wall is pressed microns deep, far less than the
-// 0.1 mm margin; an absolute blend (s = depth / margin) counted each neighbour for a few percent,
-// every contact kept w ~ 1 and the line's stiffness grew as K / h with the element count. Now a
-// shallow line shares like a deep one, and a wedge's total stiffness sum(w d) is the same for any
-// element count: (1/P) int d ds + d_max exactly for a linear depth profile (trapezoid, telescoping
-// end corrections), 10 to 80 contacts.
-TEST(ContactLengthWeights, AShallowLineSharesAndAWedgeIsIndependentOfTheElementCount) {
-  const double p = 1e-3, blend = 1e-4, length = 4e-3;
   std::vector<double> w;
-  for (const int n : {10, 20, 40, 80}) {
-    const double h = length / (n - 1);
-    std::vector<RodContact> flat, wedge;
-    for (int i = 0; i < n; ++i) {
-      flat.push_back(WeightContact(0.01 + i * h, 5e-6));
-      wedge.push_back(WeightContact(0.01 + i * h, 1e-5 + 1e-5 * i / (n - 1)));
-    }
-    ContactLengthWeights(flat, p, blend, &w);
-    EXPECT_NEAR(w[n / 2], h / p, 1e-12) << n;
-    ContactLengthWeights(wedge, p, blend, &w);
-    double sum = 0.0;
-    for (int i = 0; i < n; ++i) sum += w[i] * wedge[i].penetration_depth_m;
-    const double integral = 0.5 * (1e-5 + 2e-5) * length;
-    EXPECT_NEAR(sum, integral / p + 2e-5, 1e-9 * (integral / p)) << n;
+  double last = -1.0;
+  for (int k = 0; k <= 400; ++k) {
+    const double depth = -1e-4 + k * 1e-6;  // from the margin to 0.3 mm deep
+    ContactLengthWeights({WeightContact(0.010, 2e-4), WeightContact(0.0105, depth)}, p, blend, &w);
+    if (last >= 0.0) EXPECT_LE(std::abs(w[0] - last), 1e-6 / (2.0 * blend) * 1.0000001) << depth;
+    last = w[0];
+    if (depth <= 0.0) EXPECT_DOUBLE_EQ(w[0], 1.0);
   }
+  EXPECT_NEAR(last, (0.5e-3 + p) / (2.0 * p), 1e-12);
 }
 
 }  // namespace

@@ -327,19 +327,11 @@ class RodCollider {
 /// rest arc-length distance to the nearest other contact of the same object on the same side of
 /// the rod (normals within 60 degrees) on that side of it, P when there is none: an isolated
 /// contact (a tip on a cusp) keeps w = 1 and the authored K; contacts spaced h < P along a wall
-/// share it, K h / P each, K / P per metre whatever the element count. A neighbour b counts for a
-/// in proportion to how far it presses relative to a itself, s = clamp(d_b / max(d_a, 1e-3
-/// blend_m), 0, 1) (the collider's depths): g_eff = g + (1 - s) (P - g) for g < P. So a neighbour
-/// appearing at the surface changes a's force K w_a d_a continuously (Lipschitz K / 2 in d_b, not
-/// by a jump), and a line's neighbours pressing about as deep as each other share fully at any
-/// depth. (An absolute blend, s = clamp(d_b / blend_m) with blend_m the 0.1 mm margin, was
-/// rejected: stiff walls are pressed 1-20 um deep, so every neighbour counted for a few percent,
-/// each contact kept w ~ 1, and a line's stiffness still grew as K / h with the element count:
-/// pliant tune's reference did not converge in sulcus_probe, periodontal_probing, canal_niti and
-/// vessel_probe.) In the limit h -> 0 a smooth depth profile d(s) gets K / P d per metre plus
-/// K |d'| / 2 (the patch's end correction, h-independent). `weights` is resized to
-/// contacts.size() (capacity reserved: no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives
-/// every weight 1. O(m^2) in the contacts (m <= max_contacts).
+/// share it, K h / P each, K / P per metre whatever the element count. A neighbour counts in
+/// proportion to how far it presses, s = clamp(depth / blend_m, 0, 1) (the collider's depth):
+/// g_eff = g + (1 - s) (P - g) for g < P, so a neighbour appearing at the margin changes the
+/// weight continuously, not by a jump. `weights` is resized to contacts.size() (capacity reserved:
+/// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. O(m^2) in the contacts (m <= max_contacts).
 void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
                           std::vector<double>* weights);
 
