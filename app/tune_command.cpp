@@ -271,9 +271,8 @@ nlohmann::json ResultJson(const TuneResult& r) {
       continue;
     }
     j["tick_cost"] = {{"p50_ns", row.tick_cost_p50_ns}, {"p99_ns", row.tick_cost_p99_ns}};
-    j["fraction_of_tick"] = row.fraction_of_tick;
-    j["p99_fraction_of_tick"] = row.p99_fraction_of_tick;
     j["fraction_of_period"] = row.fraction_of_tick;
+    j["p99_fraction_of_tick"] = row.p99_fraction_of_tick;
     j["rms_force_error"] = Finite(row.rms_force_error);
     j["max_force_error"] = Finite(row.max_force_error);
     j["peak_force_error"] = Finite(row.peak_force_error);

@@ -267,7 +267,8 @@ JitterCase MeasureJitter(const ShippedScene& s, double seconds, int busy_threads
 // The cost targets of issue 13, evaluated on one run's cases.
 struct TickTarget {
   std::string name;
-  double value_us = 0.0, limit_us = 0.0;  // for the ratio target: value and limit are ratios
+  double value = 0.0, limit = 0.0;  // us, or a ratio when `ratio`
+  bool ratio = false;
   bool met = false;
   std::string where;  // the worst case
 };
@@ -278,23 +279,23 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
                                         const TickCase* corot_default) {
   std::vector<TickTarget> t;
   // p99 <= limit for every case of one kind; the worst case named.
-  auto worst = [&](const std::string& name, double limit_us, auto pick) {
+  auto worst = [&](const std::string& name, double limit, auto pick) {
     TickTarget x;
     x.name = name;
-    x.limit_us = limit_us;
+    x.limit = limit;
     bool any = false;
     for (const TickCase& c : cases) {
       if (!pick(c)) continue;
       const double v = c.error.empty() ? c.p99_ns / 1e3 : 1e300;
-      if (!any || v > x.value_us) {
-        x.value_us = v;
+      if (!any || v > x.value) {
+        x.value = v;
         x.where = c.scene + " " + c.model + " " + std::to_string(c.elements) + " el";
         if (c.rate_hz != 1000.0) x.where += " at " + std::to_string(static_cast<int>(c.rate_hz)) + " Hz";
       }
       any = true;
     }
     if (!any) return;
-    x.met = x.value_us <= limit_us;
+    x.met = x.value <= limit;
     t.push_back(x);
   };
   worst("p99 <= 100 us, every scene, both models, 20 elements, 1 kHz", 100.0,
@@ -307,9 +308,10 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
   if (linear_default != nullptr && corot_default != nullptr && linear_default->p99_ns > 0) {
     TickTarget x;
     x.name = "default scene: co-rotational p99 <= 2.5 x linear p99";
-    x.value_us = static_cast<double>(corot_default->p99_ns) / static_cast<double>(linear_default->p99_ns);
-    x.limit_us = 2.5;
-    x.met = x.value_us <= x.limit_us;
+    x.value = static_cast<double>(corot_default->p99_ns) / static_cast<double>(linear_default->p99_ns);
+    x.limit = 2.5;
+    x.ratio = true;
+    x.met = x.value <= x.limit;
     x.where = corot_default->scene + " " + std::to_string(corot_default->elements) + " el";
     t.push_back(x);
   }
@@ -415,7 +417,7 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
     }
     j["issue13_targets"] = nlohmann::json::array();
     for (const TickTarget& t : targets)
-      j["issue13_targets"].push_back({{"target", t.name}, {"value", t.value_us}, {"limit", t.limit_us},
+      j["issue13_targets"].push_back({{"target", t.name}, {"value", t.value}, {"limit", t.limit},
                                       {"met", t.met}, {"worst_case", t.where}});
 #ifdef PLIANT_HAVE_MUJOCO
     if (!options.ticks_only) j["mujoco_peer"] = MujocoPeerJson(mujoco_peer);  // MuJoCo peer (issue 13)
@@ -443,8 +445,8 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
     out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3
         << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";
   for (const TickTarget& t : targets)
-    out << "target (issue 13): " << t.name << ": " << std::setprecision(t.limit_us < 10 ? 2 : 1) << t.value_us
-        << (t.limit_us < 10 ? "x" : " us") << " (" << t.where << "): " << (t.met ? "PASS" : "MISS") << "\n";
+    out << "target (issue 13): " << t.name << ": " << std::setprecision(t.ratio ? 2 : 1) << t.value
+        << (t.ratio ? "x" : " us") << " (" << t.where << "): " << (t.met ? "PASS" : "MISS") << "\n";
   if (options.ticks_only) return 0;
   out << "\nBudget approximations against a full update every tick, same poses (replayed)\n";
   out << std::left << std::setw(21) << "scene" << std::setw(20) << "knob" << std::right << std::setw(14)

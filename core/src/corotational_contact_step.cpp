@@ -686,8 +686,11 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       // elements about 20 us of the tick; the force evaluation it costs otherwise is about a
       // third of that). The forces are the same either way, so the answer is the same to the bit.
       rho = m.EvaluateAll(false);
-      const bool done = m.Converged(rho);
-      if (!done) rho = m.EvaluateAll(true);
+      if (m.Converged(rho)) {
+        refactor = false;  // no tangent assembled: nothing to factor
+      } else {
+        rho = m.EvaluateAll(true);
+      }
     } else {
       rho = m.EvaluateAll(refactor);
     }
