@@ -33,7 +33,7 @@ constexpr const char* kRunUsage =
     "                  [--replay TRACE.csv] [--rate HZ] [--virtual-time | --realtime]\n"
     "                  [--trace FILE.csv] [--model linear|corotational] [--elements N]\n"
     "                  [--collide-every N] [--refactor-every N] [--newton-iterations N]\n"
-    "                  [--adaptive-budget | --fixed-budget] [--max-ticks N] [--json]\n"
+    "                  [--margin M] [--adaptive-budget | --fixed-budget] [--max-ticks N] [--json]\n"
     "\n"
     "Runs a scene headless: the stylus script drives the device, the servo loop steps the\n"
     "instrument against the anatomy and renders the handle force through the safety layer.\n"
@@ -63,6 +63,9 @@ constexpr const char* kRunUsage =
     "  --trace FILE.csv      per-tick trace: time, pose, force, tip, contacts, safety\n"
     "  --model M, --elements N, --collide-every N, --refactor-every N, --newton-iterations N\n"
     "                        override the scene's simulation settings (speed against accuracy)\n"
+    "  --margin M            collision margin (m, 0..0.01): contacts are found M before they\n"
+    "                        touch; must cover the approach between collisions (default: the\n"
+    "                        scene's, usually 0.0001)\n"
     "  --adaptive-budget     collide less often when the tick runs over budget (real time:\n"
     "                        on by default); --fixed-budget keeps the scene's interval\n"
     "  --max-ticks N         stop after N ticks\n"
@@ -84,6 +87,7 @@ struct RunArgs {
   int realtime = -1;  // -1: default (virtual)
   int budget = -1;    // -1: default (adaptive in real time), 0 fixed, 1 adaptive
   long long elements = -1, collide_every = -1, refactor_every = -1, newton_iterations = -1;
+  double margin_m = -1.0;  // < 0: the scene's
   long long max_ticks = -1;
   bool json = false;
 };
@@ -129,7 +133,7 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
     if (const std::string error = TakeValuedOption(
             args, &i, {"--stylus", "--trainee", "--cohort", "--db", "--device", "--replay", "--rate", "--trace", "--model",
                        "--elements", "--collide-every", "--refactor-every", "--newton-iterations",
-                       "--max-ticks"},
+                       "--margin", "--max-ticks"},
             &seen, &name, &value);
         !error.empty()) {
       return Usage(error);
@@ -175,6 +179,10 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
       if (!positive(&a->refactor_every, 1000000)) return kExitBadInput;
     } else if (name == "--newton-iterations") {
       if (!positive(&a->newton_iterations, 100)) return kExitBadInput;
+    } else if (name == "--margin") {
+      // The scene file's range for simulation.margin (haptics/src/scene.cpp).
+      if (!ParseFiniteDouble(value, &a->margin_m) || a->margin_m < 0.0 || a->margin_m > 0.01)
+        return Usage("--margin must be a number in 0..0.01 m (got \"" + value + "\")");
     } else if (name == "--max-ticks") {
       if (!positive(&a->max_ticks, 1000000000)) return kExitBadInput;
     }
@@ -266,6 +274,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   if (a.collide_every > 0) sim.collide_every = static_cast<int>(a.collide_every);
   if (a.refactor_every > 0) sim.refactor_every = static_cast<int>(a.refactor_every);
   if (a.newton_iterations > 0) sim.newton_iterations = static_cast<int>(a.newton_iterations);
+  if (a.margin_m >= 0.0) sim.margin_m = a.margin_m;
   options.client.adaptive_budget = a.budget == 1 || (a.budget == -1 && options.realtime);
   if (options.client.adaptive_budget && !options.realtime && a.budget == 1) {
     std::cerr << "pliant run: note: --adaptive-budget in virtual time makes the trace depend on "
@@ -367,6 +376,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
       {"rate_hz", r.rate_hz},
       {"model", core::ToolModelKindName(options.client.simulation.model)},
       {"elements", r.elements},
+      {"margin_m", options.client.simulation.margin_m},
       {"ticks", s.ticks()},
       {"duration_s", static_cast<double>(s.ticks()) / r.rate_hz},
       {"timing", timing},

@@ -26,6 +26,7 @@ nlohmann::json SettingsJson(const haptics::SceneRunOptions& o) {
           {"collide_every", s.collide_every},
           {"refactor_every", s.refactor_every},
           {"newton_iterations", s.newton_iterations},
+          {"margin_m", s.margin_m},
           {"adaptive_budget", o.client.adaptive_budget},
           {"max_collide_every", o.client.max_collide_every},
           {"rate_hz", o.rate_hz},
@@ -236,6 +237,8 @@ Status PrepareReplay(Database* db, std::int64_t session_id, const std::string& i
       sim.collide_every = settings.at("collide_every").get<int>();
       sim.refactor_every = settings.at("refactor_every").get<int>();
       sim.newton_iterations = settings.at("newton_iterations").get<int>();
+      // Sessions recorded before the margin was stored ran with the scene's.
+      if (settings.contains("margin_m")) sim.margin_m = settings.at("margin_m").get<double>();
       if (settings.contains("max_collide_every"))
         run.client.max_collide_every = settings.at("max_collide_every").get<int>();
     } catch (const std::exception& e) {

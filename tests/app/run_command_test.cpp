@@ -136,6 +136,24 @@ TEST_F(RunCommand, StaleTangentDoesNotDivergeInTheVessel) {
   EXPECT_FALSE(stale["safety_events"].contains("continuous_clamped"));
 }
 
+TEST_F(RunCommand, MarginOverridesTheScenes) {
+  // The scene's margin (0.1 mm) unless --margin says otherwise, and the report names the one used.
+  // In the canal, where the file nearly fills the lumen, a contact found later (0.05 mm before it
+  // touches instead of 0.1 mm) starts its history later, so the same poses give another trace
+  // (6 000 ticks: the file enters the canal at 4.7 s).
+  const std::string trace = (dir_ / "poses.csv").string();
+  const nlohmann::json base = RunJson({"canal_niti", "--model", "linear", "--device", "scripted",
+                                       "--max-ticks", "6000", "--trace", trace});
+  const nlohmann::json narrow = RunJson({"canal_niti", "--model", "linear", "--replay", trace,
+                                         "--margin", "0.00005"});
+  ASSERT_FALSE(base.is_null());
+  ASSERT_FALSE(narrow.is_null());
+  EXPECT_DOUBLE_EQ(base["margin_m"].get<double>(), 1e-4);
+  EXPECT_DOUBLE_EQ(narrow["margin_m"].get<double>(), 5e-5);
+  EXPECT_EQ(narrow["ticks"], base["ticks"]);
+  EXPECT_NE(narrow["trace_hash"], base["trace_hash"]);
+}
+
 TEST_F(RunCommand, RealTimeRunReportsJitter) {
   const nlohmann::json j = RunJson({std::string(kDefaultScene), "--realtime", "--max-ticks", "300"});
   ASSERT_FALSE(j.is_null());
@@ -159,6 +177,9 @@ TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {
   expect_error({scene, "--rate", "20"}, "--rate must be");
   expect_error({scene, "--device", "mouse"}, "--device must be");
   expect_error({scene, "--elements", "0"}, "--elements must be");
+  expect_error({scene, "--margin", "-1e-5"}, "--margin must be");
+  expect_error({scene, "--margin", "0.02"}, "--margin must be");
+  expect_error({scene, "--margin", "nan"}, "--margin must be");
   expect_error({scene, "--stylus", "nope.json"}, "nope.json");
   expect_error({scene, "--virtual-time", "--realtime"}, "exclude each other");
   expect_error({scene, "--device", "replay"}, "--replay");

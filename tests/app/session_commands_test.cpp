@@ -94,6 +94,21 @@ TEST_F(SessionCommands, ReplayVerifyReproducesAVirtualTimeSessionBitForBit) {
   EXPECT_TRUE(fs::exists(dir_ / "replay.csv"));
 }
 
+TEST_F(SessionCommands, ReplayVerifyUsesTheRecordedMargin) {
+  // A session run with --margin stores it with its settings, and the replay uses it: bit for bit
+  // (the canal, where the margin changes the trace; with the scene's 0.1 mm the replay differs).
+  const RunResult run = Pliant({"run", "canal_negotiation", "--margin", "0.00005",
+                                "--trainee", "T", "--db", "t.db", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json settings = json::parse(Query("t.db", "SELECT settings FROM sessions WHERE id = 1"));
+  EXPECT_DOUBLE_EQ(settings["margin_m"].get<double>(), 5e-5);
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--verify", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const json rep = json::parse(r.out);
+  EXPECT_TRUE(rep["bit_identical"].get<bool>());
+  EXPECT_EQ(rep["trace_hash"], json::parse(run.out)["trace_hash"]);
+}
+
 TEST_F(SessionCommands, ReplayVerifyReproducesARealTimeSessionBeforeSafety) {
   // Real time on this loaded machine: deadline misses zero the commanded force and the governor
   // may change the model; the replay follows the recorded rungs and compares the forces before
