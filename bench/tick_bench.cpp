@@ -101,8 +101,12 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
   std::vector<std::int64_t> p50, p99, mx, cp50, cp99, sp50, sp99;
   for (int r = 0; r < runs; ++r) {
     SceneRunOptions o = DefaultRunOptions(s.spec);
+    // Room for every tick of the run, so that the consumer (called inside the servo loop)
+    // never reallocates: the script's duration bound at the run's rate, plus slack.
+    const double run_rate = rate_hz > 0.0 ? rate_hz : o.rate_hz;
+    const std::int64_t script_ticks = static_cast<std::int64_t>(s.script.max_duration_s * run_rate) + 1000;
     std::vector<std::int64_t> coll, solve;
-    coll.reserve(static_cast<std::size_t>(max_ticks > 0 ? max_ticks : 20000));
+    coll.reserve(static_cast<std::size_t>(max_ticks > 0 ? std::min(max_ticks, script_ticks) : script_ticks));
     solve.reserve(coll.capacity());
     o.consumer = [&](const ServoSample& x) {
       if (x.full_update) coll.push_back(x.collision_ns);
@@ -271,6 +275,7 @@ struct TickTarget {
   bool ratio = false;
   bool met = false;
   std::string where;  // the worst case
+  std::string error;  // a case of the target's kind that did not run (the target is then missed)
 };
 
 bool IsDentalScene(const std::string& name) { return name.rfind("vessel", 0) != 0; }
@@ -286,16 +291,21 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
     bool any = false;
     for (const TickCase& c : cases) {
       if (!pick(c)) continue;
-      const double v = c.error.empty() ? c.p99_ns / 1e3 : 1e300;
+      const std::string name = c.scene + " " + c.model + " " + std::to_string(c.elements) + " el";
+      if (!c.error.empty()) {
+        if (x.error.empty()) x.error = name + ": " + c.error;
+        continue;
+      }
+      const double v = c.p99_ns / 1e3;
       if (!any || v > x.value) {
         x.value = v;
-        x.where = c.scene + " " + c.model + " " + std::to_string(c.elements) + " el";
+        x.where = name;
         if (c.rate_hz != 1000.0) x.where += " at " + std::to_string(static_cast<int>(c.rate_hz)) + " Hz";
       }
       any = true;
     }
-    if (!any) return;
-    x.met = x.value <= limit;
+    if (!any && x.error.empty()) return;
+    x.met = any && x.error.empty() && x.value <= limit;
     t.push_back(x);
   };
   worst("p99 <= 100 us, every scene, both models, 20 elements, 1 kHz", 100.0,
@@ -419,6 +429,8 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
     for (const TickTarget& t : targets)
       j["issue13_targets"].push_back({{"target", t.name}, {"value", t.value}, {"limit", t.limit},
                                       {"met", t.met}, {"worst_case", t.where}});
+    for (std::size_t i = 0; i < targets.size(); ++i)
+      if (!targets[i].error.empty()) j["issue13_targets"][i]["error"] = targets[i].error;
 #ifdef PLIANT_HAVE_MUJOCO
     if (!options.ticks_only) j["mujoco_peer"] = MujocoPeerJson(mujoco_peer);  // MuJoCo peer (issue 13)
 #endif
@@ -446,7 +458,8 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
         << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";
   for (const TickTarget& t : targets)
     out << "target (issue 13): " << t.name << ": " << std::setprecision(t.ratio ? 2 : 1) << t.value
-        << (t.ratio ? "x" : " us") << " (" << t.where << "): " << (t.met ? "PASS" : "MISS") << "\n";
+        << (t.ratio ? "x" : " us") << " (" << t.where << "): " << (t.met ? "PASS" : "MISS")
+        << (t.error.empty() ? "" : " (did not run: " + t.error + ")") << "\n";
   if (options.ticks_only) return 0;
   out << "\nBudget approximations against a full update every tick, same poses (replayed)\n";
   out << std::left << std::setw(21) << "scene" << std::setw(20) << "knob" << std::right << std::setw(14)

@@ -331,7 +331,8 @@ class RodCollider {
 /// proportion to how far it presses, s = clamp(depth / blend_m, 0, 1) (the collider's depth):
 /// g_eff = g + (1 - s) (P - g) for g < P, so a neighbour appearing at the margin changes the
 /// weight continuously, not by a jump. `weights` is resized to contacts.size() (capacity reserved:
-/// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. O(m^2) in the contacts (m <= max_contacts).
+/// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. O(m^2) in the contacts
+/// (m <= max_contacts).
 void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
                           std::vector<double>* weights);
 
