@@ -1,6 +1,7 @@
 // Contact solve of the linear rod (rod_contact.h): penalty spring-damper contact with Coulomb
 // stick-slip friction, solved together with the rod by projected block Gauss-Seidel on the
-// Delassus problem, or by the seed's staggered scheme for comparison.
+// Delassus problem with a dense polish of the contacts' states (Polish), or by the seed's
+// staggered scheme for comparison.
 
 #include "contact_history.h"
 #include "pliant/core/rod_contact.h"
@@ -218,6 +219,17 @@ Eigen::Vector3d ApplyJ(const Slot& s, const Eigen::VectorXd& v) {
 
 }  // namespace
 
+// Unknowns of the PGS polish (Pgs): 20 sticking contacts. Fixed-capacity Eigen storage, so the
+// polish allocates nothing; a tick with more skips it (plain PGS).
+constexpr int kPolishMaxUnknowns = 60;
+using PolishMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kPolishMaxUnknowns,
+                                   kPolishMaxUnknowns>;
+using PolishVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kPolishMaxUnknowns, 1>;
+// Sweeps before the first polish, sweeps between two, and the most polishes per tick.
+constexpr int kPolishFirstSweep = 3;
+constexpr int kPolishEvery = 2;
+constexpr int kMaxPolishes = 8;
+
 struct RodContactState::Data {
   RodContactWarnings warnings;
   // Last tick's contacts, sorted by key through `order`.
@@ -235,6 +247,13 @@ struct RodContactState::Data {
   std::vector<int> active;  // slots that passed validation
   std::vector<double> weights;  // contact length weights (ContactLengthWeights)
   Eigen::MatrixXd a;        // 3m x 3m: W + penalty compliance (contact frames)
+  // The PGS polish (Pgs): the equations of one stick/slip classification, fixed capacity.
+  PolishMatrix polish_m;
+  PolishVector polish_b, polish_x;
+  Eigen::PartialPivLU<PolishMatrix> polish_lu;
+  std::vector<int> polish_col;  // per active contact: first unknown, -1 inactive
+  std::vector<int> polish_slip;  // per active contact: 1 when it slides (one unknown)
+  AlignedVector<Eigen::Vector3d> polish_dir;  // sliding contact: lambda / lambda_n
 
   void Forget() {
     num_prev = 0;
@@ -314,6 +333,9 @@ RodContactState RodContactModel::MakeState() const {
   d.ws = impl_->rod->MakeWorkspace();
   d.loads.Resize(nodes);
   d.slots.assign(m, Slot());
+  d.polish_col.assign(m, -1);
+  d.polish_slip.assign(m, 0);
+  d.polish_dir.assign(m, Eigen::Vector3d::Zero());
   d.weights.reserve(m);
   d.active.assign(m, 0);
   d.a.setZero(3 * m, 3 * m);
@@ -477,11 +499,82 @@ Eigen::Vector3d LocalSolve(const Eigen::Matrix3d& a, const Eigen::Vector3d& q, S
 
 }  // namespace
 
+// The polish of the projected Gauss-Seidel iteration (Pgs): takes each active contact's state in
+// the current iterate (released: lambda_n <= 0; sticking: inside its cone; sliding: on the cone,
+// lambda = lambda_n d with d = lambda / lambda_n fixed) and solves the linear equations that state
+// implies, A lambda = r in the sticking contacts' three rows and the sliding contacts' normal
+// row, by one dense LU. When the state is the solution's, that is the fixed point of the sweeps
+// (each local solve returns it again), reached at once instead of at the rate of Gauss-Seidel,
+// which is slow for stiff contacts coupled through the rod (a file pressed on both walls of a
+// canal: measured, canal_niti linear at 20 elements, 1 470 of 5 229 solves took 101-199 sweeps at
+// about 11 contacts). A sliding direction that is not yet right is corrected by the next sweep and
+// polish (a fixed-point iteration on the directions). Returns false, leaving the iterate alone,
+// when the state has no unknowns, more than kPolishMaxUnknowns, a singular or non-finite solve,
+// or a solution that releases a contact it held (lambda_n <= 0): the sweeps then go on as before.
+// The convergence test stays the sweeps' own, so a polished answer meets the same tolerance.
+static bool Polish(RodContactState::Data* s, int m) {
+  int n = 0;
+  for (int a = 0; a < m; ++a) {
+    const Slot& si = s->slots[s->active[a]];
+    s->polish_col[a] = -1;
+    s->polish_slip[a] = 0;
+    if (!(si.lambda[0] > 0.0)) continue;
+    s->polish_col[a] = n;
+    if (si.on_cone) {
+      s->polish_slip[a] = 1;
+      s->polish_dir[a] = si.lambda / si.lambda[0];
+      n += 1;
+    } else {
+      n += 3;
+    }
+  }
+  if (n == 0 || n > kPolishMaxUnknowns) return false;
+  s->polish_m.setZero(n, n);
+  s->polish_b.resize(n);
+  for (int a = 0; a < m; ++a) {
+    const int ra = s->polish_col[a];
+    if (ra < 0) continue;
+    const int rows = s->polish_slip[a] ? 1 : 3;
+    s->polish_b.segment(ra, rows) = s->slots[s->active[a]].r.head(rows);
+    for (int b = 0; b < m; ++b) {
+      const int cb = s->polish_col[b];
+      if (cb < 0) continue;
+      const auto block = s->a.block<3, 3>(3 * a, 3 * b);
+      if (s->polish_slip[b]) {
+        s->polish_m.block(ra, cb, rows, 1) = (block * s->polish_dir[b]).head(rows);
+      } else {
+        s->polish_m.block(ra, cb, rows, 3) = block.topRows(rows);
+      }
+    }
+  }
+  s->polish_lu.compute(s->polish_m);
+  if (!(std::abs(s->polish_lu.determinant()) > 0.0)) return false;
+  s->polish_x = s->polish_lu.solve(s->polish_b);
+  if (!s->polish_x.allFinite()) return false;
+  for (int a = 0; a < m; ++a) {
+    const int c = s->polish_col[a];
+    if (c >= 0 && !(s->polish_x[c] > 0.0)) return false;
+  }
+  for (int a = 0; a < m; ++a) {
+    Slot& si = s->slots[s->active[a]];
+    const int c = s->polish_col[a];
+    if (c < 0) {
+      si.lambda.setZero();
+    } else if (s->polish_slip[a]) {
+      si.lambda = s->polish_x[c] * s->polish_dir[a];
+    } else {
+      si.lambda = s->polish_x.segment<3>(c);
+    }
+  }
+  return true;
+}
+
 void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out) const {
   const int m = static_cast<int>(s->active.size());
   double change = 0.0;
   out->converged = (m == 0);
   out->sweeps = 0;
+  int polishes = 0;
   for (int sweep = 1; sweep <= options.max_sweeps && m > 0; ++sweep) {
     change = 0.0;
     double largest = 0.0;
@@ -502,6 +595,10 @@ void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out)
     if (change <= options.relative_tolerance * largest) {
       out->converged = true;
       break;
+    }
+    if (sweep >= kPolishFirstSweep && (sweep - kPolishFirstSweep) % kPolishEvery == 0 &&
+        polishes < kMaxPolishes && sweep < options.max_sweeps) {
+      polishes += Polish(s, m) ? 1 : 0;
     }
   }
   out->max_force_change_n = change;

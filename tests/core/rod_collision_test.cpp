@@ -999,9 +999,13 @@ TEST(ContactLengthWeights, ANeighbourPhasesInContinuouslyWithItsDepth) {
   for (int k = 0; k <= 400; ++k) {
     const double depth = -1e-4 + k * 1e-6;  // from the margin to 0.3 mm deep
     ContactLengthWeights({WeightContact(0.010, 2e-4), WeightContact(0.0105, depth)}, p, blend, &w);
-    if (last >= 0.0) EXPECT_LE(std::abs(w[0] - last), 1e-6 / (2.0 * blend) * 1.0000001) << depth;
+    if (last >= 0.0) {
+      EXPECT_LE(std::abs(w[0] - last), 1e-6 / (2.0 * blend) * 1.0000001) << depth;
+    }
     last = w[0];
-    if (depth <= 0.0) EXPECT_DOUBLE_EQ(w[0], 1.0);
+    if (depth <= 0.0) {
+      EXPECT_DOUBLE_EQ(w[0], 1.0);
+    }
   }
   EXPECT_NEAR(last, (0.5e-3 + p) / (2.0 * p), 1e-12);
 }

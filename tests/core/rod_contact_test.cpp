@@ -355,9 +355,11 @@ TEST(RodContact, TwoContactsMatchCantileverComplianceIncludingLiftOff) {
                   f[1] > 0 ? ContactPhase::kSticking : ContactPhase::kSeparated);
         EXPECT_TRUE(h.result.converged);
         EXPECT_LE(h.result.residual_m, 1e-9 * delta);
-        // PGS contracts by at worst W12^2 / (W11 W22) = 0.78 per sweep (the rigid limit): the
-        // 1e-13 tolerance in about 120 sweeps.
-        EXPECT_LE(h.result.sweeps, 150);
+        // Plain PGS contracts by at worst W12^2 / (W11 W22) = 0.78 per sweep (the rigid limit):
+        // the 1e-13 tolerance took 117-121 sweeps at K/k_rod >= 1e3. The polish (rod_contact.cpp)
+        // solves the held contacts' equations once the sweeps have found which are held: 4
+        // sweeps at every ratio.
+        EXPECT_LE(h.result.sweeps, 6);
         if (test::PrintTables() && mode == DelassusMode::kDense) {
           std::printf("two contacts raise %g K/k_rod %g: F %.6e %.6e N, sweeps %d, residual "
                       "%.2e m\n",
@@ -365,6 +367,50 @@ TEST(RodContact, TwoContactsMatchCantileverComplianceIncludingLiftOff) {
         }
       }
     }
+  }
+}
+
+TEST(RodContact, ContactsSlidingTogetherConvergeInFewSweepsAndObeyCoulomb) {
+  // The outer half of the cantilever (nodes 6..10) pressed onto planes that rise by delta / 2 per
+  // node, so that all five carry load, then dragged sideways at 10 um per tick until all five
+  // slide: the contacts are coupled through the rod. Every tick must converge to the 1e-13
+  // tolerance, each sliding contact carry mu_d times its normal force, each sticking one at most
+  // mu_s times it. Plain PGS took 28 sweeps for the press (measured with the polish switched
+  // off); with the polish 4.
+  Cantilever c;
+  c.Build();
+  const double k = 1e3, delta = 1e-4, mu_s = 0.5, mu_d = 0.3;
+  RodContactOptions opt;
+  Harness h;
+  h.Init(c, opt);
+  h.materials = {Material(k, 0.0, mu_s, mu_d)};
+  const std::vector<int> nodes = {6, 7, 8, 9, 10};
+  std::vector<Plane> planes(nodes.size());
+  for (std::size_t i = 0; i < nodes.size(); ++i) planes[i].origin.z() = 0.5 * delta * i;
+  int max_sweeps = 0, sliding_ticks = 0;
+  for (int tick = 0; tick <= 120; ++tick) {
+    const double y = 1e-5 * tick;
+    h.Tick(HandleAt({0, y, -delta}), nodes, planes);
+    ASSERT_TRUE(h.result.converged) << tick;
+    max_sweeps = std::max(max_sweeps, h.result.sweeps);
+    int sliding = 0;
+    for (const ContactForce& f : h.result.contacts) {
+      const double n = f.normal_force_n, t = f.tangential_force_n.norm();
+      ASSERT_GE(n, 0.0) << tick;
+      if (f.phase == ContactPhase::kSlipping) {
+        ++sliding;
+        EXPECT_NEAR(t, mu_d * n, 1e-9 * n) << tick;
+      } else if (f.phase == ContactPhase::kSticking) {
+        EXPECT_LE(t, mu_s * n * (1.0 + 1e-9)) << tick;
+      }
+    }
+    if (sliding == static_cast<int>(nodes.size())) ++sliding_ticks;
+  }
+  EXPECT_GT(sliding_ticks, 60);  // all five slide from about tick 20 (measured: 108 of 121)
+  EXPECT_LE(max_sweeps, 8);
+  if (test::PrintTables()) {
+    std::printf("five sliding contacts: most sweeps in a tick %d, ticks all sliding %d\n",
+                max_sweeps, sliding_ticks);
   }
 }
 

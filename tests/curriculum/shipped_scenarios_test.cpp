@@ -38,8 +38,8 @@ struct GoldenHash {
 // assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
-    {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "5d2f19dcee7f2a3a"},
-    {"periodontal_probing", "good", "e145d35dad2fe97f"}, {"periodontal_probing", "bad", "47269d02f6afcbac"},
+    {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "c21bfd4eeaffe748"},
+    {"periodontal_probing", "good", "4419d8cc26b0ca52"}, {"periodontal_probing", "bad", "859d6e785e7a6b9b"},
     {"canal_negotiation", "good", "934d9c31b39b290b"},   {"canal_negotiation", "bad", "5890fecefe3092f1"},
     {"vessel_navigation", "good", "9b95be59c7f266e1"},   {"vessel_navigation", "bad", "1b0a3e5da5835eb3"},
 };

@@ -29,9 +29,19 @@
 /// onto the friction disk by radial return, Wriggers 2006, Computational Contact Mechanics, sec.
 /// 5.2), warm-started from last tick's forces by contact key. As K grows the problem tends to the
 /// rigid-contact limit W lambda = c, which PGS still solves: one contact converges in 2 sweeps
-/// (1 warm-started) at any ratio 1e-3..1e6; two pressed contacts of a cantilever (mid-length and
-/// tip) need 4-12 sweeps for K <= k_rod and about 120 in the rigid limit (contraction
-/// W12^2 / (W11 W22) = 0.78 per sweep to the 1e-13 tolerance; warm starts cut this in the loop).
+/// (1 warm-started) at any ratio 1e-3..1e6. Coupled contacts converge at the rate of Gauss-Seidel,
+/// W12^2 / (W11 W22) per sweep for two (0.78 for a cantilever's mid-length and tip contacts in the
+/// rigid limit: about 120 sweeps to the 1e-13 tolerance), so the sweeps are polished: from the
+/// third sweep, every second one is followed by one dense solve of the equations that the current
+/// state of each contact implies (released, sticking: all three rows, sliding along its current
+/// direction: the normal row), kept when it holds every held contact pressed. With the right
+/// states that is the fixed point, and the next sweep confirms it under the sweeps' own tolerance;
+/// a sliding direction still moving is corrected by the next sweep and polish. Measured: the two
+/// cantilever contacts in 4 sweeps at every ratio (117-121 unpolished at K/k_rod >= 1e3); in
+/// `pliant run` the ticks with a contact-solve warning (`client_warning`, PGS out of sweeps among
+/// them) fell from 2 892 to 234 for canal_niti (linear, 50 elements) and from 292 to 0 for
+/// vessel_probe (20 elements), with the same forces where both converged (canal_niti at 20
+/// elements: mean force in contact 0.0982841747 N both).
 ///
 /// The shape collision ran on. Call Predict() first: it solves the rod with this tick's pose,
 /// external loads and LAST tick's contact forces (the predicted shape d*) and stores d*. The
