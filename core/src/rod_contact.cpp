@@ -228,7 +228,7 @@ using PolishVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kPolishMaxUnkno
 // Sweeps before the first polish, sweeps between two, and the most polishes per tick.
 constexpr int kPolishFirstSweep = 3;
 constexpr int kPolishEvery = 2;
-constexpr int kMaxPolishes = 8;
+constexpr int kMaxPolishes = 30;
 
 struct RodContactState::Data {
   RodContactWarnings warnings;

@@ -39,9 +39,10 @@
 /// a sliding direction still moving is corrected by the next sweep and polish. Measured: the two
 /// cantilever contacts in 4 sweeps at every ratio (117-121 unpolished at K/k_rod >= 1e3); in
 /// `pliant run` the ticks with a contact-solve warning (`client_warning`, PGS out of sweeps among
-/// them) fell from 2 892 to 234 for canal_niti (linear, 50 elements) and from 292 to 0 for
-/// vessel_probe (20 elements), with the same forces where both converged (canal_niti at 20
-/// elements: mean force in contact 0.0982841747 N both).
+/// them) fell from 2 892 to 59 for canal_niti (linear, 50 elements), from 1 055 to 36 for
+/// vessel_probe (50 elements) and from 292 to 0 for vessel_probe (20 elements), with the same
+/// forces where both converged (canal_niti at 20 elements: mean force in contact 0.0982841747 N
+/// both). At most kMaxPolishes (30) polishes a tick.
 ///
 /// The shape collision ran on. Call Predict() first: it solves the rod with this tick's pose,
 /// external loads and LAST tick's contact forces (the predicted shape d*) and stores d*. The
