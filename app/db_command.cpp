@@ -15,6 +15,7 @@
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "number_text.h"
+#include "pliant/core/json_nesting.h"
 #include "pliant/curriculum/database.h"
 
 namespace pliant::app {
@@ -151,6 +152,10 @@ int OpenExisting(const std::string& path_arg, std::unique_ptr<Database>* db, std
 // Parsed JSON of a stored text (breakdown, quality); null when empty, with `error` when unreadable.
 json ParseStored(const std::string& text, const std::string& what, std::string* error) {
   if (text.empty()) return json();
+  if (core::JsonNestingExceeded(text) >= 0) {
+    *error = what + " is not usable JSON (it " + core::JsonNestingRule() + ")";
+    return json();
+  }
   try {
     return json::parse(text);
   } catch (const json::exception& e) {

@@ -17,6 +17,7 @@
 #include "exit_codes.h"
 #include "number_text.h"
 #include "plot.h"
+#include "pliant/core/json_nesting.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
 
@@ -199,6 +200,10 @@ struct ReportData {
 // full parse fails. False (with `why`) when the band or limit is not there.
 bool ReadStoredScenario(const std::string& content, curriculum::ScenarioSpec* spec, std::string* why) {
   json j;
+  if (core::JsonNestingExceeded(content) >= 0) {
+    *why = "not usable JSON: it " + core::JsonNestingRule();
+    return false;
+  }
   try {
     j = json::parse(content);
   } catch (const json::exception& e) {
@@ -583,6 +588,11 @@ int RunReportCommand(const std::vector<std::string>& args) {
   }
   auto parse_stored = [&](const std::string& text, const char* what, json* target) {
     if (text.empty()) return;
+    if (core::JsonNestingExceeded(text) >= 0) {
+      d.warnings.push_back(std::string("the stored ") + what + " is not usable JSON (it " +
+                           core::JsonNestingRule() + ")");
+      return;
+    }
     try {
       *target = json::parse(text);
     } catch (const json::exception& e) {

@@ -24,6 +24,7 @@ add_library(pliant_core STATIC
   src/linear_rod.cpp
   src/mesh_import.cpp
   src/rod_collision.cpp
+  src/json_nesting.cpp
   src/rod_config.cpp
   src/rod_contact.cpp
   src/rod_contact_step.cpp

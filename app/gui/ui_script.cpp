@@ -18,6 +18,7 @@
 
 #include "../exit_codes.h"
 #include "i18n.h"
+#include "pliant/core/json_nesting.h"
 #include "pliant/haptics/json_fields.h"
 #include "pliant/haptics/json_source_map.h"
 
@@ -184,6 +185,11 @@ core::Status ParseUiScriptText(const std::string& text, const std::string& sourc
   // 1. Syntax (with the line of the error) and duplicate keys.
   nlohmann::json root;
   haptics::internal::DuplicateKeyTracker dup;
+  if (const long long at = core::JsonNestingExceeded(text); at >= 0) {
+    return core::Status::Error(source + ":" +
+                               std::to_string(haptics::internal::LineOfOffset(text, at + 1)) +
+                               ": not valid JSON: the script " + core::JsonNestingRule());
+  }
   try {
     root = nlohmann::json::parse(text, std::ref(dup));
   } catch (const nlohmann::json::parse_error& e) {

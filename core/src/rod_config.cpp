@@ -35,6 +35,8 @@
 #include <string>
 #include <vector>
 
+#include "pliant/core/json_nesting.h"
+
 namespace pliant::core {
 namespace {
 
@@ -605,7 +607,11 @@ std::string ParseErrorReason(const std::string& what) {
 }  // namespace
 
 Status ParseRodConfig(const std::string& text, const std::string& source, RodProblem* out) {
-  // 1. Syntax, with duplicate keys recorded.
+  // 1. Syntax, with duplicate keys recorded; first the nesting (json_nesting.h).
+  if (const long long at = JsonNestingExceeded(text); at >= 0) {
+    return Status::Error(source + ": invalid JSON at " + LineColumn(text, at + 1) + ": the config " +
+                         JsonNestingRule());
+  }
   KeyPathTracker tracker;
   Json root;
   try {

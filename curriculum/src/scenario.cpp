@@ -36,6 +36,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "pliant/core/json_nesting.h"
 #include "pliant/core/mesh_import.h"
 #include "pliant/core/triangle_bvh.h"
 #include "pliant/haptics/json_fields.h"
@@ -599,7 +600,12 @@ class Checker : public JsonChecker {
 Status ParseScenario(const std::string& text, const std::string& source,
                      const SceneFetcher& fetch, ScenarioSpec* out) {
   try {
-    // 1. Syntax, with duplicate keys recorded.
+    // 1. Syntax, with duplicate keys recorded; first the nesting (core/json_nesting.h).
+    if (const long long at = core::JsonNestingExceeded(text); at >= 0) {
+      return Status::Error(source + ":" +
+                           std::to_string(haptics::internal::LineOfOffset(text, at + 1)) +
+                           ": invalid JSON: the scenario " + core::JsonNestingRule());
+    }
     DuplicateKeyTracker tracker;
     Json root;
     try {
@@ -905,7 +911,7 @@ Status LoadScenario(const ScenarioSpec& spec, LoadedScenario* out) {
         auto& list = sidecars[dir];
         for (const std::string& f : files) {
           std::string text;
-          if (!ReadFile(f, &text)) continue;
+          if (!ReadFile(f, &text) || core::JsonNestingExceeded(text) >= 0) continue;
           Json j = Json::parse(text, nullptr, /*allow_exceptions=*/false);
           if (!j.is_discarded()) list.emplace_back(f, std::move(j));
         }

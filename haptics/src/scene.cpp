@@ -32,6 +32,7 @@
 #include <set>
 #include <sstream>
 
+#include "pliant/core/json_nesting.h"
 #include "pliant/haptics/json_fields.h"
 #include "pliant/haptics/json_source_map.h"
 #include "pliant/core/baked_mesh.h"
@@ -686,7 +687,11 @@ Status ParseSceneFile(const std::string& path, SceneSpec* out) {
 Status ParseSceneText(const std::string& text, const std::string& source,
                       const std::string& base_dir, SceneSpec* out) {
   try {
-    // 1. Syntax, with duplicate keys recorded.
+    // 1. Syntax, with duplicate keys recorded; first the nesting (core/json_nesting.h).
+    if (const long long at = core::JsonNestingExceeded(text); at >= 0) {
+      return Status::Error(source + ":" + std::to_string(internal::LineOfOffset(text, at + 1)) +
+                           ": invalid JSON: the scene " + core::JsonNestingRule());
+    }
     DuplicateKeyTracker tracker;
     Json root;
     try {

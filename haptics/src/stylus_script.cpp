@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "pliant/core/json_nesting.h"
 #include "pliant/haptics/json_source_map.h"
 
 namespace pliant::haptics {
@@ -300,6 +301,10 @@ double MaxDuration(const StylusScript& s) {
 
 core::Status ParseStylusScriptText(const std::string& text, const std::string& source, StylusScript* out) {
   json doc;
+  if (const long long at = core::JsonNestingExceeded(text); at >= 0) {
+    return core::Status::Error(source + ":" + std::to_string(internal::LineOfOffset(text, at + 1)) +
+                               ": invalid JSON: the script " + core::JsonNestingRule());
+  }
   try {
     doc = json::parse(text);
   } catch (const json::parse_error& e) {

@@ -240,6 +240,36 @@ TEST_F(SessionDb, DbSessionsFilterByTraineeScenarioAndDate) {
   EXPECT_NE(text.out.find("aborted"), std::string::npos) << text.out;
 }
 
+TEST_F(SessionDb, StoredJsonNestedTooDeepIsAWarningNotACrash) {
+  // A hostile database: a finished session whose stored breakdown and quality stamp are 100,000
+  // nested arrays (issue 14: nlohmann's recursive dump overflowed the stack). `db show --json`
+  // and `report` read around them and say so.
+  std::unique_ptr<curriculum::Database> db;
+  ASSERT_TRUE(curriculum::Database::Open(db_path_, /*create=*/false, &db).ok());
+  curriculum::SessionStart start;
+  start.trainee_id = 1;
+  start.scenario_id = 1;
+  start.device = "simulated";
+  std::int64_t id = 0;
+  ASSERT_TRUE(db->BeginSession(start, &id).ok());
+  curriculum::SessionEnd end;
+  end.status = curriculum::SessionStatus::kCompleted;
+  end.has_score = true;
+  end.total = 50.0;
+  end.breakdown_json = std::string(100000, '[') + std::string(100000, ']');
+  end.quality_json = end.breakdown_json;
+  ASSERT_TRUE(db->FinishSession(id, end).ok());
+  db.reset();
+  const RunResult show = Pliant({"db", "show", std::to_string(id), "--db", db_path_, "--json"});
+  EXPECT_EQ(show.exit_code, 0) << show.err;
+  EXPECT_NE(show.out.find("more than 64 levels deep"), std::string::npos) << show.out.substr(0, 400);
+  const RunResult report =
+      Pliant({"report", std::to_string(id), "--db", db_path_, "--out", (dir_ / "r").string()});
+  EXPECT_TRUE(report.exit_code == 0 || report.exit_code == 2 || report.exit_code == 3)
+      << report.exit_code << " " << report.err;
+  EXPECT_NE((report.out + report.err).find("64 levels"), std::string::npos) << report.out << report.err;
+}
+
 TEST_F(SessionDb, DbShowPrintsScoreQualityEventsAndRecording) {
   const RunResult text = Pliant({"db", "--db", db_path_, "show", std::to_string(first_)});
   ASSERT_EQ(text.exit_code, 0) << text.err;

@@ -125,6 +125,28 @@ TEST(RodConfig, MalformedJsonReportsLineAndColumn) {
   EXPECT_EQ(m.find('\n'), std::string::npos);
 }
 
+TEST(RodConfig, NestingDeeperThan64LevelsIsRefusedNotPrinted) {
+  // Issue 14: `{"shape":` 37,500 times, and 100,000 nested arrays as a value, overflowed the stack
+  // while the value was printed into the message (SIGSEGV). Now refused by the nesting scan
+  // (core/json_nesting.h) at the bracket that opens level 65.
+  std::string objects;
+  for (int i = 0; i < 37500; ++i) objects += "{\"shape\":";
+  objects += "1" + std::string(37500, '}');
+  EXPECT_EQ(ErrorText(objects),
+            "bad.json: invalid JSON at line 1, column 577: the config nests arrays and objects "
+            "more than 64 levels deep");
+  const std::string arrays = "{\n  \"shape\": " + std::string(100000, '[') +
+                             std::string(100000, ']') + "\n}";
+  EXPECT_HAS(ErrorText(arrays), "bad.json: invalid JSON at line 2, column 75: the config nests");
+  // 64 levels are still JSON: the field's own rule refuses the value, printed shortened.
+  const std::string deep64 = "{\"shape\": " + std::string(63, '[') + std::string(63, ']') +
+                             R"(, "section": {"radius": 0.0005}, "material": {"E": 2e11}})";
+  const std::string m = ErrorText(deep64);
+  EXPECT_HAS(m, "bad.json: \"shape\"");
+  EXPECT_EQ(m.find("levels deep"), std::string::npos) << m;
+  EXPECT_LT(m.size(), 300u) << m;
+}
+
 TEST(RodConfig, EmptyFileRejected) {
   EXPECT_HAS(ErrorText(""), "bad.json: invalid JSON at line 1, column 1");
 }

@@ -6,6 +6,7 @@ add_executable(pliant_core_tests
   block_tridiagonal_test.cpp
   bounding_sphere_test.cpp
   capsule_mesh_query_test.cpp
+  json_nesting_test.cpp
   corotational_contact_step_test.cpp
   corotational_element_test.cpp
   corotational_rod_test.cpp

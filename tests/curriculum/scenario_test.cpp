@@ -159,6 +159,14 @@ TEST_F(ScenarioTest, ContentHashChangesWithTheScenarioAndNotWithItsLocation) {
   EXPECT_EQ(a.content_hash, c.content_hash);
 }
 
+TEST_F(ScenarioTest, NestingDeeperThan64LevelsIsRefusedWithItsLine) {
+  // Issue 14: a scenario with 100,000 nested arrays as a value crashed `pliant run` (SIGSEGV in
+  // nlohmann's recursive dump while the checker printed the value).
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_EQ(ErrorWith(2, "  \"schema\": " + deep + ","),
+            Where(2) + "invalid JSON: the scenario nests arrays and objects more than 64 levels deep");
+}
+
 TEST_F(ScenarioTest, TextParseFromTheDatabaseEqualsTheFileParse) {
   ScenarioSpec file, text;
   ASSERT_TRUE(Parse(BaseLines(), &file).ok());

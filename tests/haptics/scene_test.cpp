@@ -318,6 +318,16 @@ TEST_F(SceneTest, BaseSceneIsValid) {
   EXPECT_DOUBLE_EQ(spec.simulation.filter.dt_s, 1e-3);
 }
 
+TEST_F(SceneTest, NestingDeeperThan64LevelsIsRefusedWithItsLine) {
+  // Issue 14: 100,000 nested arrays as a value crashed the checker's message (a recursive dump).
+  SceneSpec spec;
+  const Status s =
+      Parse(Replace(kBase, "1000", std::string(100000, '[') + std::string(100000, ']')), &spec);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.message(),
+            "s.json:7: invalid JSON: the scene nests arrays and objects more than 64 levels deep");
+}
+
 TEST_F(SceneTest, EveryRuleNamesFileLineAndField) {
   struct Case {
     std::string text;

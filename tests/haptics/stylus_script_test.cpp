@@ -90,6 +90,13 @@ TEST(StylusScriptParse, QuaternionsAndDirectionsAreNormalised) {
 }
 
 // Every rule, with the exact message: file, line of the offending value, field, rule, value.
+TEST(StylusScriptParse, NestingDeeperThan64LevelsIsRefusedWithItsLine) {
+  // Issue 14's reproducer shape: 100,000 nested arrays as a value.
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_EQ(ParseError(Replace(kExample, R"("force": 0.5)", R"("force": )" + deep)),
+            "s.json:10: invalid JSON: the script nests arrays and objects more than 64 levels deep");
+}
+
 TEST(StylusScriptParse, EveryValidationRuleNamesFileLineFieldAndRule) {
   struct Case {
     std::string from, to, message;

@@ -18,6 +18,12 @@ std::string ErrorOf(const std::string& text) {
   return st.ok() ? "" : st.message();
 }
 
+TEST(UiScript, NestingDeeperThan64LevelsIsRefusedWithItsLine) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_EQ(ErrorOf("{\"schema\": 1,\n \"steps\": " + deep + "}"),
+            "t.json:2: not valid JSON: the script nests arrays and objects more than 64 levels deep");
+}
+
 TEST(UiScript, ParsesEveryStepKind) {
   UiScript s;
   const core::Status st = ParseUiScriptText(R"({"schema": 1, "steps": [
