@@ -14,6 +14,7 @@
 #include "exit_codes.h"
 #include "number_text.h"
 #include "json_output.h"
+#include "pliant/core/user_file.h"
 #include "pliant/core/rod_config.h"
 #include "pliant/core/rod_problem.h"
 
@@ -61,30 +62,12 @@ struct RodRun {
   core::RodProblemReport report;
 };
 
-// Reads a whole file; on failure `*error` says why in the form "FILE: cannot read (reason)".
+// Reads a whole file (core::ReadUserFile: no FIFO, device or directory, bounded size); on
+// failure `*error` says why in the form "FILE: cannot read the rod config (reason)".
 bool ReadFile(const std::string& path, std::string* text, std::string* error) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    *error = path + ": cannot read (" + std::strerror(EISDIR) + ")";
-    return false;
-  }
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) {
-    *error = path + ": cannot read (" + std::strerror(errno) + ")";
-    return false;
-  }
-  text->clear();
-  char buf[65536];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text->append(buf, n);
-  const bool failed = std::ferror(f) != 0;
-  const int err = errno;
-  std::fclose(f);
-  if (failed) {
-    *error = path + ": cannot read (" + std::strerror(err) + ")";
-    return false;
-  }
-  return true;
+  const core::Status s = core::ReadUserFile(path, "rod config", core::kMaxUserJsonBytes, text);
+  if (!s.ok()) *error = s.message();
+  return s.ok();
 }
 
 // Reads, parses, validates and solves `path`. Prints the one-line reason on failure and returns

@@ -12,6 +12,8 @@
 #include "app_paths.h"
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "pliant/core/json_nesting.h"
+#include "pliant/core/user_file.h"
 #include "pliant/core/tool_step.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
@@ -94,9 +96,14 @@ struct RunArgs {
 
 // True when `path` holds a scenario (a JSON object naming a "scene"), not a scene.
 bool IsScenarioFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return false;
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  // Read as a user file (no FIFO, device or directory): the scene or scenario parse that follows
+  // reports why a file cannot be read.
+  std::string text;
+  if (!core::ReadUserFile(path, "file", core::kMaxUserJsonBytes, &text).ok() ||
+      core::JsonNestingExceeded(text) >= 0) {
+    return false;
+  }
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   return j.is_object() && j.contains("scene") && j["scene"].is_string();
 }
 

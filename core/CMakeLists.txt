@@ -26,6 +26,7 @@ add_library(pliant_core STATIC
   src/rod_collision.cpp
   src/json_nesting.cpp
   src/rod_config.cpp
+  src/user_file.cpp
   src/rod_contact.cpp
   src/rod_contact_step.cpp
   src/rod_loads.cpp

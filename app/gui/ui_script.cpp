@@ -18,6 +18,7 @@
 
 #include "../exit_codes.h"
 #include "i18n.h"
+#include "pliant/core/user_file.h"
 #include "pliant/core/json_nesting.h"
 #include "pliant/haptics/json_fields.h"
 #include "pliant/haptics/json_source_map.h"
@@ -227,8 +228,10 @@ core::Status ParseUiScriptText(const std::string& text, const std::string& sourc
 
 core::Status ParseUiScriptFile(const std::string& path, UiScript* out) {
   std::string text;
-  if (!haptics::internal::ReadFile(path, &text))
-    return core::Status::Error(path + ": cannot read the UI script (missing or not a regular file)");
+  if (core::Status s = core::ReadUserFile(path, "UI script", core::kMaxUserJsonBytes, &text);
+      !s.ok()) {
+    return s;
+  }
   return ParseUiScriptText(text, path, out);
 }
 

@@ -19,6 +19,7 @@
 // by triangle index (breaks as soon as the bake reorders) and by vertex positions (breaks when a
 // bake moves or merges vertices).
 
+#include "pliant/core/user_file.h"
 #include "pliant/curriculum/scenario.h"
 
 #include <algorithm>
@@ -848,7 +849,10 @@ std::string ResolveScenarioPath(const std::string& reference) {
 
 Status ParseScenarioFile(const std::string& path, ScenarioSpec* out) {
   std::string text;
-  if (!ReadFile(path, &text)) return Status::Error(path + ": cannot read the scenario file");
+  if (Status s = core::ReadUserFile(path, "scenario file", core::kMaxUserJsonBytes, &text);
+      !s.ok()) {
+    return s;
+  }
   const std::string dir = fs::path(path).parent_path().string();
   const std::string base_dir = dir.empty() ? "." : dir;
   const SceneFetcher fetch = [&base_dir](const std::string& ref, std::string* scene_path,
@@ -858,8 +862,9 @@ Status ParseScenarioFile(const std::string& path, ScenarioSpec* out) {
       const fs::path p(ref);
       resolved = (p.is_absolute() ? p : fs::path(base_dir) / p).lexically_normal().string();
     }
-    if (!ReadFile(resolved, scene_text)) {
-      *error = "names a scene file that cannot be read: " + resolved;
+    if (Status s = core::ReadUserFile(resolved, "scene file", core::kMaxUserJsonBytes, scene_text);
+        !s.ok()) {
+      *error = "names a scene file that cannot be read: " + s.message();
       return false;
     }
     *scene_path = resolved;

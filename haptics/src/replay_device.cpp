@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 
+#include "pliant/core/user_file.h"
 #include "pliant/haptics/scripted_device.h"
 
 namespace pliant::haptics {
@@ -137,12 +138,13 @@ core::Status ParsePoseTraceCsv(const std::string& text, const std::string& sourc
 }
 
 core::Status ReadPoseTraceCsv(const std::string& path, std::vector<TimedPose>* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return core::Status::Error(path + ": cannot open the trace file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return core::Status::Error(path + ": cannot read the trace file");
-  return ParsePoseTraceCsv(text.str(), path, out);
+  // A pose trace of an hour at 10 kHz is about 400 MB of CSV: 1 GiB bounds it.
+  std::string text;
+  if (core::Status s = core::ReadUserFile(path, "trace file", std::size_t{1} << 30, &text);
+      !s.ok()) {
+    return s;
+  }
+  return ParsePoseTraceCsv(text, path, out);
 }
 
 // ---- device ------------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@
 // Status. The rejected alternative, TOML, has no Debian-packaged C++ parser that keeps positions
 // either, and JSON is what the rod configs and stylus scripts already use.
 
+#include "pliant/core/user_file.h"
 #include "pliant/haptics/scene.h"
 
 #include <unistd.h>
@@ -217,8 +218,9 @@ class Checker : public JsonChecker {
       if (!ReadString(j["config"], cf, &rel)) return false;
       const std::string path = Resolve(rel);
       std::string text;
-      if (!ReadFile(path, &text)) {
-        return FailText(cf, "names a rod config that cannot be read: " + path);
+      if (Status s = core::ReadUserFile(path, "rod config", core::kMaxUserJsonBytes, &text);
+          !s.ok()) {
+        return FailText(cf, "names a rod config that cannot be read: " + s.message());
       }
       core::RodProblem problem;
       if (Status s = core::ParseRodConfig(text, path, &problem); !s.ok()) {
@@ -679,7 +681,9 @@ void AddSceneSearchPath(const std::string& dir) {
 
 Status ParseSceneFile(const std::string& path, SceneSpec* out) {
   std::string text;
-  if (!ReadFile(path, &text)) return Status::Error(path + ": cannot read the scene file");
+  if (Status s = core::ReadUserFile(path, "scene file", core::kMaxUserJsonBytes, &text); !s.ok()) {
+    return s;
+  }
   const std::string dir = fs::path(path).parent_path().string();
   return ParseSceneText(text, path, dir.empty() ? "." : dir, out);
 }

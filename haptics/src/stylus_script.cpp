@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "pliant/core/user_file.h"
 #include "pliant/core/json_nesting.h"
 #include "pliant/haptics/json_source_map.h"
 
@@ -383,12 +384,12 @@ core::Status ParseStylusScriptText(const std::string& text, const std::string& s
 }
 
 core::Status ParseStylusScriptFile(const std::string& path, StylusScript* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return core::Status::Error(path + ": cannot open the script file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return core::Status::Error(path + ": cannot read the script file");
-  return ParseStylusScriptText(text.str(), path, out);
+  std::string text;
+  if (core::Status s = core::ReadUserFile(path, "script file", core::kMaxUserJsonBytes, &text);
+      !s.ok()) {
+    return s;
+  }
+  return ParseStylusScriptText(text, path, out);
 }
 
 #undef PLIANT_TRY

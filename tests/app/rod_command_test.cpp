@@ -152,13 +152,13 @@ TEST_F(CliTest, RodConfigWithoutFileExitsTwo) {
 TEST_F(CliTest, MissingFileExitsTwo) {
   const RunResult r = Run({"rod", "--config", "nothing_here.json"});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, "nothing_here.json: cannot read (No such file or directory)\n");
+  EXPECT_EQ(r.err, "nothing_here.json: cannot read the rod config (no such file)\n");
 }
 
 TEST_F(CliTest, DirectoryAsConfigExitsTwo) {
   const RunResult r = Run({"rod", "--config", "."});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_EQ(r.err, ".: cannot read (Is a directory)\n");
+  EXPECT_EQ(r.err, ".: cannot read the rod config (a directory, not a file)\n");
 }
 
 // ---- Bad config classes: exit 2, one line naming the file and the field ------------------------

@@ -3,6 +3,7 @@
 // real time reports jitter, and every bad input exits 2 naming the file and the rule.
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -161,6 +162,37 @@ TEST_F(RunCommand, RealTimeRunReportsJitter) {
   EXPECT_EQ(j["ticks"].get<long>(), 300);
   EXPECT_TRUE(j["timing"].contains("period_jitter"));
   EXPECT_TRUE(j["budget"]["adaptive"].get<bool>());
+}
+
+TEST_F(RunCommand, FifoDeviceAndDirectoryInputsAreRefusedAtOnce) {
+  // Issue 14, items 6 and 7: a FIFO as --stylus or as the scene blocked forever, /dev/zero was
+  // read forever, and a directory as the scene or scenario gave "internal error:
+  // basic_filebuf::underflow" with exit 1. Each is now exit 2 with the file and what it is (a
+  // hang would fail the test by ctest's timeout).
+  const std::string fifo = (dir_ / "pipe.json").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string scene = std::string(kDefaultScene);
+  const std::string dir = dir_.string();
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  };
+  const Case cases[] = {
+      {{"run", scene, "--stylus", fifo}, fifo + ": cannot read the script file (a FIFO (named pipe), not a file)"},
+      {{"run", scene, "--stylus", "/dev/zero"}, "/dev/zero: cannot read the script file (a device, not a file)"},
+      {{"run", scene, "--stylus", dir}, dir + ": cannot read the script file (a directory, not a file)"},
+      {{"run", fifo}, fifo + ": cannot read the scene file (a FIFO (named pipe), not a file)"},
+      {{"run", dir}, dir + ": cannot read the scene file (a directory, not a file)"},
+      {{"run", "/dev/zero"}, "/dev/zero: cannot read the scene file (a device, not a file)"},
+      {{"rod", "--config", fifo}, fifo + ": cannot read the rod config (a FIFO (named pipe), not a file)"},
+      {{"rod", "--config", "/dev/zero"}, "/dev/zero: cannot read the rod config (a device, not a file)"},
+      {{"tune", fifo}, fifo + ": cannot read the scene file (a FIFO (named pipe), not a file)"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = Pliant(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args.back() << ": " << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+  }
 }
 
 TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {

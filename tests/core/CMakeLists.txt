@@ -25,6 +25,7 @@ add_executable(pliant_core_tests
   rotation_test.cpp
   solve_allocation_test.cpp
   tool_step_test.cpp
+  user_file_test.cpp
   triangle_bvh_test.cpp
 )
 target_link_libraries(pliant_core_tests PRIVATE pliant_core GTest::gtest_main)

@@ -135,7 +135,7 @@ TEST(PoseTraceCsv, ErrorsNameFileLineAndColumn) {
   EXPECT_EQ(err("t_s,px_m,py_m,pz_m,qw,qx,qy,qz,buttons\n0,0,0,0,1,0,0,0,1.5\n"),
             "trace.csv:2: column buttons: must be an integer in [0, 2^32) (got \"1.5\")");
   std::vector<TimedPose> p;
-  EXPECT_EQ(ReadPoseTraceCsv("/nonexistent/t.csv", &p).message(), "/nonexistent/t.csv: cannot open the trace file");
+  EXPECT_EQ(ReadPoseTraceCsv("/nonexistent/t.csv", &p).message(), "/nonexistent/t.csv: cannot read the trace file (no such file)");
 }
 
 }  // namespace

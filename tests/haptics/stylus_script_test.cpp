@@ -158,7 +158,7 @@ TEST(StylusScriptParse, EveryValidationRuleNamesFileLineFieldAndRule) {
             "s.json:1: segments must be an array (got {})");
   EXPECT_EQ(ParseError("[1]"), "s.json:1: script must be a JSON object (got [1])");
   StylusScript s;
-  EXPECT_EQ(ParseStylusScriptFile("/nonexistent/x.json", &s).message(), "/nonexistent/x.json: cannot open the script file");
+  EXPECT_EQ(ParseStylusScriptFile("/nonexistent/x.json", &s).message(), "/nonexistent/x.json: cannot read the script file (no such file)");
 }
 
 // ---- player ----------------------------------------------------------------------------------------

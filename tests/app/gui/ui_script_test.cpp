@@ -84,7 +84,7 @@ TEST(UiScript, ErrorsNameTheFileTheLineAndTheRule) {
   EXPECT_EQ(syntax.rfind("t.json:3: not valid JSON: ", 0), 0u) << syntax;
   UiScript s;
   const core::Status missing = ParseUiScriptFile("/nonexistent/x.json", &s);
-  EXPECT_EQ(missing.message(), "/nonexistent/x.json: cannot read the UI script (missing or not a regular file)");
+  EXPECT_EQ(missing.message(), "/nonexistent/x.json: cannot read the UI script (no such file)");
 }
 
 TEST(UiScript, EveryTestScriptParses) {

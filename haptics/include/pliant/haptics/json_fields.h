@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "pliant/core/user_file.h"
 #include "pliant/haptics/json_source_map.h"
 
 namespace pliant::haptics::internal {
@@ -30,17 +31,11 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 /// Longest value text quoted in a message; longer values end in "...".
 inline constexpr std::size_t kMaxShownValueChars = 60;
 
-/// The whole regular file at `path` into `out`; false when it is missing or unreadable.
+/// The whole regular file at `path` into `out` (core::ReadUserFile: no FIFO, device or directory,
+/// at most kMaxUserJsonBytes); false when it cannot be read. Where the reason matters, call
+/// core::ReadUserFile for its message.
 inline bool ReadFile(const std::string& path, std::string* out) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return false;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return false;
-  *out = ss.str();
-  return true;
+  return core::ReadUserFile(path, "file", core::kMaxUserJsonBytes, out).ok();
 }
 
 /// The reason of an nlohmann::json parse error without its "[json.exception...] " prefix and
