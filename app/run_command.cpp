@@ -1,8 +1,12 @@
 #include "run_command.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -290,10 +294,21 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   options.max_ticks = a.max_ticks;
   options.trace_path = a.trace;
   if (!a.trace.empty()) {
-    const fs::path parent = fs::absolute(a.trace).parent_path();
-    if (!fs::is_directory(parent)) {
-      std::cerr << "pliant run: " << a.trace << ": cannot write the trace (no directory "
-                << parent.string() << ")\n";
+    // Checked before the run (issue 14, item 10: a directory as --trace failed only after the
+    // whole simulation): the trace is written to a temporary file beside it and renamed over it,
+    // so the directory must exist and be writable, and the path must not be a directory.
+    std::error_code ec;
+    const fs::path parent = fs::absolute(a.trace, ec).parent_path();
+    std::string why;
+    if (!fs::is_directory(parent, ec)) {
+      why = "no directory " + parent.string();
+    } else if (fs::is_directory(a.trace, ec)) {
+      why = "it is a directory";
+    } else if (::access(parent.c_str(), W_OK) != 0) {
+      why = "directory " + parent.string() + " is not writable: " + std::strerror(errno);
+    }
+    if (!why.empty()) {
+      std::cerr << "pliant run: " << a.trace << ": cannot write the trace (" << why << ")\n";
       return kExitBadInput;
     }
   }

@@ -216,6 +216,8 @@ TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {
   expect_error({scene, "--virtual-time", "--realtime"}, "exclude each other");
   expect_error({scene, "--device", "replay"}, "--replay");
   expect_error({scene, "--trace", "no/such/dir/t.csv"}, "no/such/dir/t.csv");
+  // A directory as the trace: refused before the run (it used to fail after it, exit 3).
+  expect_error({scene, "--trace", dir_.string()}, dir_.string() + ": cannot write the trace (it is a directory)");
   // A script with a bad value names the file, the line and the field.
   Write("bad.json", "{\n  \"schema\": 1,\n  \"start\": {\"position\": [0, 0, 0.05]},\n"
                     "  \"segments\": [\n    {\"type\": \"hold\", \"duration\": -1}\n  ]\n}\n");
