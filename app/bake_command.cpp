@@ -17,6 +17,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "number_text.h"
 #include "pliant/core/baked_mesh.h"
 #include "pliant/core/bounding_sphere.h"
@@ -481,7 +482,7 @@ int RunBake(const BakeArgs& a, Clock::time_point start) {
     j["units_defaulted"] = units_default;
     j["seconds"] = seconds;
     j["warnings"] = warning.empty() ? nlohmann::json::array() : nlohmann::json::array({warning});
-    std::cout << j.dump() << "\n";
+    std::cout << JsonText(j) << "\n";
     return kExitOk;
   }
   std::cout << "bake " << a.input << " -> " << a.out << "\n"
@@ -511,7 +512,7 @@ int RunVerify(const BakeArgs& a, Clock::time_point start) {
     nlohmann::json j = SummaryJson(mesh, stats, a.verify);
     j["valid"] = true;
     j["seconds"] = seconds;
-    std::cout << j.dump() << "\n";
+    std::cout << JsonText(j) << "\n";
     return kExitOk;
   }
   std::cout << "verify " << a.verify << ": valid (format " << stats.format_version

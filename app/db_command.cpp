@@ -14,6 +14,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "number_text.h"
 #include "pliant/core/json_nesting.h"
 #include "pliant/curriculum/database.h"
@@ -257,7 +258,7 @@ int RunTrainees(Database* db, const std::string& path, bool as_json) {
                       {"sessions", count[t.id]},
                       {"best_total", best.count(t.id) ? json(best[t.id]) : json()}});
     }
-    std::cout << json{{"database", path}, {"trainees", list}}.dump(2) << "\n";
+    std::cout << JsonText(json{{"database", path}, {"trainees", list}}, 2) << "\n";
     return kExitOk;
   }
   if (trainees.empty()) {
@@ -285,7 +286,7 @@ int RunSessions(Database* db, const std::string& path, const curriculum::Session
   if (as_json) {
     json list = json::array();
     for (const SessionRow& s : sessions) list.push_back(SessionJson(s));
-    std::cout << json{{"database", path}, {"sessions", list}}.dump(2) << "\n";
+    std::cout << JsonText(json{{"database", path}, {"sessions", list}}, 2) << "\n";
     return kExitOk;
   }
   if (sessions.empty()) {
@@ -340,7 +341,7 @@ int RunShow(Database* db, const std::string& path, const std::string& id_text, b
                       {"events", ev},
                       {"recording", {{"ticks", s.recorded_ticks}, {"chunks", s.chunks}}},
                       {"warnings", warnings}};
-    std::cout << out.dump(2) << "\n";
+    std::cout << JsonText(out, 2) << "\n";
     return kExitOk;
   }
   for (const std::string& w : warnings) std::cerr << "pliant db: warning: session " << id << ": " << w << "\n";

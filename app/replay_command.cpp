@@ -7,6 +7,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "number_text.h"
 #include "pliant/core/instrument_preset.h"
 #include "pliant/curriculum/database.h"
@@ -159,7 +160,7 @@ int RunReplayCommand(const std::vector<std::string>& args) {
         {"score", {{"total", b.total}, {"breakdown", nlohmann::json::parse(curriculum::BreakdownToJson(b))}}},
         {"csv", csv}};
     if (verify) out["verify"] = {{"ok", verified}, {"verdict", verdict}};
-    std::cout << out.dump(2) << "\n";
+    std::cout << JsonText(out, 2) << "\n";
   } else {
     std::cout << "session " << session_id << " (" << session.trainee << ", " << session.scenario << ", "
               << curriculum::SessionStatusName(session.status) << ", "

@@ -15,6 +15,7 @@
 
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "number_text.h"
 #include "plot.h"
 #include "pliant/core/json_nesting.h"
@@ -662,7 +663,7 @@ int RunReportCommand(const std::vector<std::string>& args) {
                     {"events", d.events.size()},
                     {"attempts", d.curve.size()},
                     {"warnings", d.warnings}};
-    std::cout << j.dump(2) << "\n";
+    std::cout << JsonText(j, 2) << "\n";
     return kExitOk;
   }
   std::cout << "report of session " << id << " (" << d.session.scenario << ", " << d.session.trainee << ")";

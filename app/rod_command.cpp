@@ -12,6 +12,7 @@
 
 #include "app_paths.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "number_text.h"
 #include "json_output.h"
 #include "pliant/core/user_file.h"
@@ -188,7 +189,7 @@ int RunRodCommand(const std::vector<std::string>& args) {
   RodRun run;
   if (int code = SolveConfigFile(config, &run); code != kExitOk) return code;
   if (json) {
-    std::cout << RodResultJson(run.problem, run.solution, run.report).dump() << "\n";
+    std::cout << JsonText(RodResultJson(run.problem, run.solution, run.report)) << "\n";
   } else {
     PrintTable(config, run);
   }

@@ -16,6 +16,7 @@
 #include "app_paths.h"
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "pliant/core/json_nesting.h"
 #include "pliant/core/user_file.h"
 #include "pliant/core/tool_step.h"
@@ -443,7 +444,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
     }
   }
   if (a.json) {
-    std::cout << out.dump(2) << "\n";
+    std::cout << JsonText(out, 2) << "\n";
     return kExitOk;
   }
   for (const std::string& w : r.warnings) std::cerr << "pliant run: warning: " << w << "\n";

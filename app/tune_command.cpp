@@ -19,6 +19,7 @@
 #include "app_paths.h"
 #include "cli_args.h"
 #include "exit_codes.h"
+#include "json_print.h"
 #include "plot.h"
 #include "tune.h"
 #include "pliant/core/json_nesting.h"
@@ -513,7 +514,7 @@ int RunTuneCommand(const std::vector<std::string>& argv) {
     out["plot"] = plot_written.empty() ? nlohmann::json(nullptr) : nlohmann::json(plot_written);
     out["written"] = scene_written.empty() ? nlohmann::json(nullptr) : nlohmann::json(scene_written);
     if (!write_error.empty()) out["write_error"] = write_error;
-    std::cout << out.dump(2) << "\n";
+    std::cout << JsonText(out, 2) << "\n";
   } else {
     PrintText(r, spec.name, script_path);
     if (!plot_written.empty()) std::cout << "plot: " << plot_written << "\n";

@@ -1,5 +1,6 @@
 #include "pliant/curriculum/database.h"
 
+#include <algorithm>
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/types.h>
@@ -249,6 +250,7 @@ struct Database::Impl {
   core::Status Sql(const std::string& context) const { return SqliteError(db, path + ": " + context); }
 
   core::Status CheckIdentity(bool create, bool* fresh);
+  core::Status CheckSchema();
   core::Status Migrate();
   core::Status MarkInterrupted();
   core::Status ReadSessions(const std::string& where, const std::vector<std::string>& text_args,
@@ -342,6 +344,55 @@ core::Status Database::Impl::Migrate() {
   }
 }
 
+// Every table and column of this build's schema is in the file (issue 14, item 8: a file with a
+// table dropped by another tool failed later, on the first query, with the raw SQL text as the
+// message and no path). The expected schema is this build's own migrations run on an in-memory
+// database, so the check cannot drift from them; extra tables and columns are allowed.
+core::Status Database::Impl::CheckSchema() {
+  sqlite3* ref = nullptr;
+  if (sqlite3_open_v2(":memory:", &ref, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK) {
+    if (ref != nullptr) sqlite3_close(ref);
+    return Error("checking the schema: cannot open an in-memory database");
+  }
+  struct Closer {
+    sqlite3* db;
+    ~Closer() { sqlite3_close(db); }
+  } closer{ref};
+  core::Status s = Exec(ref, kSchemaV1, "checking the schema");
+  if (!s.ok()) return Error(s.message());
+  auto columns = [](sqlite3* db, const std::string& table, std::vector<std::string>* out) {
+    out->clear();
+    Statement st;
+    core::Status ps = st.Prepare(db, "SELECT name FROM pragma_table_info(?1)");
+    if (!ps.ok()) return ps;
+    st.Bind(1, table);
+    while (st.Step() == SQLITE_ROW) out->push_back(st.Text(0));
+    return core::Status::Ok();
+  };
+  Statement tables;
+  s = tables.Prepare(ref, "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name");
+  if (!s.ok()) return Error(s.message());
+  std::vector<std::string> want, have;
+  while (tables.Step() == SQLITE_ROW) {
+    const std::string table = tables.Text(0);
+    s = columns(ref, table, &want);
+    if (!s.ok()) return Error(s.message());
+    s = columns(db, table, &have);
+    if (!s.ok()) return Error(s.message());
+    const std::string damaged = " (the file is damaged, or another tool changed it)";
+    if (have.empty()) {
+      return Error("not a complete Pliant database: table \"" + table + "\" is missing" + damaged);
+    }
+    for (const std::string& c : want) {
+      if (std::find(have.begin(), have.end(), c) == have.end()) {
+        return Error("not a complete Pliant database: column \"" + table + "." + c + "\" is missing" +
+                     damaged);
+      }
+    }
+  }
+  return core::Status::Ok();
+}
+
 // Marks "recording" sessions whose process is gone as "interrupted" (ticks = recorded ticks).
 core::Status Database::Impl::MarkInterrupted() {
   interrupted_on_open = 0;
@@ -428,6 +479,8 @@ core::Status Database::Open(const std::string& path, bool create, std::unique_pt
            path + ": setting pragmas");
   if (!s.ok()) return s;
   s = m.Migrate();
+  if (!s.ok()) return s;
+  s = m.CheckSchema();
   if (!s.ok()) return s;
   s = m.MarkInterrupted();
   if (!s.ok()) return s;
@@ -768,13 +821,18 @@ core::Status Database::FinishSession(std::int64_t session_id, const SessionEnd& 
 core::Status Database::Impl::ReadSessions(const std::string& where, const std::vector<std::string>& text_args,
                                           std::int64_t id_arg, std::vector<SessionRow>* out) {
   const std::string sql =
-      "SELECT s.id, s.trainee_id, t.name, s.scenario_id, c.name, c.hash, s.started, coalesce(s.ended, ''), "
+      // A session whose trainee or scenario row is gone (another tool deleted it) is still listed,
+      // with the missing row named (issue 14, item 8: it read as "no session N").
+      "SELECT s.id, s.trainee_id, coalesce(t.name, '(trainee ' || s.trainee_id || ' missing)'), "
+      "s.scenario_id, coalesce(c.name, '(scenario ' || s.scenario_id || ' missing)'), "
+      "coalesce(c.hash, ''), s.started, coalesce(s.ended, ''), "
       "s.status, s.device, s.realtime, s.rate_hz, s.script, s.ticks, s.duration_s, "
       "(SELECT coalesce(sum(r.ticks), 0) FROM recordings r WHERE r.session_id = s.id), "
       "(SELECT count(*) FROM recordings r WHERE r.session_id = s.id), "
       "sc.session_id IS NOT NULL, coalesce(sc.total, 0), coalesce(sc.trustworthy, 1), "
       "coalesce(sc.breakdown_json, ''), coalesce(sc.quality_json, ''), s.run_json, s.settings "
-      "FROM sessions s JOIN trainees t ON t.id = s.trainee_id JOIN scenarios c ON c.id = s.scenario_id "
+      "FROM sessions s LEFT JOIN trainees t ON t.id = s.trainee_id "
+      "LEFT JOIN scenarios c ON c.id = s.scenario_id "
       "LEFT JOIN scores sc ON sc.session_id = s.id " +
       where + " ORDER BY s.started, s.id";
   Statement st;

@@ -14,6 +14,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <sqlite3.h>
 #include <string>
 #include <vector>
 
@@ -238,6 +239,28 @@ TEST_F(SessionDb, DbSessionsFilterByTraineeScenarioAndDate) {
   EXPECT_NE(text.out.find("62.5"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("85.0 !"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("aborted"), std::string::npos) << text.out;
+}
+
+TEST_F(SessionDb, ANameThatIsNotUtf8PrintsAsReplacementCharactersInJson) {
+  // A database written by another tool: alice's name holds the bytes 0xFF and a lone 0xC3
+  // (issue 14, item 8: `db trainees|sessions|show --json` and `replay --json` exited 1 with
+  // nlohmann's "invalid UTF-8 byte"). The JSON outputs print U+FFFD for them and exit 0.
+  {
+    std::unique_ptr<curriculum::Database> db;
+    ASSERT_TRUE(curriculum::Database::Open(db_path_, /*create=*/false, &db).ok());
+    ASSERT_EQ(sqlite3_exec(db->handle(), "UPDATE trainees SET name = CAST(X'616CFF696365C3' AS TEXT) WHERE name = 'alice'",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+  }
+  const std::string replaced = "al\xEF\xBF\xBDice\xEF\xBF\xBD";
+  const json trainees = Json({"db", "trainees", "--db", db_path_, "--json"});
+  bool found = false;
+  for (const json& t : trainees["trainees"]) found = found || t["name"] == replaced;
+  EXPECT_TRUE(found) << trainees.dump();
+  const json sessions = Json({"db", "sessions", "--db", db_path_, "--json"});
+  ASSERT_FALSE(sessions["sessions"].empty());
+  const json show = Json({"db", "show", std::to_string(first_), "--db", db_path_, "--json"});
+  EXPECT_EQ(show["session"]["trainee"], replaced) << show.dump().substr(0, 300);
 }
 
 TEST_F(SessionDb, StoredJsonNestedTooDeepIsAWarningNotACrash) {

@@ -191,6 +191,45 @@ TEST_F(DatabaseTest, NewerSchemaVersionIsRejected) {
   EXPECT_NE(s.message().find("schema version 7 is newer than this build's 1"), std::string::npos) << s.message();
 }
 
+TEST_F(DatabaseTest, AMissingTableOrColumnIsNamedAtOpen) {
+  // Issue 14, item 8: a file whose table another tool dropped failed on its first query, with the
+  // raw SQL as the message and no path. Open now compares the file with this build's schema.
+  for (const char* change : {"DROP TABLE events", "ALTER TABLE sessions DROP COLUMN settings"}) {
+    SCOPED_TRACE(change);
+    fs::remove_all(dir_);
+    {
+      auto db = OpenNew();
+      ASSERT_EQ(sqlite3_exec(db->handle(), change, nullptr, nullptr, nullptr), SQLITE_OK)
+          << sqlite3_errmsg(db->handle());
+    }
+    std::unique_ptr<Database> db;
+    const core::Status s = Database::Open(path_, false, &db);
+    EXPECT_FALSE(s.ok());
+    EXPECT_FALSE(db);
+    const std::string what = std::string(change).find("DROP TABLE") == 0
+                                 ? "table \"events\" is missing"
+                                 : "column \"sessions.settings\" is missing";
+    EXPECT_EQ(s.message(), path_ + ": not a complete Pliant database: " + what +
+                               " (the file is damaged, or another tool changed it)");
+  }
+}
+
+TEST_F(DatabaseTest, ASessionWhoseTraineeOrScenarioRowIsGoneIsStillListed) {
+  // Issue 14, item 8: with its trainee row deleted (foreign keys off, another tool), a session
+  // read as "no session 1". It is listed, the missing rows named.
+  auto db = OpenNew();
+  const std::int64_t id = AddSession(db.get());
+  ASSERT_EQ(sqlite3_exec(db->handle(), "PRAGMA foreign_keys = OFF; DELETE FROM trainees; DELETE FROM scenarios",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  std::vector<SessionRow> rows;
+  ASSERT_TRUE(db->ListSessions(SessionFilter(), &rows).ok());
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].id, id);
+  EXPECT_EQ(rows[0].trainee, "(trainee " + std::to_string(rows[0].trainee_id) + " missing)");
+  EXPECT_EQ(rows[0].scenario, "(scenario " + std::to_string(rows[0].scenario_id) + " missing)");
+}
+
 TEST_F(DatabaseTest, GarbageFileIsRejectedAndNotModified) {
   fs::create_directories(dir_ / "sub");
   {
