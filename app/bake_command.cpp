@@ -430,6 +430,14 @@ int RunBake(const BakeArgs& a, Clock::time_point start) {
       return kExitSolveFailed;
     }
     done += share;
+    // A mesh with no thickness somewhere is the user's (exit 2, in words about the mesh).
+    if (core::Status s = core::CheckMeshThickness(mesh); !s.ok()) {
+      progress.Clear();
+      std::cerr << a.input
+                << (imported.size() > 1 ? " (body " + std::to_string(i) + ")" : std::string())
+                << ": " << s.message() << "\n";
+      return kExitBadInput;
+    }
     // Collision body: the BVH and sphere of the baked mesh.
     core::CollisionBody body;
     body.mesh = std::move(mesh);

@@ -1,5 +1,6 @@
 #include "pliant/core/triangle_mesh.h"
 
+#include <cstdio>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -101,6 +102,45 @@ void ComputeMeshNormals(TriangleMesh* mesh) {
     }
     begin = end;
   }
+}
+
+Status CheckMeshThickness(const TriangleMesh& mesh) {
+  // The angle-weighted sum of the face normals at each vertex against the sum of its angles: a
+  // ratio below kThinRatio means the faces cancel. A cone of half-angle t has ratio sin t, so the
+  // bound stands for a spike of 6e-5 degrees; no anatomy has one.
+  constexpr double kThinRatio = 1e-6;
+  const std::size_t nv = mesh.vertices_m.size();
+  std::vector<Eigen::Vector3d> sum(nv, Eigen::Vector3d::Zero());
+  std::vector<double> total(nv, 0.0);
+  for (const Eigen::Vector3i& tri : mesh.triangles) {
+    const Eigen::Vector3d p[3] = {mesh.vertices_m[tri[0]], mesh.vertices_m[tri[1]],
+                                  mesh.vertices_m[tri[2]]};
+    const Eigen::Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d u = p[(k + 1) % 3] - p[k];
+      const Eigen::Vector3d w = p[(k + 2) % 3] - p[k];
+      const double angle = std::atan2(u.cross(w).norm(), u.dot(w));
+      sum[static_cast<std::size_t>(tri[k])] += angle * n;
+      total[static_cast<std::size_t>(tri[k])] += angle;
+    }
+  }
+  int flat = 0;
+  std::size_t first = 0;
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (total[v] > 0.0 && !(sum[v].norm() > kThinRatio * total[v])) {
+      if (flat == 0) first = v;
+      ++flat;
+    }
+  }
+  if (flat == 0) return Status::Ok();
+  const Eigen::Vector3d& p = mesh.vertices_m[first];
+  char at[96];
+  std::snprintf(at, sizeof(at), "(%.6g, %.6g, %.6g)", p.x(), p.y(), p.z());
+  return Status::Error("the mesh has no thickness at " + std::to_string(flat) + " of its " +
+                       std::to_string(nv) + " vertices, the first at " + at +
+                       " m: faces of opposite sides lie on each other there (a flattened or "
+                       "zero-thickness mesh), so inside and outside are undefined; give a solid "
+                       "or a one-sided sheet");
 }
 
 Status MakeTriangleMesh(std::vector<Eigen::Vector3d> vertices_m,

@@ -765,6 +765,9 @@ Status LoadScene(const SceneSpec& spec, LoadedScene* out) {
             !s.ok()) {
           return Status::Error(where + s.message());
         }
+        if (Status s = core::CheckMeshThickness(body->mesh); !s.ok()) {
+          return Status::Error(where + s.message());
+        }
       }
       core::CollisionObject object;
       object.body = body.get();

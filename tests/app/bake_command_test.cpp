@@ -266,6 +266,41 @@ TEST_F(BakeCliTest, MalformedInputsExitTwoNamingTheFileAndWriteNothing) {
   for (const std::string& f : Files()) EXPECT_EQ(f.find(".tmp"), std::string::npos) << f;
 }
 
+TEST_F(BakeCliTest, AFlattenedMeshIsTheUsersExitTwoInWordsAboutTheMesh) {
+  // Issue 14, item 9: a UV sphere with every z set to 0 made `bake` fail its own model check
+  // (exit 3, "vertex normal N must be a unit vector"). It is the input's problem: exit 2.
+  std::string obj;
+  const int rings = 12, segments = 24;
+  obj += "v 0 0 0\n";  // the pole, flattened
+  for (int i = 1; i < rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      const double th = 3.14159265358979 * i / rings, ph = 2 * 3.14159265358979 * j / segments;
+      obj += "v " + std::to_string(10 * std::sin(th) * std::cos(ph)) + " " +
+             std::to_string(10 * std::sin(th) * std::sin(ph)) + " 0\n";
+    }
+  }
+  obj += "v 0 0 0\n";
+  auto id = [&](int i, int j) { return 2 + (i - 1) * segments + (j % segments); };
+  const int last = 2 + (rings - 1) * segments;
+  for (int j = 0; j < segments; ++j) {
+    obj += "f 1 " + std::to_string(id(1, j)) + " " + std::to_string(id(1, j + 1)) + "\n";
+    obj += "f " + std::to_string(last) + " " + std::to_string(id(rings - 1, j + 1)) + " " +
+           std::to_string(id(rings - 1, j)) + "\n";
+  }
+  for (int i = 1; i < rings - 1; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      obj += "f " + std::to_string(id(i, j)) + " " + std::to_string(id(i + 1, j)) + " " +
+             std::to_string(id(i + 1, j + 1)) + "\n";
+      obj += "f " + std::to_string(id(i, j)) + " " + std::to_string(id(i + 1, j + 1)) + " " +
+             std::to_string(id(i, j + 1)) + "\n";
+    }
+  }
+  Write("flat.obj", obj);
+  ExpectOneLineError(Run({"flat.obj", "--out", "flat.pbk"}), 2, "flat.obj: ",
+                     "the mesh has no thickness at ");
+  EXPECT_FALSE(fs::exists(dir_ / "flat.pbk"));
+}
+
 TEST_F(BakeCliTest, NanVertexIsDroppedAtImportAndReportedAsARepair) {
   // The tetrahedron plus one facet with a NaN vertex (ASCII STL).
   std::string stl = "solid t\n";

@@ -68,6 +68,49 @@ TEST(TriangleMesh, ValidationNamesTheBadTriangleOrVertex) {
   EXPECT_NE(s.message().find(">= 1 triangle (got 0)"), std::string::npos) << s.message();
 }
 
+TEST(TriangleMesh, ThicknessCheckRefusesFacesLyingOnEachOtherWithOppositeSides) {
+  // A closed sphere and an open one-sided sheet have thickness (or need none); a "pillow" of two
+  // coincident triangles of opposite sides, and an icosphere flattened onto z = 0 and welded
+  // (a flattened scan), do not: their normals cancel at every vertex (issue 14, item 9).
+  EXPECT_TRUE(CheckMeshThickness(Icosphere(2, 1.0)).ok());
+  TriangleMesh sheet;
+  ASSERT_TRUE(MakeTriangleMesh({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{0, 1, 2}}, &sheet).ok());
+  EXPECT_TRUE(CheckMeshThickness(sheet).ok());
+  TriangleMesh pillow;
+  ASSERT_TRUE(MakeTriangleMesh({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 2, 1}}, &pillow).ok());
+  const Status s = CheckMeshThickness(pillow);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.message().rfind("the mesh has no thickness at 3 of its 3 vertices, the first at (0, 0, 0) m", 0), 0u)
+      << s.message();
+  // Flattened icosphere: weld the vertices that land on one point, drop the faces that collapse.
+  const TriangleMesh ico = Icosphere(2, 1.0);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> index(ico.vertices_m.size());
+  for (std::size_t v = 0; v < ico.vertices_m.size(); ++v) {
+    const Eigen::Vector3d p(ico.vertices_m[v].x(), ico.vertices_m[v].y(), 0.0);
+    int found = -1;
+    for (std::size_t q = 0; q < points.size() && found < 0; ++q) {
+      if ((points[q] - p).norm() < 1e-12) found = static_cast<int>(q);
+    }
+    if (found < 0) {
+      found = static_cast<int>(points.size());
+      points.push_back(p);
+    }
+    index[v] = found;
+  }
+  std::vector<Eigen::Vector3i> faces;
+  for (const Eigen::Vector3i& t : ico.triangles) {
+    const Eigen::Vector3i f(index[t[0]], index[t[1]], index[t[2]]);
+    const Eigen::Vector3d& a = points[f[0]];
+    if ((points[f[1]] - a).cross(points[f[2]] - a).norm() > 1e-9) faces.push_back(f);
+  }
+  TriangleMesh flat;
+  ASSERT_TRUE(MakeTriangleMesh(points, faces, &flat).ok());
+  const Status f = CheckMeshThickness(flat);
+  EXPECT_FALSE(f.ok());
+  EXPECT_NE(f.message().find("a flattened or zero-thickness mesh"), std::string::npos) << f.message();
+}
+
 TEST(TriangleMesh, PseudoNormalsAreUnitAndOutwardOnClosedMeshes) {
   // On a sphere the vertex pseudo-normal is the radial direction to within the facet angle; on a box
   // a corner's is the normalised (+-1, +-1, +-1) (three right angles, equal weights), an edge's the

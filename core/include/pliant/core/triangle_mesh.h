@@ -52,6 +52,14 @@ Status ValidateTriangleMesh(const TriangleMesh& mesh);
 /// Fills face_normals, vertex_normals and edge_normals of a mesh that passed ValidateTriangleMesh.
 void ComputeMeshNormals(TriangleMesh* mesh);
 
+/// The mesh has thickness everywhere: at no vertex do the angle-weighted face normals cancel
+/// (their sum below 1e-6 of the vertex's summed angles; a mesh that passed ValidateTriangleMesh).
+/// Cancelling faces mean that faces of opposite sides lie on each other, as in a flattened scan or
+/// a mesh whose coordinates were all projected onto a plane, so the side a contact pushes to is
+/// undefined there (issue 14, item 9: `pliant bake` then failed its own model check, exit 3). The
+/// error, in words about the mesh: "the mesh has no thickness at N of its M vertices (...)".
+Status CheckMeshThickness(const TriangleMesh& mesh);
+
 /// ValidateTriangleMesh, then ComputeMeshNormals: the usual way to build a mesh model.
 Status MakeTriangleMesh(std::vector<Eigen::Vector3d> vertices_m,
                         std::vector<Eigen::Vector3i> triangles, TriangleMesh* mesh);
