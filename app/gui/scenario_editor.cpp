@@ -136,7 +136,9 @@ Status ImportAndBakeMesh(const std::string& path, const std::string& units,
     info.self_intersections = bake.self_intersections;
     info.hausdorff_error_m = bake.hausdorff_error_m;
     info.repairs = bake.repairs;
-    if (Status s = core::CheckMeshThickness(mesh); !s.ok()) return Status::Error(path + ": " + s.message());
+    if (Status s = core::CheckMeshThickness(mesh); !s.ok()) {
+      return Status::Error(path + ": " + s.message());
+    }
     core::CollisionBody body;
     if (Status s = core::MakeCollisionBody(std::move(mesh), bake.closed, &body); !s.ok()) {
       return Status::Error(path + ": bake failed: " + s.message());

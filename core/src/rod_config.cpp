@@ -609,8 +609,8 @@ std::string ParseErrorReason(const std::string& what) {
 Status ParseRodConfig(const std::string& text, const std::string& source, RodProblem* out) {
   // 1. Syntax, with duplicate keys recorded; first the nesting (json_nesting.h).
   if (const long long at = JsonNestingExceeded(text); at >= 0) {
-    return Status::Error(source + ": invalid JSON at " + LineColumn(text, at + 1) + ": the config " +
-                         JsonNestingRule());
+    return Status::Error(source + ": invalid JSON at " + LineColumn(text, at + 1) +
+                         ": the config " + JsonNestingRule());
   }
   KeyPathTracker tracker;
   Json root;

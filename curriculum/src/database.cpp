@@ -350,7 +350,8 @@ core::Status Database::Impl::Migrate() {
 // database, so the check cannot drift from them; extra tables and columns are allowed.
 core::Status Database::Impl::CheckSchema() {
   sqlite3* ref = nullptr;
-  if (sqlite3_open_v2(":memory:", &ref, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK) {
+  if (sqlite3_open_v2(":memory:", &ref, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
+      SQLITE_OK) {
     if (ref != nullptr) sqlite3_close(ref);
     return Error("checking the schema: cannot open an in-memory database");
   }
@@ -385,8 +386,8 @@ core::Status Database::Impl::CheckSchema() {
     }
     for (const std::string& c : want) {
       if (std::find(have.begin(), have.end(), c) == have.end()) {
-        return Error("not a complete Pliant database: column \"" + table + "." + c + "\" is missing" +
-                     damaged);
+        return Error("not a complete Pliant database: column \"" + table + "." + c +
+                     "\" is missing" + damaged);
       }
     }
   }

@@ -31,10 +31,13 @@ add_executable(pliant_core_tests
 target_link_libraries(pliant_core_tests PRIVATE pliant_core GTest::gtest_main)
 target_include_directories(pliant_core_tests PRIVATE ../common)
 pliant_target_defaults(pliant_core_tests)
-# The shared real meshes sit beside the checkout (../shared/meshes); a CI clone one level deeper
-# finds them at ../../shared/meshes. The first that exists is the default.
-set(_pliant_mesh_default "${PROJECT_SOURCE_DIR}/../shared/meshes")
-foreach(_candidate "${PROJECT_SOURCE_DIR}/../shared/meshes" "${PROJECT_SOURCE_DIR}/../../shared/meshes")
+# The real meshes ship with the tests (tests/data/meshes, with their licences and attribution),
+# so that a clone alone runs every real-mesh test (issue 14). The team's shared folder beside the
+# checkout (../shared/meshes, or ../../shared/meshes from a CI clone one level deeper) holds the
+# same files and is the fallback. The first that exists is the default.
+set(_pliant_mesh_default "${PROJECT_SOURCE_DIR}/tests/data/meshes")
+foreach(_candidate "${PROJECT_SOURCE_DIR}/tests/data/meshes" "${PROJECT_SOURCE_DIR}/../shared/meshes"
+                   "${PROJECT_SOURCE_DIR}/../../shared/meshes")
   if(EXISTS "${_candidate}/README.md")
     set(_pliant_mesh_default "${_candidate}")
     break()

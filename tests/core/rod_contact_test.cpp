@@ -388,9 +388,13 @@ TEST(RodContact, ContactsSlidingTogetherConvergeInFewSweepsAndObeyCoulomb) {
   std::vector<Plane> planes(nodes.size());
   for (std::size_t i = 0; i < nodes.size(); ++i) planes[i].origin.z() = 0.5 * delta * i;
   int max_sweeps = 0, sliding_ticks = 0;
+  long allocations = 0;
   for (int tick = 0; tick <= 120; ++tick) {
     const double y = 1e-5 * tick;
-    h.Tick(HandleAt({0, y, -delta}), nodes, planes);
+    // The press (tick 0) is polished (sweeps > kPolishFirstSweep): the polish's fixed-capacity
+    // storage must not allocate either.
+    allocations += pliant::test::CountAllocations(
+        [&] { h.Tick(HandleAt({0, y, -delta}), nodes, planes); });
     ASSERT_TRUE(h.result.converged) << tick;
     max_sweeps = std::max(max_sweeps, h.result.sweeps);
     int sliding = 0;
@@ -408,6 +412,8 @@ TEST(RodContact, ContactsSlidingTogetherConvergeInFewSweepsAndObeyCoulomb) {
   }
   EXPECT_GT(sliding_ticks, 60);  // all five slide from about tick 20 (measured: 108 of 121)
   EXPECT_LE(max_sweeps, 8);
+  EXPECT_GT(max_sweeps, 3);  // a polish ran (after sweep 3)
+  EXPECT_EQ(allocations, 0);
   if (test::PrintTables()) {
     std::printf("five sliding contacts: most sweeps in a tick %d, ticks all sliding %d\n",
                 max_sweeps, sliding_ticks);
