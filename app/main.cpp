@@ -1,5 +1,5 @@
-// pliant: dispatch to the subcommands. Without arguments it runs the default scene headless until
-// the training app arrives (a later issue).
+// pliant: dispatch to the subcommands. Without arguments it opens the training app, or, where
+// there is no display, runs the default scene headless.
 
 #include <exception>
 #include <iostream>

@@ -511,7 +511,7 @@ int RunDefaultScene() {
     }
   }
   std::cout << "pliant " << PLIANT_VERSION << " - headless run of the default scene with its demo "
-            << "stylus script (the training app arrives with a later issue; see pliant --help)\n\n";
+            << "stylus script (see pliant --help)\n\n";
   return RunRunCommand({chosen.string()});
 }
 
