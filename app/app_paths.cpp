@@ -1,6 +1,10 @@
 #include "app_paths.h"
 
+#include <nlohmann/json.hpp>
 #include <system_error>
+
+#include "pliant/core/json_nesting.h"
+#include "pliant/core/user_file.h"
 
 namespace pliant::app {
 
@@ -41,6 +45,18 @@ std::string ResolveAsset(const std::string& reference, const char* folder) {
 
 std::filesystem::path GoodScriptPath(const std::string& scenario_name) {
   return AssetDir() / "scripts" / (scenario_name + "-good.json");
+}
+
+bool IsScenarioFile(const std::string& path, std::string* scene) {
+  std::string text;
+  if (!core::ReadUserFile(path, "file", core::kMaxUserJsonBytes, &text).ok() ||
+      core::JsonNestingExceeded(text) >= 0) {
+    return false;
+  }
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!(j.is_object() && j.contains("scene") && j["scene"].is_string())) return false;
+  if (scene != nullptr) *scene = j["scene"].get<std::string>();
+  return true;
 }
 
 }  // namespace pliant::app

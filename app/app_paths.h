@@ -19,6 +19,12 @@ std::filesystem::path AssetDir();
 /// AssetDir()/FOLDER. Anything else is returned as given, for the parser to name the missing file.
 std::string ResolveAsset(const std::string& reference, const char* folder);
 
+/// True when `path` holds a scenario (a JSON object naming a "scene"), not a scene; its scene
+/// reference goes to `*scene` (may be null). Read as a user file (core::ReadUserFile: no FIFO,
+/// device or directory) and within the nesting limit; anything unreadable is "not a scenario",
+/// and the scene parse that follows names why.
+bool IsScenarioFile(const std::string& path, std::string* scene = nullptr);
+
 /// AssetDir()/scripts/NAME-good.json: the good script of the scenario NAME (it may not exist).
 std::filesystem::path GoodScriptPath(const std::string& scenario_name);
 

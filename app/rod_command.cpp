@@ -15,9 +15,9 @@
 #include "json_print.h"
 #include "number_text.h"
 #include "json_output.h"
-#include "pliant/core/user_file.h"
 #include "pliant/core/rod_config.h"
 #include "pliant/core/rod_problem.h"
+#include "pliant/core/user_file.h"
 
 namespace pliant::app {
 namespace {

@@ -17,8 +17,6 @@
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "json_print.h"
-#include "pliant/core/json_nesting.h"
-#include "pliant/core/user_file.h"
 #include "pliant/core/tool_step.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
@@ -98,19 +96,6 @@ struct RunArgs {
   long long max_ticks = -1;
   bool json = false;
 };
-
-// True when `path` holds a scenario (a JSON object naming a "scene"), not a scene.
-bool IsScenarioFile(const std::string& path) {
-  // Read as a user file (no FIFO, device or directory): the scene or scenario parse that follows
-  // reports why a file cannot be read.
-  std::string text;
-  if (!core::ReadUserFile(path, "file", core::kMaxUserJsonBytes, &text).ok() ||
-      core::JsonNestingExceeded(text) >= 0) {
-    return false;
-  }
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  return j.is_object() && j.contains("scene") && j["scene"].is_string();
-}
 
 // A shipped asset by name, or the path as given.
 std::string Resolve(const std::string& arg, const char* folder) { return ResolveAsset(arg, folder); }

@@ -22,8 +22,6 @@
 #include "json_print.h"
 #include "plot.h"
 #include "tune.h"
-#include "pliant/core/json_nesting.h"
-#include "pliant/core/user_file.h"
 #include "pliant/haptics/scene.h"
 #include "pliant/haptics/stylus_script.h"
 
@@ -131,20 +129,6 @@ int ParseArgs(const std::vector<std::string>& args, TuneArgs* a) {
   return -1;
 }
 
-// True when `path` holds a scenario (a JSON object naming a "scene"), not a scene.
-bool IsScenarioFile(const std::string& path, std::string* scene) {
-  // Read as a user file (no FIFO, device or directory): the scene or scenario parse that follows
-  // reports why a file cannot be read.
-  std::string text;
-  if (!core::ReadUserFile(path, "file", core::kMaxUserJsonBytes, &text).ok() ||
-      core::JsonNestingExceeded(text) >= 0) {
-    return false;
-  }
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (!(j.is_object() && j.contains("scene") && j["scene"].is_string())) return false;
-  *scene = j["scene"].get<std::string>();
-  return true;
-}
 
 // A finite number, or null (JSON has no infinity).
 nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }

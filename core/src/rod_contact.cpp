@@ -548,7 +548,8 @@ static bool Polish(RodContactState::Data* s, int m) {
     }
   }
   s->polish_lu.compute(s->polish_m);
-  if (!(std::abs(s->polish_lu.determinant()) > 0.0)) return false;
+  // Singular: a zero pivot (the determinant of 60 compliances ~1e-3 m/N would underflow).
+  if (!(s->polish_lu.matrixLU().diagonal().array() != 0.0).all()) return false;
   s->polish_x = s->polish_lu.solve(s->polish_b);
   if (!s->polish_x.allFinite()) return false;
   for (int a = 0; a < m; ++a) {

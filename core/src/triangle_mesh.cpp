@@ -1,9 +1,9 @@
 #include "pliant/core/triangle_mesh.h"
 
-#include <cstdio>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <utility>
 
@@ -50,28 +50,43 @@ Status ValidateTriangleMesh(const TriangleMesh& mesh) {
   return Status::Ok();
 }
 
-void ComputeMeshNormals(TriangleMesh* mesh) {
-  const int nt = mesh->num_triangles();
-  const int nv = mesh->num_vertices();
-  mesh->face_normals.assign(nt, Eigen::Vector3d::Zero());
-  mesh->vertex_normals.assign(nv, Eigen::Vector3d::Zero());
-  mesh->edge_normals.assign(3 * static_cast<size_t>(nt), Eigen::Vector3d::Zero());
+namespace {
 
-  // Face normals; vertex pseudo-normals accumulate the face normal weighted by the corner angle.
+// Face normals, and per vertex the sum of its faces' normals weighted by the corner angles (the
+// pseudo-normal before normalisation) and, when `angle_sums` is not null, the sum of those angles.
+void AccumulateAngleWeightedNormals(const TriangleMesh& mesh,
+                                    std::vector<Eigen::Vector3d>* face_normals,
+                                    std::vector<Eigen::Vector3d>* vertex_sums,
+                                    std::vector<double>* angle_sums) {
+  const int nt = mesh.num_triangles();
+  face_normals->assign(nt, Eigen::Vector3d::Zero());
+  vertex_sums->assign(mesh.num_vertices(), Eigen::Vector3d::Zero());
+  if (angle_sums != nullptr) angle_sums->assign(mesh.num_vertices(), 0.0);
   for (int t = 0; t < nt; ++t) {
-    const Eigen::Vector3i& tri = mesh->triangles[t];
-    const Eigen::Vector3d p[3] = {mesh->vertices_m[tri[0]], mesh->vertices_m[tri[1]],
-                                  mesh->vertices_m[tri[2]]};
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    const Eigen::Vector3d p[3] = {mesh.vertices_m[tri[0]], mesh.vertices_m[tri[1]],
+                                  mesh.vertices_m[tri[2]]};
     const Eigen::Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
-    mesh->face_normals[t] = n;
+    (*face_normals)[t] = n;
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d u = p[(k + 1) % 3] - p[k];
       const Eigen::Vector3d w = p[(k + 2) % 3] - p[k];
       // atan2(|u x w|, u . w) is accurate for all angles, unlike acos of the normalised dot.
       const double angle = std::atan2(u.cross(w).norm(), u.dot(w));
-      mesh->vertex_normals[tri[k]] += angle * n;
+      (*vertex_sums)[tri[k]] += angle * n;
+      if (angle_sums != nullptr) (*angle_sums)[tri[k]] += angle;
     }
   }
+}
+
+}  // namespace
+
+void ComputeMeshNormals(TriangleMesh* mesh) {
+  const int nt = mesh->num_triangles();
+  mesh->edge_normals.assign(3 * static_cast<size_t>(nt), Eigen::Vector3d::Zero());
+
+  // Face normals; vertex pseudo-normals accumulate the face normal weighted by the corner angle.
+  AccumulateAngleWeightedNormals(*mesh, &mesh->face_normals, &mesh->vertex_normals, nullptr);
   for (auto& n : mesh->vertex_normals) {
     const double len = n.norm();
     if (len > 0.0) n /= len;
@@ -110,20 +125,9 @@ Status CheckMeshThickness(const TriangleMesh& mesh) {
   // bound stands for a spike of 6e-5 degrees; no anatomy has one.
   constexpr double kThinRatio = 1e-6;
   const std::size_t nv = mesh.vertices_m.size();
-  std::vector<Eigen::Vector3d> sum(nv, Eigen::Vector3d::Zero());
-  std::vector<double> total(nv, 0.0);
-  for (const Eigen::Vector3i& tri : mesh.triangles) {
-    const Eigen::Vector3d p[3] = {mesh.vertices_m[tri[0]], mesh.vertices_m[tri[1]],
-                                  mesh.vertices_m[tri[2]]};
-    const Eigen::Vector3d n = (p[1] - p[0]).cross(p[2] - p[0]).normalized();
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d u = p[(k + 1) % 3] - p[k];
-      const Eigen::Vector3d w = p[(k + 2) % 3] - p[k];
-      const double angle = std::atan2(u.cross(w).norm(), u.dot(w));
-      sum[static_cast<std::size_t>(tri[k])] += angle * n;
-      total[static_cast<std::size_t>(tri[k])] += angle;
-    }
-  }
+  std::vector<Eigen::Vector3d> faces, sum;
+  std::vector<double> total;
+  AccumulateAngleWeightedNormals(mesh, &faces, &sum, &total);
   int flat = 0;
   std::size_t first = 0;
   for (std::size_t v = 0; v < nv; ++v) {

@@ -19,7 +19,6 @@
 // by triangle index (breaks as soon as the bake reorders) and by vertex positions (breaks when a
 // bake moves or merges vertices).
 
-#include "pliant/core/user_file.h"
 #include "pliant/curriculum/scenario.h"
 
 #include <algorithm>
@@ -38,6 +37,7 @@
 #include <system_error>
 
 #include "pliant/core/json_nesting.h"
+#include "pliant/core/user_file.h"
 #include "pliant/core/mesh_import.h"
 #include "pliant/core/triangle_bvh.h"
 #include "pliant/haptics/json_fields.h"

@@ -14,7 +14,6 @@
 // Status. The rejected alternative, TOML, has no Debian-packaged C++ parser that keeps positions
 // either, and JSON is what the rod configs and stylus scripts already use.
 
-#include "pliant/core/user_file.h"
 #include "pliant/haptics/scene.h"
 
 #include <unistd.h>
@@ -34,6 +33,7 @@
 #include <sstream>
 
 #include "pliant/core/json_nesting.h"
+#include "pliant/core/user_file.h"
 #include "pliant/haptics/json_fields.h"
 #include "pliant/haptics/json_source_map.h"
 #include "pliant/core/baked_mesh.h"
@@ -60,7 +60,6 @@ using internal::kNonNegative;
 using internal::kPositive;
 using internal::Num;
 using internal::ParseErrorReason;
-using internal::ReadFile;
 using internal::Range;
 using internal::Shown;
 

@@ -8,8 +8,8 @@
 #include <set>
 #include <sstream>
 
-#include "pliant/core/user_file.h"
 #include "pliant/core/json_nesting.h"
+#include "pliant/core/user_file.h"
 #include "pliant/haptics/json_source_map.h"
 
 namespace pliant::haptics {
