@@ -9,8 +9,9 @@
 /// was printed into the error message (issue 14, SIGSEGV). Each parse of such text therefore
 /// scans the nesting first and refuses the file, naming the line where the limit is passed,
 /// before the library builds anything: no deeper value exists anywhere in the program, so no
-/// later walk or print can recurse past it. The shipped formats nest at most 5 levels (a
-/// scenario's regions and zones); 64 leaves room for any file a person or a tool writes.
+/// later walk or print can recurse past it. The shipped formats nest at most 6 levels (counted
+/// over the 33 shipped and generated JSON files; the deepest is the vessel_navigation scene);
+/// 64 leaves room for any file a person or a tool writes.
 /// Rejected alternative: counting the depth in nlohmann's parser callback. It sees the depth,
 /// but not the byte offset for the message, and the sites that parse without a callback
 /// (scene sidecars, stored JSON) would all need one.
