@@ -16,6 +16,7 @@ add_library(pliant_core STATIC
   src/band_lu.cpp
   src/beam_element.cpp
   src/bounding_sphere.cpp
+  src/child_process.cpp
   src/capsule_mesh_query.cpp
   src/corotational_contact_step.cpp
   src/corotational_rod.cpp

@@ -1,5 +1,7 @@
 #include "pliant/core/mesh_import.h"
 
+#include "child_process.h"
+
 #include <assimp/config.h>
 #include <assimp/importerdesc.h>
 #include <assimp/postprocess.h>
@@ -11,6 +13,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -245,29 +248,6 @@ std::vector<int> WeldIdenticalPositions(const std::vector<Eigen::Vector3d>& posi
 
 Status ImportMeshImpl(const std::string& path, const MeshImportOptions& options,
                       std::vector<TriangleMesh>* out, MeshImportReport* report) {
-  // Options.
-  if (!(std::isfinite(options.unit_scale_m) && options.unit_scale_m > 0.0)) {
-    return Status::Error("mesh import: unit_scale_m must be a finite number > 0 (got " +
-                         FormatDouble(options.unit_scale_m) + ")");
-  }
-
-  // The file must be a non-empty regular file; assimp's messages for the other cases are vague.
-  std::error_code ec;
-  const std::filesystem::file_status st = std::filesystem::status(path, ec);
-  if (ec || !std::filesystem::exists(st)) {
-    return Status::Error(path + ": cannot read (no such file)");
-  }
-  if (std::filesystem::is_directory(st)) {
-    return Status::Error(path + ": cannot read (a directory, not a file)");
-  }
-  if (!std::filesystem::is_regular_file(st)) {
-    return Status::Error(path + ": cannot read (not a regular file)");
-  }
-  const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  if (ec) return Status::Error(path + ": cannot read (" + ec.message() + ")");
-  if (size == 0) return Status::Error(path + ": cannot read (empty file)");
-  report->source_format = DetectFormat(path, size);
-
   // Read without post-processing, so out-of-range faces can be removed before assimp's own steps
   // index with them.
   Assimp::Importer importer;
@@ -414,6 +394,347 @@ const char* DroppedTriangleReasonName(DroppedTriangleReason reason) {
   return "unknown";
 }
 
+namespace {
+
+// ---- PLY header screen --------------------------------------------------------------------------
+
+// The header must end within this many bytes (the shipped PLY headers take < 300).
+constexpr std::size_t kMaxPlyHeaderBytes = std::size_t{64} << 10;
+
+// Bytes of a PLY scalar type, 0 when the name is not one.
+int PlyTypeBytes(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" ||
+      t == "float32") {
+    return 4;
+  }
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+bool IsPlyIntegerType(const std::string& t) {
+  return PlyTypeBytes(t) > 0 && t != "float" && t != "float32" && t != "double" && t != "float64";
+}
+
+std::vector<std::string> Words(const std::string& line) {
+  std::vector<std::string> words;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
+    if (i > start) words.push_back(line.substr(start, i - start));
+  }
+  return words;
+}
+
+// Checks the header of the PLY file at `path` (`size` bytes) before assimp reads it: assimp 5.2
+// loops forever on a header without end_header (ASCII), crashes or hangs on one in a binary file,
+// and allocates an element count before it sees the file cannot hold it (issue 14, items 3-5).
+// Not a PLY reader: the body is left to assimp, in its child process.
+Status ScreenPlyHeader(const std::string& path, std::uintmax_t size) {
+  const auto bad = [&](const std::string& rule) {
+    return Status::Error(path + ": not a valid PLY file (" + rule + ")");
+  };
+  std::ifstream in(path, std::ios::binary);
+  std::string head(static_cast<std::size_t>(std::min<std::uintmax_t>(size, kMaxPlyHeaderBytes)),
+                   '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+
+  struct Element {
+    std::string name;
+    std::uint64_t count = 0;
+    std::uint64_t min_binary_bytes = 0;  // scalar sizes + list count sizes
+    std::uint64_t values = 0;            // properties (a list counts its length value only)
+  };
+  std::vector<Element> elements;
+  std::string format;
+  std::size_t pos = 0;
+  int line_number = 0;
+  bool ended = false;
+  while (pos < head.size()) {
+    const std::size_t nl = head.find('\n', pos);
+    if (nl == std::string::npos) break;
+    const std::string line = head.substr(pos, nl - pos);
+    pos = nl + 1;
+    ++line_number;
+    const std::vector<std::string> w = Words(line);
+    const std::string at = "header line " + std::to_string(line_number) + ": ";
+    if (line_number == 1) {
+      if (w.size() != 1 || w[0] != "ply") return bad("it does not start with the line \"ply\"");
+      continue;
+    }
+    if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "end_header") {
+      ended = true;
+      break;
+    }
+    if (w[0] == "format") {
+      if (w.size() != 3 || (w[1] != "ascii" && w[1] != "binary_little_endian" &&
+                            w[1] != "binary_big_endian")) {
+        return bad(at +
+                   "the format must be ascii, binary_little_endian or binary_big_endian "
+                   "followed by a version");
+      }
+      format = w[1];
+    } else if (w[0] == "element") {
+      if (w.size() != 3) return bad(at + "an element line is \"element NAME COUNT\"");
+      const std::string& c = w[2];
+      std::uint64_t count = 0;
+      const auto [end, ec] = std::from_chars(c.data(), c.data() + c.size(), count);
+      if (ec != std::errc() || end != c.data() + c.size() ||
+          count > static_cast<std::uint64_t>(std::numeric_limits<std::int32_t>::max())) {
+        return bad(at + "the count of element " + w[1] +
+                   " must be an integer from 0 to 2147483647 (got " + (std::all_of(c.begin(), c.end(), [](char ch) { return ch >= 0x21 && ch <= 0x7e; }) ? c.substr(0, 40) : std::string("not text")) + ")");
+      }
+      elements.push_back({w[1], count, 0, 0});
+    } else if (w[0] == "property") {
+      if (elements.empty()) return bad(at + "a property comes before any element");
+      Element& e = elements.back();
+      if (w.size() >= 2 && w[1] == "list") {
+        if (w.size() != 5 || PlyTypeBytes(w[3]) == 0) {
+          return bad(at + "a list property is \"property list COUNT_TYPE VALUE_TYPE NAME\"");
+        }
+        if (!IsPlyIntegerType(w[2])) {
+          return bad(at + "the count type of list " + w[4] + " must be an integer type (got " +
+                     w[2] + ")");
+        }
+        e.min_binary_bytes += static_cast<std::uint64_t>(PlyTypeBytes(w[2]));
+      } else {
+        if (w.size() != 3 || PlyTypeBytes(w[1]) == 0) {
+          return bad(at + "a property is \"property TYPE NAME\" with a PLY type (char, uchar, "
+                          "short, ushort, int, uint, float, double or their sized names)");
+        }
+        e.min_binary_bytes += static_cast<std::uint64_t>(PlyTypeBytes(w[1]));
+      }
+      ++e.values;
+    } else {
+      const bool text = std::all_of(w[0].begin(), w[0].end(),
+                                    [](char c) { return c >= 0x21 && c <= 0x7e; });
+      return bad(at + (text ? "unknown keyword \"" + w[0].substr(0, 40) + "\""
+                            : std::string("a line that is not text")));
+    }
+  }
+  if (!ended) {
+    return bad(size > kMaxPlyHeaderBytes
+                   ? "no end_header line within its first 64 KiB"
+                   : "its header has no end_header line");
+  }
+  if (format.empty()) return bad("its header has no format line");
+  // The least room each element needs: binary, its fixed sizes; ASCII, one character and one
+  // separator per value (the last value of the file may lack its newline).
+  const std::uint64_t body = size - pos;
+  std::uint64_t need = 0;
+  for (const Element& e : elements) {
+    const std::uint64_t per = format == "ascii" ? 2 * e.values : e.min_binary_bytes;
+    if (per > 0 && e.count > (std::numeric_limits<std::uint64_t>::max() - need) / per) {
+      return bad("element " + e.name + " declares more entries than any file can hold");
+    }
+    need += per * e.count;
+    const std::uint64_t slack = format == "ascii" ? 1 : 0;
+    if (need > body + slack) {
+      return bad("element " + e.name + " declares " + std::to_string(e.count) +
+                 " entries, which need at least " + std::to_string(per * e.count) +
+                 " bytes, but the file has " + std::to_string(body) + " bytes after its header");
+    }
+  }
+  return Status::Ok();
+}
+
+bool LooksLikePly(const std::string& path, const std::string& format) {
+  if (format == "ply") return true;
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {};
+  in.read(magic, 4);
+  return in.gcount() == 4 && magic[0] == 'p' && magic[1] == 'l' && magic[2] == 'y' &&
+         (magic[3] == '\n' || magic[3] == '\r');
+}
+
+// ---- The answer of the import child --------------------------------------------------------------
+
+// Little-endian fixed-width fields of the child's answer; the reader checks every length.
+class AnswerWriter {
+ public:
+  void Int(std::int64_t v) { Raw(&v, sizeof(v)); }
+  void Double(double v) { Raw(&v, sizeof(v)); }
+  void String(const std::string& s) {
+    Int(static_cast<std::int64_t>(s.size()));
+    bytes_.append(s);
+  }
+  void Raw(const void* p, std::size_t n) { bytes_.append(static_cast<const char*>(p), n); }
+  std::string Take() { return std::move(bytes_); }
+
+ private:
+  std::string bytes_;
+};
+
+class AnswerReader {
+ public:
+  explicit AnswerReader(const std::string& bytes) : bytes_(bytes) {}
+  bool Int(std::int64_t* v) { return Raw(v, sizeof(*v)); }
+  // An int in [lo, hi].
+  bool Int(std::int64_t lo, std::int64_t hi, int* v) {
+    std::int64_t x = 0;
+    if (!Int(&x) || x < lo || x > hi) return false;
+    *v = static_cast<int>(x);
+    return true;
+  }
+  bool Double(double* v) { return Raw(v, sizeof(*v)); }
+  bool String(std::string* s) {
+    std::int64_t n = 0;
+    if (!Int(&n) || n < 0 || static_cast<std::uint64_t>(n) > bytes_.size() - pos_) return false;
+    s->assign(bytes_, pos_, static_cast<std::size_t>(n));
+    pos_ += static_cast<std::size_t>(n);
+    return true;
+  }
+  bool Raw(void* p, std::size_t n) {
+    if (n > bytes_.size() - pos_) return false;
+    std::memcpy(p, bytes_.data() + pos_, n);
+    pos_ += n;
+    return true;
+  }
+  std::size_t left() const { return bytes_.size() - pos_; }
+
+ private:
+  const std::string& bytes_;
+  std::size_t pos_ = 0;
+};
+
+constexpr std::int64_t kAnswerMagic = 0x31574e4154494c50;  // "PLITANW1"
+constexpr std::int64_t kMaxCount = std::numeric_limits<std::int32_t>::max();
+
+std::string EncodeAnswer(const Status& status, const MeshImportReport& r,
+                         const std::vector<TriangleMesh>& meshes) {
+  AnswerWriter w;
+  w.Int(kAnswerMagic);
+  w.String(status.message());
+  w.String(r.source_format);
+  w.String(r.importer);
+  for (int v : {r.meshes_in_file, r.mesh_instances, r.faces_read, r.vertices_read,
+                r.triangles_read, r.vertices_after_join, r.triangles, r.vertices, r.bodies,
+                r.dropped_index_out_of_range, r.dropped_not_triangle, r.dropped_non_finite,
+                r.dropped_zero_area}) {
+    w.Int(v);
+  }
+  w.Int(static_cast<std::int64_t>(r.body_triangles.size()));
+  for (int t : r.body_triangles) w.Int(t);
+  for (int k = 0; k < 3; ++k) w.Double(r.bbox_min_m[k]);
+  for (int k = 0; k < 3; ++k) w.Double(r.bbox_max_m[k]);
+  w.Int(static_cast<std::int64_t>(r.dropped.size()));
+  for (const DroppedTriangle& d : r.dropped) {
+    w.Int(d.mesh);
+    w.Int(d.face);
+    w.Int(static_cast<std::int64_t>(d.reason));
+  }
+  w.Int(static_cast<std::int64_t>(meshes.size()));
+  for (const TriangleMesh& m : meshes) {
+    w.Int(m.num_vertices());
+    w.Int(m.num_triangles());
+    for (const Eigen::Vector3d& v : m.vertices_m) w.Raw(v.data(), 3 * sizeof(double));
+    for (const Eigen::Vector3i& t : m.triangles) {
+      for (int k = 0; k < 3; ++k) w.Int(t[k]);
+    }
+  }
+  return w.Take();
+}
+
+// Decodes the child's answer into `out` and `report`, checking every count against the bytes
+// left, and rebuilds each mesh with MakeTriangleMesh (which validates it and computes its normals
+// as the child did). A status the child failed with is returned as it is.
+Status DecodeAnswer(const std::string& path, const std::string& bytes,
+                    std::vector<TriangleMesh>* out, MeshImportReport* r) {
+  const Status malformed = Status::Error(path + ": cannot read (the mesh importer's answer is "
+                                                "malformed)");
+  AnswerReader in(bytes);
+  std::int64_t magic = 0;
+  std::string message;
+  if (!in.Int(&magic) || magic != kAnswerMagic || !in.String(&message)) return malformed;
+  if (!message.empty()) return Status::Error(message);
+  if (!in.String(&r->source_format) || !in.String(&r->importer)) return malformed;
+  for (int* v : {&r->meshes_in_file, &r->mesh_instances, &r->faces_read, &r->vertices_read,
+                 &r->triangles_read, &r->vertices_after_join, &r->triangles, &r->vertices,
+                 &r->bodies, &r->dropped_index_out_of_range, &r->dropped_not_triangle,
+                 &r->dropped_non_finite, &r->dropped_zero_area}) {
+    if (!in.Int(0, kMaxCount, v)) return malformed;
+  }
+  int n = 0;
+  if (!in.Int(0, static_cast<std::int64_t>(in.left() / 8), &n)) return malformed;
+  r->body_triangles.resize(static_cast<std::size_t>(n));
+  for (int& t : r->body_triangles) {
+    if (!in.Int(0, kMaxCount, &t)) return malformed;
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (!in.Double(&r->bbox_min_m[k])) return malformed;
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (!in.Double(&r->bbox_max_m[k])) return malformed;
+  }
+  if (!in.Int(0, MeshImportReport::kMaxListedDrops, &n)) return malformed;
+  r->dropped.resize(static_cast<std::size_t>(n));
+  for (DroppedTriangle& d : r->dropped) {
+    int reason = 0;
+    if (!in.Int(0, kMaxCount, &d.mesh) || !in.Int(0, kMaxCount, &d.face) ||
+        !in.Int(0, static_cast<int>(DroppedTriangleReason::kZeroArea), &reason)) {
+      return malformed;
+    }
+    d.reason = static_cast<DroppedTriangleReason>(reason);
+  }
+  int bodies = 0;
+  if (!in.Int(0, static_cast<std::int64_t>(in.left() / 16), &bodies)) return malformed;
+  out->reserve(static_cast<std::size_t>(bodies));
+  for (int b = 0; b < bodies; ++b) {
+    int nv = 0;
+    int nt = 0;
+    if (!in.Int(0, static_cast<std::int64_t>(in.left() / 24), &nv) ||
+        !in.Int(0, static_cast<std::int64_t>(in.left() / 24), &nt) ||
+        in.left() < 24 * static_cast<std::size_t>(nv) + 24 * static_cast<std::size_t>(nt)) {
+      return malformed;
+    }
+    std::vector<Eigen::Vector3d> vertices(static_cast<std::size_t>(nv));
+    for (Eigen::Vector3d& v : vertices) in.Raw(v.data(), 3 * sizeof(double));
+    std::vector<Eigen::Vector3i> triangles(static_cast<std::size_t>(nt));
+    for (Eigen::Vector3i& t : triangles) {
+      for (int k = 0; k < 3; ++k) {
+        if (!in.Int(0, nv - 1, &t[k])) return malformed;
+      }
+    }
+    TriangleMesh mesh;
+    if (Status s = MakeTriangleMesh(std::move(vertices), std::move(triangles), &mesh); !s.ok()) {
+      return Status::Error(path + ": " + s.message());
+    }
+    out->push_back(std::move(mesh));
+  }
+  if (in.left() != 0 || bodies != r->bodies) return malformed;
+  return Status::Ok();
+}
+
+// ImportMeshImpl with every exception turned into a status; `*out_of_memory` tells an allocation
+// failure apart (assimp reports one of its own as "std::bad_alloc").
+Status ImportInProcess(const std::string& path, const MeshImportOptions& options,
+                       std::vector<TriangleMesh>* out, MeshImportReport* r, bool* out_of_memory) {
+  *out_of_memory = false;
+  Status status;
+  try {
+    status = ImportMeshImpl(path, options, out, r);
+  } catch (const std::bad_alloc&) {
+    *out_of_memory = true;
+    status = Status::Error(path + ": cannot read (out of memory)");
+  } catch (const std::exception& e) {
+    status = Status::Error(path + ": cannot read (" + std::string(e.what()) + ")");
+  } catch (...) {
+    status = Status::Error(path + ": cannot read (unknown error)");
+  }
+  if (!status.ok() && status.message().find("bad_alloc") != std::string::npos) {
+    *out_of_memory = true;
+  }
+  if (!status.ok()) out->clear();
+  return status;
+}
+
+}  // namespace
+
 Status ImportMesh(const std::string& path, const MeshImportOptions& options,
                   std::vector<TriangleMesh>* out, MeshImportReport* report) {
   if (out == nullptr) return Status::Error("mesh import: out must not be null");
@@ -421,20 +742,78 @@ Status ImportMesh(const std::string& path, const MeshImportOptions& options,
   MeshImportReport local_report;
   MeshImportReport* r = report != nullptr ? report : &local_report;
   *r = MeshImportReport();
-  // Assimp reports its own parse errors through ReadFile; anything it throws past that (allocation
-  // failure on a corrupt count, a filesystem error) becomes a status, since core never throws.
-  Status status;
-  try {
-    status = ImportMeshImpl(path, options, out, r);
-  } catch (const std::bad_alloc&) {
-    status = Status::Error(path + ": cannot read (out of memory)");
-  } catch (const std::exception& e) {
-    status = Status::Error(path + ": cannot read (" + std::string(e.what()) + ")");
-  } catch (...) {
-    status = Status::Error(path + ": cannot read (unknown error)");
+
+  // Options.
+  if (!(std::isfinite(options.unit_scale_m) && options.unit_scale_m > 0.0)) {
+    return Status::Error("mesh import: unit_scale_m must be a finite number > 0 (got " +
+                         FormatDouble(options.unit_scale_m) + ")");
   }
-  if (!status.ok()) out->clear();
-  return status;
+  const MeshImportSandbox& box = options.sandbox;
+  if (!(std::isfinite(box.wall_limit_s) && box.wall_limit_s > 0.0 &&
+        std::isfinite(box.cpu_limit_s) && box.cpu_limit_s > 0.0 && box.memory_limit_bytes >= 0)) {
+    return Status::Error(
+        "mesh import: sandbox wall_limit_s and cpu_limit_s must be finite numbers > 0 and "
+        "memory_limit_bytes >= 0");
+  }
+
+  // The file must be a non-empty regular file; assimp's messages for the other cases are vague.
+  std::error_code ec;
+  const std::filesystem::file_status st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st)) {
+    return Status::Error(path + ": cannot read (no such file)");
+  }
+  if (std::filesystem::is_directory(st)) {
+    return Status::Error(path + ": cannot read (a directory, not a file)");
+  }
+  if (!std::filesystem::is_regular_file(st)) {
+    return Status::Error(path + ": cannot read (not a regular file)");
+  }
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return Status::Error(path + ": cannot read (" + ec.message() + ")");
+  if (size == 0) return Status::Error(path + ": cannot read (empty file)");
+  r->source_format = DetectFormat(path, size);
+  if (box.screen_headers && LooksLikePly(path, r->source_format)) {
+    if (Status s = ScreenPlyHeader(path, size); !s.ok()) return s;
+  }
+
+  if (!box.isolate) {
+    bool out_of_memory = false;
+    return ImportInProcess(path, options, out, r, &out_of_memory);
+  }
+
+  internal::ChildLimits limits;
+  limits.wall_s = box.wall_limit_s;
+  limits.cpu_s = box.cpu_limit_s;
+  const std::int64_t scaled = size > static_cast<std::uintmax_t>(kMaxCount) * 64
+                                  ? std::numeric_limits<std::int64_t>::max() / 2
+                                  : static_cast<std::int64_t>(size) * 64;
+  limits.memory_bytes = box.memory_limit_bytes > 0
+                            ? box.memory_limit_bytes
+                            : std::max<std::int64_t>(std::int64_t{1} << 30, scaled);
+  limits.max_answer_bytes = limits.memory_bytes;
+  std::string answer;
+  const Status child = internal::RunInChildProcess(
+      limits,
+      [&](std::string* a) {
+        std::vector<TriangleMesh> meshes;
+        MeshImportReport child_report;
+        child_report.source_format = r->source_format;
+        bool out_of_memory = false;
+        const Status s = ImportInProcess(path, options, &meshes, &child_report, &out_of_memory);
+        if (out_of_memory) return false;
+        *a = EncodeAnswer(s, child_report, meshes);
+        return true;
+      },
+      &answer);
+  if (!child.ok()) {
+    const std::string format = r->source_format;
+    *r = MeshImportReport();
+    r->source_format = format;
+    return Status::Error(path + ": cannot read (the mesh importer " + child.message() + ")");
+  }
+  const Status s = DecodeAnswer(path, answer, out, r);
+  if (!s.ok()) out->clear();
+  return s;
 }
 
 }  // namespace pliant::core

@@ -469,6 +469,216 @@ TEST_F(MeshImportFiles, DirectoryMissingFileAndUnknownFormatRejected) {
   ExpectImportError(Write("mesh.xyz", "1 2 3\n"), "cannot read (assimp: ");
 }
 
+// ---- The sandbox: hostile files for the third-party parser (issue 14, items 2-5) ----------------
+
+// The PLY header of a triangle (three float vertices, one face) in `format`, without end_header.
+std::string PlyTriangleHeader(const std::string& format, const std::string& vertices = "3") {
+  return "ply\nformat " + format + " 1.0\nelement vertex " + vertices +
+         "\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+         "property list uchar int vertex_indices\n";
+}
+
+MeshImportOptions Unscreened(double wall_s = 120.0, std::int64_t memory_bytes = 0) {
+  MeshImportOptions o = Millimetres();
+  o.sandbox.screen_headers = false;
+  o.sandbox.wall_limit_s = wall_s;
+  o.sandbox.cpu_limit_s = wall_s;
+  o.sandbox.memory_limit_bytes = memory_bytes;
+  return o;
+}
+
+void ExpectImportErrorWith(const std::string& path, const MeshImportOptions& options,
+                           const std::vector<std::string>& any_of) {
+  std::vector<TriangleMesh> meshes;
+  const Status s = ImportMesh(path, options, &meshes, nullptr);
+  ASSERT_FALSE(s.ok()) << path;
+  EXPECT_EQ(s.message().rfind(path + ": ", 0), 0u) << s.message();
+  bool found = false;
+  for (const std::string& a : any_of) found = found || s.message().find(a) != std::string::npos;
+  EXPECT_TRUE(found) << s.message();
+  EXPECT_TRUE(meshes.empty());
+}
+
+// Item 2: assimp 5.2's ai_assert aborts the process on a face whose count is -inf; the abort
+// now happens in the child and comes back as an error.
+TEST_F(MeshImportFiles, PlyFaceCountThatIsNotAnIntegerIsAnErrorNotAnAbort) {
+  const std::string path = Write("minus_inf.ply", PlyTriangleHeader("ascii") +
+                                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n"
+                                                      "-inf 0 1 2\n");
+  // Debian 12's assimp aborts (SIGABRT); a fixed assimp would refuse the file itself.
+  ExpectImportErrorWith(path, Millimetres(),
+                        {"the mesh importer crashed (Aborted, signal 6)", "cannot read (assimp: "});
+  // Found while writing the screen's tests: a binary face of zero indices (a list count of 0,
+  // which the header cannot rule out) aborts assimp 5.2 the same way.
+  const std::string zero = Write("zero_face.ply", PlyTriangleHeader("binary_little_endian") +
+                                                      "end_header\n" + std::string(40, '\0'));
+  ExpectImportErrorWith(zero, Millimetres(),
+                        {"the mesh importer crashed (Aborted, signal 6)", "cannot read (assimp: ",
+                         "no usable triangles", "no triangles"});
+}
+
+// Item 3: a binary header without end_header, a few hundred bytes (assimp crashes) or 20 KB
+// (assimp hangs) after it.
+TEST_F(MeshImportFiles, BinaryPlyHeaderWithoutEndHeaderIsRefusedByTheScreen) {
+  std::string body(300, '\0');
+  for (std::size_t i = 0; i < body.size(); ++i) body[i] = static_cast<char>((i * 37 + 11) & 0xff);
+  const std::string short_path =
+      Write("no_end_short.ply", PlyTriangleHeader("binary_little_endian") + body);
+  ExpectImportError(short_path, "not a valid PLY file (");
+  const std::string long_path = Write("no_end_long.ply", PlyTriangleHeader("binary_little_endian") +
+                                                             std::string(20000, '\0'));
+  ExpectImportError(long_path, "not a valid PLY file (its header has no end_header line)");
+  // Behind the screen, the child process is the net: a crash or the deadline, never this process.
+  ExpectImportErrorWith(short_path, Unscreened(2.0),
+                        {"the mesh importer crashed", "the mesh importer did not finish within",
+                         "the mesh importer used more than", "cannot read (assimp: "});
+  ExpectImportErrorWith(long_path, Unscreened(2.0),
+                        {"the mesh importer crashed", "the mesh importer did not finish within 2 s",
+                         "the mesh importer used more than", "cannot read (assimp: "});
+}
+
+// Item 4: an ASCII header without end_header (the 21 bytes "ply\nformat ascii 1.0\n", or a header
+// cut at 100 bytes) made assimp loop forever.
+TEST_F(MeshImportFiles, AsciiPlyHeaderWithoutEndHeaderIsRefusedNotLoopedOn) {
+  const std::string tiny = Write("tiny.ply", "ply\nformat ascii 1.0\n");
+  ExpectImportError(tiny, "not a valid PLY file (its header has no end_header line)");
+  const std::string cut =
+      Write("cut.ply", (PlyTriangleHeader("ascii") + "end_header\n").substr(0, 100));
+  ExpectImportError(cut, "not a valid PLY file (its header has no end_header line)");
+  ExpectImportErrorWith(tiny, Unscreened(1.0),
+                        {"the mesh importer did not finish within 1 s",
+                         "the mesh importer used more than 1 s of CPU time"});
+}
+
+// Item 5: an element count the file cannot hold made assimp allocate without bound.
+TEST_F(MeshImportFiles, PlyElementCountLargerThanTheFileIsRefused) {
+  const std::string triangle = "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const std::string billion = Write("billion.ply", PlyTriangleHeader("ascii", "1000000000") + triangle);
+  ExpectImportError(billion,
+                    "not a valid PLY file (element vertex declares 1000000000 entries, which need "
+                    "at least 6000000000 bytes, but the file has 26 bytes after its header)");
+  ExpectImportError(Write("huge.ply", PlyTriangleHeader("ascii", "99999999999") + triangle),
+                    "not a valid PLY file (header line 3: the count of element vertex must be an "
+                    "integer from 0 to 2147483647 (got 99999999999))");
+  // Behind the screen the memory limit holds: 256 MiB for the parser, refused, not grown.
+  ExpectImportErrorWith(billion, Unscreened(60.0, std::int64_t{256} << 20),
+                        {"the mesh importer needed more than 256 MiB of memory",
+                         "the mesh importer crashed", "cannot read (assimp: "});
+}
+
+TEST_F(MeshImportFiles, PlyHeaderScreenNamesEachRule) {
+  const std::string triangle = "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  ExpectImportError(Write("magic.ply", "plx\nformat ascii 1.0\n" + triangle),
+                    "not a valid PLY file (it does not start with the line \"ply\")");
+  ExpectImportError(Write("format.ply", "ply\nformat text 1.0\n" + triangle),
+                    "header line 2: the format must be ascii, binary_little_endian or "
+                    "binary_big_endian");
+  std::string h = PlyTriangleHeader("ascii");
+  ExpectImportError(Write("type.ply", h.replace(h.find("float y"), 5, "real") + triangle),
+                    "header line 5: a property is \"property TYPE NAME\" with a PLY type");
+  h = PlyTriangleHeader("ascii");
+  ExpectImportError(Write("list.ply", h.replace(h.find("uchar int"), 5, "float") + triangle),
+                    "header line 8: the count type of list vertex_indices must be an integer type "
+                    "(got float)");
+  h = PlyTriangleHeader("ascii", "-3");
+  ExpectImportError(Write("negative.ply", h + triangle),
+                    "the count of element vertex must be an integer from 0 to 2147483647 (got -3)");
+  ExpectImportError(Write("keyword.ply", PlyTriangleHeader("ascii") + "elephant 3\n" + triangle),
+                    "header line 9: unknown keyword \"elephant\"");
+  ExpectImportError(Write("long.ply", "ply\nformat ascii 1.0\n" +
+                                          std::string(70000, 'c').insert(0, "comment ") + "\n" +
+                                          triangle),
+                    "no end_header line within its first 64 KiB");
+  // A binary body shorter than its fixed sizes: 3 x 12 vertex bytes before the faces.
+  ExpectImportError(Write("short.ply", PlyTriangleHeader("binary_little_endian") + "end_header\n" +
+                                           std::string(30, '\0')),
+                    "element vertex declares 3 entries, which need at least 36 bytes, but the "
+                    "file has 30 bytes after its header");
+  // Comments, obj_info, CRLF line ends and a second format version are all PLY and pass.
+  std::string ok = "ply\r\nformat ascii 1.0\r\ncomment scanner X\r\nobj_info v2\r\n";
+  ok += "element vertex 3\r\nproperty float x\r\nproperty float y\r\nproperty float z\r\n";
+  ok += "element face 1\r\nproperty list uchar int vertex_indices\r\n" + triangle;
+  std::vector<TriangleMesh> meshes;
+  const Status s = ImportMesh(Write("ok.ply", ok), MeshImportOptions{}, &meshes, nullptr);
+  EXPECT_TRUE(s.ok()) << s.message();
+}
+
+// The isolated import hands back exactly what the in-process one computes: every vertex, index
+// and normal bit for bit, and the whole report, for the shipped real meshes.
+TEST(MeshImportSandbox, IsolatedImportIsBitIdenticalToInProcess) {
+  PLIANT_REQUIRE_SHARED_MESHES();
+  int compared = 0;
+  for (const char* name : {"molar_crown_fdi36.obj", "molar_crown_fdi47_with_debris.obj",
+                           "lower_arch_14_crowns.obj", "descending_aorta_open_mm.stl",
+                           "femur.stl", "vasculature_female.glb"}) {
+    const std::string path = SharedMesh(name);
+    ASSERT_TRUE(fs::exists(path)) << path;
+    MeshImportOptions o = Millimetres(Bodies::kSplitConnected);
+    std::vector<TriangleMesh> isolated;
+    std::vector<TriangleMesh> direct;
+    MeshImportReport ri;
+    MeshImportReport rd;
+    ASSERT_TRUE(ImportMesh(path, o, &isolated, &ri).ok()) << path;
+    o.sandbox.isolate = false;
+    ASSERT_TRUE(ImportMesh(path, o, &direct, &rd).ok()) << path;
+    ASSERT_EQ(isolated.size(), direct.size()) << path;
+    for (std::size_t b = 0; b < direct.size(); ++b) {
+      const TriangleMesh& a = isolated[b];
+      const TriangleMesh& d = direct[b];
+      ASSERT_EQ(a.triangles, d.triangles) << path;
+      ASSERT_EQ(a.vertices_m.size(), d.vertices_m.size()) << path;
+      EXPECT_EQ(0, std::memcmp(a.vertices_m.data(), d.vertices_m.data(),
+                               a.vertices_m.size() * sizeof(Eigen::Vector3d)));
+      EXPECT_EQ(0, std::memcmp(a.vertex_normals.data(), d.vertex_normals.data(),
+                               a.vertex_normals.size() * sizeof(Eigen::Vector3d)));
+      EXPECT_EQ(0, std::memcmp(a.face_normals.data(), d.face_normals.data(),
+                               a.face_normals.size() * sizeof(Eigen::Vector3d)));
+      EXPECT_EQ(0, std::memcmp(a.edge_normals.data(), d.edge_normals.data(),
+                               a.edge_normals.size() * sizeof(Eigen::Vector3d)));
+    }
+    EXPECT_EQ(ri.source_format, rd.source_format);
+    EXPECT_EQ(ri.importer, rd.importer);
+    EXPECT_EQ(ri.meshes_in_file, rd.meshes_in_file);
+    EXPECT_EQ(ri.mesh_instances, rd.mesh_instances);
+    EXPECT_EQ(ri.faces_read, rd.faces_read);
+    EXPECT_EQ(ri.vertices_read, rd.vertices_read);
+    EXPECT_EQ(ri.triangles_read, rd.triangles_read);
+    EXPECT_EQ(ri.vertices_after_join, rd.vertices_after_join);
+    EXPECT_EQ(ri.triangles, rd.triangles);
+    EXPECT_EQ(ri.vertices, rd.vertices);
+    EXPECT_EQ(ri.bodies, rd.bodies);
+    EXPECT_EQ(ri.body_triangles, rd.body_triangles);
+    EXPECT_EQ(ri.bbox_min_m, rd.bbox_min_m);
+    EXPECT_EQ(ri.bbox_max_m, rd.bbox_max_m);
+    EXPECT_EQ(ri.num_dropped(), rd.num_dropped());
+    ASSERT_EQ(ri.dropped.size(), rd.dropped.size());
+    for (std::size_t k = 0; k < rd.dropped.size(); ++k) {
+      EXPECT_EQ(ri.dropped[k].mesh, rd.dropped[k].mesh);
+      EXPECT_EQ(ri.dropped[k].face, rd.dropped[k].face);
+      EXPECT_EQ(ri.dropped[k].reason, rd.dropped[k].reason);
+    }
+    ++compared;
+  }
+  EXPECT_EQ(compared, 6);
+}
+
+// A limit too small for a real mesh is an error naming the limit, not a crash of this process.
+TEST(MeshImportSandbox, AMemoryLimitBelowWhatTheMeshNeedsIsAnError) {
+  PLIANT_REQUIRE_SHARED_MESHES();
+  const std::string path = SharedMesh("femur.stl");
+  MeshImportOptions o = Millimetres();
+  o.sandbox.memory_limit_bytes = std::int64_t{1} << 20;
+  std::vector<TriangleMesh> meshes;
+  const Status s = ImportMesh(path, o, &meshes, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("the mesh importer needed more than 1 MiB of memory"),
+            std::string::npos)
+      << s.message();
+  o.sandbox.wall_limit_s = 0.0;
+  EXPECT_NE(ImportMesh(path, o, &meshes, nullptr).message().find("wall_limit_s"),
+            std::string::npos);
+}
+
 TEST(MeshImportOptions, NonPositiveOrNonFiniteScaleRejected) {
   std::vector<TriangleMesh> meshes;
   MeshImportOptions o;

@@ -219,6 +219,39 @@ void Extremes(const curriculum::LoadedScenario& s, Eigen::Vector3d* top, Eigen::
   }
 }
 
+// The editor's import goes through the same sandbox as `pliant bake` (issue 14, items 2-5): a
+// file that aborts assimp or makes it loop is an error naming the file, and this process lives on.
+TEST(ScenarioEditorTest, AMeshThatCrashesOrHangsTheImporterIsAnErrorNotACrash) {
+  const fs::path dir = TempDir("hostile");
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\n";
+  const struct {
+    const char* name;
+    std::string bytes;
+    const char* rule;
+  } cases[] = {
+      {"minus_inf.ply", header + "end_header\n0 0 0\n1 0 0\n0 1 0\n-inf 0 1 2\n", "cannot read ("},
+      {"no_end.ply", "ply\nformat ascii 1.0\n", "its header has no end_header line"},
+      {"billion.ply", header + "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", nullptr},
+  };
+  for (const auto& c : cases) {
+    std::string bytes = c.bytes;
+    if (c.rule == nullptr) bytes.replace(bytes.find("vertex 3"), 8, "vertex 1000000000");
+    const std::string path = (dir / c.name).string();
+    std::ofstream(path, std::ios::binary) << bytes;
+    core::BakedMesh baked;
+    const core::Status s = ImportAndBakeMesh(path, "mm", nullptr, &baked);
+    ASSERT_FALSE(s.ok()) << path;
+    EXPECT_EQ(s.message().rfind(path + ": ", 0), 0u) << s.message();
+    EXPECT_NE(s.message().find(c.rule != nullptr ? c.rule : "declares 1000000000 entries"),
+              std::string::npos)
+        << s.message();
+    EXPECT_TRUE(baked.bodies.empty());
+  }
+  fs::remove_all(dir);
+}
+
 TEST(ScenarioEditorTest, ScenarioFromARealMeshValidatesSavesAndRuns) {
   // molar_crown_fdi36.obj: MIT, SJTUzhou/3D-Teeth-Reconstruction-from-Five-Intra-oral-Images.
   const std::string mesh_path = std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj";

@@ -23,6 +23,7 @@
 /// bake.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,28 @@
 #include "pliant/core/triangle_mesh.h"
 
 namespace pliant::core {
+
+/// How far ImportMesh trusts the importer library (assimp) with a file. A mesh from a scanner, a
+/// colleague or the internet may make a third-party parser crash, loop forever or allocate without
+/// bound (issue 14, items 2-5); these limits turn each into an error naming the file.
+struct MeshImportSandbox {
+  /// Run assimp in a child process (fork) under the limits below and take back only its triangles
+  /// and report, which the parent checks again (MakeTriangleMesh). false runs it in this process
+  /// (for comparisons; a crash of the parser then takes the process down).
+  bool isolate = true;
+  /// Check a PLY file's header before assimp sees it: a "ply" magic, a known format, an end_header
+  /// line within the first 64 KiB, known property types, integer list counts, and element counts
+  /// the file's size can hold. Cheap (reads the header only) and gives the exact rule in the
+  /// message; the child process is the net for what the header cannot show.
+  bool screen_headers = true;
+  /// Wall-clock time the import may take (s), > 0. The shipped meshes take < 0.1 s.
+  double wall_limit_s = 120.0;
+  /// CPU time the importer may use (s), > 0.
+  double cpu_limit_s = 120.0;
+  /// Memory the importer may add to the process's address space (bytes); 0 chooses
+  /// max(1 GiB, 64 x the file's size). Not enforced under AddressSanitizer.
+  std::int64_t memory_limit_bytes = 0;
+};
 
 /// How ImportMesh reads a file.
 struct MeshImportOptions {
@@ -43,6 +66,8 @@ struct MeshImportOptions {
   double unit_scale_m = 1.0;
   /// Merge or split (see Bodies).
   Bodies bodies = Bodies::kMerge;
+  /// Isolation and limits of the third-party parser.
+  MeshImportSandbox sandbox;
 };
 
 /// Why ImportMesh dropped a triangle.
@@ -127,7 +152,11 @@ const char* DroppedTriangleReasonName(DroppedTriangleReason reason);
 /// null) receives the counts. Fails, naming the file and the rule, when the file cannot be read
 /// (missing, a directory, unknown format, truncated, garbage: "<path>: cannot read (assimp:
 /// <message>)"), holds no triangles ("<path>: no triangles"), or when every triangle was dropped;
-/// never throws.
+/// when a PLY header breaks a rule ("<path>: not a valid PLY file (<rule>)"); and when the
+/// sandboxed importer crashes, passes a limit or fails ("<path>: cannot read (the mesh importer
+/// crashed on it (Aborted, signal 6))", "... did not finish within 120 s", "... needed more than
+/// 1.0 GiB of memory"). The result with options.sandbox.isolate is bit-identical to the one
+/// without. Never throws.
 Status ImportMesh(const std::string& path, const MeshImportOptions& options,
                   std::vector<TriangleMesh>* out, MeshImportReport* report);
 

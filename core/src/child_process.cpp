@@ -1,0 +1,249 @@
+#include "child_process.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <utility>
+
+#if defined(__SANITIZE_ADDRESS__)
+#define PLIANT_CHILD_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PLIANT_CHILD_UNDER_ASAN 1
+#endif
+#endif
+
+namespace pliant::core::internal {
+namespace {
+
+// Exit statuses of the child besides 0 (answer written).
+constexpr int kExitOutOfMemory = 90;
+constexpr int kExitWriteFailed = 91;
+constexpr int kExitThrew = 92;
+
+double MonotonicSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+std::string Seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", s);
+  return buf;
+}
+
+// "1.0 GiB", "256 MiB".
+std::string Bytes(std::int64_t bytes) {
+  char buf[32];
+  if (bytes >= (std::int64_t{1} << 30)) {
+    std::snprintf(buf, sizeof(buf), "%.1f GiB", static_cast<double>(bytes) / (1 << 30));
+  } else {
+    std::snprintf(buf, sizeof(buf), "%.0f MiB", static_cast<double>(bytes) / (1 << 20));
+  }
+  return buf;
+}
+
+// Bytes of address space the calling process has mapped (first field of /proc/self/statm, in
+// pages); 0 when unknown.
+std::int64_t MappedBytes() {
+  const int fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  char buf[128] = {};
+  const ssize_t got = read(fd, buf, sizeof(buf) - 1);
+  close(fd);
+  if (got <= 0) return 0;
+  long long pages = 0;
+  if (std::sscanf(buf, "%lld", &pages) != 1) return 0;
+  return static_cast<std::int64_t>(pages) * sysconf(_SC_PAGESIZE);
+}
+
+bool WriteAll(int fd, const char* data, std::size_t size) {
+  while (size > 0) {
+    const ssize_t n = write(fd, data, size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    data += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+[[noreturn]] void ChildMain(int fd, const ChildLimits& limits, const ChildWork& work) {
+  signal(SIGPIPE, SIG_IGN);
+  // The library's own diagnostics (assimp's ai_assert text before its abort) would reach the
+  // user's terminal beside the caller's clear error; a sanitizer build keeps them for the report.
+#if !defined(PLIANT_CHILD_UNDER_ASAN)
+  if (const int null_fd = open("/dev/null", O_WRONLY | O_CLOEXEC); null_fd >= 0) {
+    dup2(null_fd, STDOUT_FILENO);
+    dup2(null_fd, STDERR_FILENO);
+    close(null_fd);
+  }
+#endif
+  const rlimit no_core{0, 0};
+  setrlimit(RLIMIT_CORE, &no_core);
+  const rlim_t cpu = static_cast<rlim_t>(std::ceil(limits.cpu_s));
+  const rlimit cpu_limit{cpu, cpu + 1};
+  setrlimit(RLIMIT_CPU, &cpu_limit);
+#if !defined(PLIANT_CHILD_UNDER_ASAN)
+  if (const std::int64_t mapped = MappedBytes(); mapped > 0) {
+    const rlim_t as = static_cast<rlim_t>(mapped + limits.memory_bytes);
+    const rlimit as_limit{as, as};
+    setrlimit(RLIMIT_AS, &as_limit);
+  }
+#endif
+  std::string answer;
+  bool ok = false;
+  try {
+    ok = work(&answer);
+  } catch (const std::bad_alloc&) {
+    _exit(kExitOutOfMemory);
+  } catch (...) {
+    _exit(kExitThrew);
+  }
+  if (!ok) _exit(kExitOutOfMemory);
+  // The answer, behind its length (8 bytes, little-endian), so a short read is detected.
+  char header[8];
+  const std::uint64_t size = answer.size();
+  for (int k = 0; k < 8; ++k) header[k] = static_cast<char>((size >> (8 * k)) & 0xff);
+  if (!WriteAll(fd, header, sizeof(header)) || !WriteAll(fd, answer.data(), answer.size())) {
+    _exit(kExitWriteFailed);
+  }
+  _exit(0);
+}
+
+// Waits for `pid` until `deadline` (monotonic s); kills it when the deadline passes. Returns the
+// wait status and sets *killed when the parent had to kill it.
+int Reap(pid_t pid, double deadline, bool* killed) {
+  int status = 0;
+  for (;;) {
+    const pid_t r = waitpid(pid, &status, WNOHANG);
+    if (r == pid) return status;
+    if (r < 0 && errno != EINTR) return 0;
+    if (MonotonicSeconds() >= deadline && !*killed) {
+      kill(pid, SIGKILL);
+      *killed = true;
+    }
+    if (*killed) {
+      while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      return status;
+    }
+    const timespec pause{0, 1000000};  // 1 ms
+    nanosleep(&pause, nullptr);
+  }
+}
+
+}  // namespace
+
+Status RunInChildProcess(const ChildLimits& limits, const ChildWork& work, std::string* answer) {
+  answer->clear();
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) {
+    return Status::Error(std::string("could not be started (pipe: ") + std::strerror(errno) +
+                         ")");
+  }
+  // Flush the parent's stdio so the child's copy of the buffers is empty (the child never flushes).
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) {
+    const int err = errno;
+    close(fds[0]);
+    close(fds[1]);
+    return Status::Error(std::string("could not be started (fork: ") + std::strerror(err) + ")");
+  }
+  if (pid == 0) {
+    close(fds[0]);
+    ChildMain(fds[1], limits, work);
+  }
+  close(fds[1]);
+
+  // Read the answer until end of file or the deadline.
+  const double deadline = MonotonicSeconds() + limits.wall_s;
+  std::string bytes;
+  bool timed_out = false;
+  bool too_large = false;
+  char buf[1 << 16];
+  for (;;) {
+    const double left = deadline - MonotonicSeconds();
+    if (left <= 0.0) {
+      timed_out = true;
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ms = static_cast<int>(std::ceil(std::min(left, 3600.0) * 1000.0));
+    const int r = poll(&p, 1, ms);
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    if (r == 0) continue;  // the loop head sees the deadline
+    const ssize_t n = read(fds[0], buf, sizeof(buf));
+    if (n < 0) {
+      if (errno == EINTR || errno == EAGAIN) continue;
+      break;
+    }
+    if (n == 0) break;
+    if (static_cast<std::int64_t>(bytes.size()) + n > limits.max_answer_bytes + 8) {
+      too_large = true;
+      break;
+    }
+    try {
+      bytes.append(buf, static_cast<std::size_t>(n));
+    } catch (const std::bad_alloc&) {
+      too_large = true;
+      break;
+    }
+  }
+  close(fds[0]);
+  bool killed = false;
+  if (timed_out || too_large) {
+    kill(pid, SIGKILL);
+    killed = true;
+  }
+  const int status = Reap(pid, MonotonicSeconds() + 5.0, &killed);
+
+  if (timed_out) return Status::Error("did not finish within " + Seconds(limits.wall_s) + " s");
+  if (too_large) {
+    return Status::Error("gave an answer larger than " + Bytes(limits.max_answer_bytes));
+  }
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    if (sig == SIGXCPU) {
+      return Status::Error("used more than " + Seconds(std::ceil(limits.cpu_s)) +
+                           " s of CPU time");
+    }
+    if (sig == SIGKILL) return Status::Error("was killed by the system (signal 9)");
+    return Status::Error(std::string("crashed (") + strsignal(sig) + ", signal " +
+                         std::to_string(sig) + ")");
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == kExitOutOfMemory) {
+    return Status::Error("needed more than " + Bytes(limits.memory_bytes) + " of memory");
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    return Status::Error("failed without an answer (exit status " +
+                         std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+  }
+  if (bytes.size() < 8) return Status::Error("gave an answer that was cut short");
+  std::uint64_t size = 0;
+  for (int k = 7; k >= 0; --k) size = (size << 8) | static_cast<unsigned char>(bytes[k]);
+  if (size != bytes.size() - 8) return Status::Error("gave an answer that was cut short");
+  bytes.erase(0, 8);
+  *answer = std::move(bytes);
+  return Status::Ok();
+}
+
+}  // namespace pliant::core::internal
