@@ -1,11 +1,14 @@
 #include "run_command.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -31,6 +34,45 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace pliant::haptics;
+
+// ---- SIGINT and SIGTERM (issue 14, item 11) -------------------------------------------------------
+// A recorded session interrupted from the terminal (Ctrl-C) or by a service manager (SIGTERM) is
+// closed at once as aborted with its recorded ticks, instead of staying "recording" until the next
+// open marks it interrupted. The handler only stores into a lock-free atomic (async-signal-safe);
+// the run polls it (within a tick in virtual time, 2 ms in real time). SA_RESETHAND restores the
+// default action, so a second Ctrl-C ends the process at once.
+std::atomic<bool> g_interrupt{false};
+volatile std::sig_atomic_t g_interrupt_signal = 0;
+
+extern "C" void OnInterrupt(int signal_number) {
+  g_interrupt_signal = signal_number;
+  g_interrupt.store(true, std::memory_order_release);
+}
+
+// Installs the handler for the lifetime of the object, restoring the previous actions after.
+class InterruptHandler {
+ public:
+  InterruptHandler() {
+    g_interrupt.store(false);
+    g_interrupt_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = OnInterrupt;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~InterruptHandler() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  InterruptHandler(const InterruptHandler&) = delete;
+  InterruptHandler& operator=(const InterruptHandler&) = delete;
+
+ private:
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
 
 constexpr const char* kRunUsage =
     "usage: pliant run SCENE|SCENARIO [--stylus SCRIPT] [--trainee NAME [--cohort C] [--db FILE]]\n"
@@ -78,7 +120,8 @@ constexpr const char* kRunUsage =
     "  -h, --help            this help\n"
     "\n"
     "exit codes: 0 ok, 2 bad input (command line, scene, script, trace), 3 the run failed,\n"
-    "4 the device is not available\n";
+    "4 the device is not available, 130 or 143 interrupted by SIGINT or SIGTERM (a recorded\n"
+    "session is closed as aborted with its recorded ticks; a trace is not left)\n";
 
 int Usage(const std::string& message) {
   std::cerr << "pliant run: " << message << " (see pliant run --help)\n";
@@ -316,8 +359,11 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   // 3. The run (scored and recorded for a scenario).
   SceneRunResult r;
   curriculum::SessionRunResult session;
+  const InterruptHandler interrupt_handler;
+  if (options.live.stop == nullptr) options.live.stop = &g_interrupt;
   if (is_scenario) {
     curriculum::SessionRunOptions so;
+    so.interrupt = &g_interrupt;
     so.run = options;
     so.db_path = db_path;
     so.trainee = a.trainee;
@@ -329,9 +375,23 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   } else {
     st = RunScene(scene, script, options, &r);
   }
+  if (g_interrupt.load(std::memory_order_acquire)) {
+    // Interrupted: the session (if any) is closed as aborted with its ticks (RunSession's
+    // message says so); a trace of the interrupted run is removed, so nothing partial is left.
+    const int signal_number = static_cast<int>(g_interrupt_signal);
+    if (!a.trace.empty()) {
+      std::error_code ec;
+      fs::remove(a.trace, ec);
+    }
+    std::cerr << "pliant run: " << (signal_number == SIGTERM ? "SIGTERM" : "SIGINT") << ": "
+              << (st.ok() ? "interrupted after " + std::to_string(r.summary.ticks()) + " ticks"
+                          : st.message())
+              << (session.session_id > 0 ? " in " + db_path : std::string()) << "\n";
+    return kExitSignalBase + (signal_number > 0 ? signal_number : SIGINT);
+  }
   if (!st.ok()) {
     std::cerr << "pliant run: " << st.message() << "\n";
-    if (session.session_id > 0)
+    if (session.session_id > 0 && st.message().find("closed as aborted") == std::string::npos)
       std::cerr << "pliant run: session " << session.session_id << " recorded as aborted in " << db_path << "\n";
     if (is_scenario && session.failed_before_run) return kExitBadInput;  // database, trainee name
     return options.device == DeviceKind::kPhantom ? kExitDeviceUnavailable : kExitSolveFailed;

@@ -66,11 +66,16 @@ struct Recorder::Impl {
               std::int64_t* chunk, std::int64_t* first_tick);
 };
 
-// Writes one chunk. On a failed write the chunk index and first tick stay where they are, so the
-// stored recording remains contiguous (it misses those samples; the error is counted and returned
-// by Finish()).
+// Writes one chunk. After a failed write (a full disk, issue 14 item 11) nothing more is written:
+// the stored recording is then exactly the session's first ticks_written ticks, contiguous and
+// replayable, and a later chunk (space freed, a transient error) cannot land at the index and
+// first tick of the lost one with later ticks in it. The error is counted and returned by Finish().
 void Recorder::Impl::Commit(const std::vector<haptics::ServoSample>& batch, int count, std::int64_t first_arrival_ns,
                             std::int64_t* chunk, std::int64_t* first_tick) {
+  if (!first_error.ok()) {
+    write_errors.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
   const std::vector<std::uint8_t> blob = EncodeChunk(batch.data(), count);
   const core::Status s = db->AppendChunk(session_id, *chunk, *first_tick, count, blob);
   if (s.ok()) {

@@ -117,6 +117,7 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   // full queue drops and counts it (the consumer must keep draining the servo's queue).
   result->failed_before_run = false;
   haptics::SceneRunOptions run = options.run;
+  if (options.interrupt != nullptr && run.live.stop == nullptr) run.live.stop = options.interrupt;
   const std::int64_t limit_ticks =
       static_cast<std::int64_t>(std::ceil(scenario.spec.time.limit_s * run.rate_hz));
   if (run.max_ticks < 0 || run.max_ticks > limit_ticks) run.max_ticks = limit_ticks;
@@ -135,16 +136,35 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   };
   const Status run_status = haptics::RunScene(scenario.scene, script, run, &result->run);
 
-  // 3. Recorder, score, stamp, session end in one transaction.
+  // 3. Recorder, score, stamp, session end in one transaction. A session that cannot be scored
+  // (recording failed, interrupted) is closed as aborted with exactly the ticks stored.
+  result->interrupted = options.interrupt != nullptr &&
+                        options.interrupt->load(std::memory_order_acquire);
+  const auto close_aborted = [&](const std::string& why) {
+    result->status = SessionStatus::kAborted;
+    if (!record) return Status::Error(why);
+    SessionEnd end;
+    end.status = SessionStatus::kAborted;
+    end.ticks = result->recorder.ticks_written;
+    end.duration_s = static_cast<double>(end.ticks) / run.rate_hz;
+    end.run_json = RunJson(result->run);
+    const std::string kept = std::to_string(end.ticks) + " ticks recorded";
+    if (Status s = db->FinishSession(session_id, end); !s.ok()) {
+      return Status::Error(why + "; " + kept + ", but closing the session failed (" + s.message() +
+                           "): the next open of the database marks it interrupted");
+    }
+    result->session_id = session_id;
+    return Status::Error(why + "; session " + std::to_string(session_id) + " closed as aborted with " +
+                         kept);
+  };
   if (recorder) {
     const Status rs = recorder->Finish();
     result->recorder = recorder->stats();
-    if (!rs.ok() && run_status.ok()) {
-      SessionEnd end;
-      end.status = SessionStatus::kAborted;
-      db->FinishSession(session_id, end);
-      return Status::Error("recording failed: " + rs.message());
-    }
+    if (!rs.ok() && run_status.ok()) return close_aborted("recording failed: " + rs.message());
+  }
+  if (result->interrupted && run_status.ok()) {
+    return close_aborted("interrupted after " + std::to_string(result->run.summary.ticks()) +
+                         " ticks");
   }
   result->score = scorer->Score();
   result->events = scorer->events();

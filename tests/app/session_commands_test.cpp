@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sqlite3.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -321,6 +322,103 @@ TEST_F(SessionCommands, KillNineDuringARealTimeSessionLeavesItInterruptedWholeAn
   const RunResult rep = Pliant({"replay", "1", "--db", "t.db", "--json"});
   ASSERT_EQ(rep.exit_code, 0) << rep.err;
   EXPECT_GE(json::parse(rep.out)["ticks"].get<long long>(), 500);
+}
+
+// Starts `pliant ARGS...` in the test directory with stderr to `err_file`, optionally under a
+// file-size limit (RLIMIT_FSIZE, bytes; SIGXFSZ ignored so a write past it fails with EFBIG as on
+// a full disk). Returns the child's pid.
+pid_t SpawnPliant(const fs::path& dir, const std::vector<std::string>& args, const std::string& err_file,
+                  rlim_t file_size_limit = RLIM_INFINITY) {
+  const pid_t child = fork();
+  if (child != 0) return child;
+  if (chdir(dir.c_str()) != 0) _exit(127);
+  const int null_fd = ::open("/dev/null", O_RDWR);
+  const int err_fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  dup2(null_fd, 0);
+  dup2(null_fd, 1);
+  dup2(err_fd, 2);
+  if (file_size_limit != RLIM_INFINITY) {
+    signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{file_size_limit, file_size_limit};
+    setrlimit(RLIMIT_FSIZE, &limit);
+  }
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(PLIANT_EXE));
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  execv(PLIANT_EXE, argv.data());
+  _exit(127);
+}
+
+// Issue 14, item 11: SIGINT (Ctrl-C) and SIGTERM of a recorded command-line run close its session
+// at once as aborted with its ticks, exit 128 + the signal, and leave nothing for the next open.
+TEST_F(SessionCommands, SigintAndSigtermCloseTheSessionAsAbortedWithItsTicksAtOnce) {
+  int session = 0;
+  for (const int sig : {SIGINT, SIGTERM}) {
+    ++session;
+    const std::string err = (dir_ / ("err" + std::to_string(sig))).string();
+    const pid_t child = SpawnPliant(dir_, {"run", kScenario, "--realtime", "--trainee", "T", "--db", "t.db"}, err);
+    ASSERT_GT(child, 0);
+    int chunks = 0;
+    for (int i = 0; i < 300 && chunks < 5; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      const std::string n = Query("t.db", "SELECT COUNT(*) FROM recordings WHERE session_id = " + std::to_string(session));
+      chunks = n.empty() ? 0 : std::stoi(n);
+    }
+    ASSERT_GE(chunks, 5);
+    ASSERT_EQ(kill(child, sig), 0);
+    int status = 0;
+    ASSERT_EQ(waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFEXITED(status)) << "the run must end itself, not be killed by the signal";
+    EXPECT_EQ(WEXITSTATUS(status), 128 + sig);
+    const std::string message = ReadAll(err);
+    EXPECT_NE(message.find(sig == SIGINT ? "SIGINT: interrupted after " : "SIGTERM: interrupted after "),
+              std::string::npos)
+        << message;
+    EXPECT_NE(message.find("closed as aborted with"), std::string::npos) << message;
+    // Closed by the run itself: no other process has opened the database.
+    const std::string id = std::to_string(session);
+    EXPECT_EQ(Query("t.db", "SELECT status FROM sessions WHERE id = " + id), "aborted");
+    EXPECT_EQ(Query("t.db", "SELECT ticks = (SELECT SUM(ticks) FROM recordings WHERE session_id = " + id +
+                                ") AND ticks >= 500 FROM sessions WHERE id = " + id),
+              "1");
+    EXPECT_EQ(Query("t.db", "SELECT ended IS NOT NULL FROM sessions WHERE id = " + id), "1");
+  }
+  EXPECT_EQ(Query("t.db", "PRAGMA integrity_check"), "ok");
+  const RunResult rep = Pliant({"replay", "2", "--db", "t.db", "--json"});
+  ASSERT_EQ(rep.exit_code, 0) << rep.err;
+  EXPECT_GE(json::parse(rep.out)["ticks"].get<long long>(), 500);
+}
+
+// Issue 14, item 11: a run whose database stops taking writes (a full disk: here RLIMIT_FSIZE, so
+// a write past 1 MiB fails) was closed as aborted with 0 ticks although chunks were stored. It is
+// closed with exactly the ticks stored (or, when even that write fails, marked interrupted with
+// them at the next open), and what is stored replays.
+TEST_F(SessionCommands, AFullDiskEndsTheSessionWithTheTicksItStored) {
+  const std::string err = (dir_ / "err").string();
+  const pid_t child = SpawnPliant(dir_, {"run", kScenario, "--trainee", "T", "--db", "t.db"}, err, 1 << 20);
+  ASSERT_GT(child, 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 3);
+  const std::string message = ReadAll(err);
+  EXPECT_NE(message.find("recording failed: "), std::string::npos) << message;
+  EXPECT_NE(message.find(" ticks recorded"), std::string::npos) << message;
+  // Open it as the next user would (no limit now): aborted by the run, or interrupted by this open.
+  const RunResult show = Pliant({"db", "--db", "t.db", "sessions", "--json"});
+  ASSERT_EQ(show.exit_code, 0) << show.err;
+  const std::string final_status = Query("t.db", "SELECT status FROM sessions WHERE id = 1");
+  EXPECT_TRUE(final_status == "aborted" || final_status == "interrupted") << final_status;
+  const std::string stored = Query("t.db", "SELECT SUM(ticks) FROM recordings WHERE session_id = 1");
+  ASSERT_FALSE(stored.empty());
+  EXPECT_GE(std::stoll(stored), 100);
+  EXPECT_EQ(Query("t.db", "SELECT ticks FROM sessions WHERE id = 1"), stored);
+  EXPECT_NE(message.find(stored + " ticks recorded"), std::string::npos) << message;
+  EXPECT_EQ(Query("t.db", "SELECT COUNT(*) = MAX(chunk) + 1 AND MIN(first_tick) = 0 FROM recordings WHERE session_id = 1"), "1");
+  const RunResult rep = Pliant({"replay", "1", "--db", "t.db", "--json"});
+  ASSERT_EQ(rep.exit_code, 0) << rep.err;
+  EXPECT_EQ(std::to_string(json::parse(rep.out)["ticks"].get<long long>()), stored);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@ add_executable(pliant_curriculum_tests
   recording_test.cpp
   scenario_test.cpp
   scoring_test.cpp
+  session_end_test.cpp
   shipped_scenarios_test.cpp
 )
 target_link_libraries(pliant_curriculum_tests PRIVATE pliant_curriculum SQLite::SQLite3

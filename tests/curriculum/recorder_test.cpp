@@ -183,6 +183,46 @@ TEST_F(RecorderTest, FullQueueDropsAndCountsWhileTheWriterIsBlocked) {
   EXPECT_EQ(static_cast<int>(out.size()), accepted);
 }
 
+// A failed write (a full disk, issue 14 item 11; here a trigger that refuses inserts while a flag
+// row exists) ends the recording: nothing after it is written even when writes work again, so the
+// stored recording is exactly the first ticks_written samples, in order and contiguous.
+TEST_F(RecorderTest, AfterAFailedWriteNothingMoreIsWrittenSoTheRecordingStaysAPrefix) {
+  std::unique_ptr<Database> db;
+  const std::int64_t id = NewSession(&db);
+  std::unique_ptr<Recorder> rec;
+  ASSERT_TRUE(Recorder::Start(path_, id, &rec).ok());
+  ASSERT_EQ(sqlite3_exec(db->handle(),
+                         "CREATE TABLE fail_writes(x); CREATE TRIGGER fail_recordings BEFORE INSERT "
+                         "ON recordings WHEN EXISTS (SELECT 1 FROM fail_writes) BEGIN SELECT "
+                         "RAISE(ABORT, 'database or disk is full'); END;",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  std::int64_t tick = 0;
+  for (; tick < 3 * kMaxChunkTicks; ++tick) ASSERT_TRUE(rec->Push(Sample(tick)));
+  ASSERT_TRUE(WaitFor([&] { return rec->stats().chunks_written == 3; }));
+  ASSERT_EQ(sqlite3_exec(db->handle(), "INSERT INTO fail_writes VALUES (1)", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  for (; tick < 4 * kMaxChunkTicks; ++tick) ASSERT_TRUE(rec->Push(Sample(tick)));
+  ASSERT_TRUE(WaitFor([&] { return rec->stats().write_errors >= 1; }));
+  ASSERT_EQ(sqlite3_exec(db->handle(), "DELETE FROM fail_writes", nullptr, nullptr, nullptr), SQLITE_OK);
+  for (; tick < 6 * kMaxChunkTicks; ++tick) ASSERT_TRUE(rec->Push(Sample(tick)));
+  const core::Status finished = rec->Finish();
+  ASSERT_FALSE(finished.ok());
+  EXPECT_NE(finished.message().find("database or disk is full"), std::string::npos)
+      << finished.message();
+  const RecorderStats st = rec->stats();
+  EXPECT_EQ(st.ticks_written, 3 * kMaxChunkTicks);
+  EXPECT_EQ(st.chunks_written, 3);
+  EXPECT_GE(st.write_errors, 2);  // the failed chunk and every one after it
+  std::vector<haptics::ServoSample> out;
+  ASSERT_TRUE(db->ReadRecording(id, &out).ok());
+  ASSERT_EQ(static_cast<int>(out.size()), 3 * kMaxChunkTicks);
+  for (int k = 0; k < static_cast<int>(out.size()); ++k) {
+    ASSERT_EQ(out[static_cast<std::size_t>(k)].tick, k);
+    ASSERT_EQ(out[static_cast<std::size_t>(k)].force_n, Sample(k).force_n);
+  }
+}
+
 TEST_F(RecorderTest, StartNeedsARecordingSession) {
   std::unique_ptr<Database> db;
   const std::int64_t id = NewSession(&db);

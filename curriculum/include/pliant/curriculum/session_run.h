@@ -5,6 +5,7 @@
 /// session of the trainee database. `pliant run SCENARIO --trainee NAME`, the scenario tests and the
 /// app use it; `ReplaySession` re-simulates a recorded session from its recorded poses.
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -31,6 +32,12 @@ struct SessionRunOptions {
   /// recorder was handed it): a live display reads the score so far from the same scorer, rather
   /// than scoring every sample a second time. Optional.
   std::function<void(const haptics::ServoSample&, const Scorer&)> observer;
+  /// Set (to true) by whoever must end the session before its script does: the command line's
+  /// SIGINT/SIGTERM handler (issue 14, item 11). The run stops within a tick in virtual time,
+  /// within 2 ms in real time; the session is closed at once as "aborted" with the ticks recorded,
+  /// unscored, and RunSession fails with "interrupted after N ticks". Used as run.live.stop when
+  /// that is null. Optional.
+  const std::atomic<bool>* interrupt = nullptr;
 };
 
 /// What a session produced.
@@ -45,12 +52,17 @@ struct SessionRunResult {
   /// RunSession failed before the run began (the database, the trainee's name, the scorer): the
   /// caller's input was at fault and nothing was recorded.
   bool failed_before_run = false;
+  /// The run was ended by options.interrupt.
+  bool interrupted = false;
 };
 
 /// Runs `scenario` with `script`, at most until the scenario's time limit. With a database: the trainee and the scenario rows, a session in
 /// "recording", every sample recorded, then score, events and status in one transaction. The script
 /// is validated before anything is written (a bad input writes no rows). A run that fails after
-/// the session began ends it as "aborted".
+/// the session began, is interrupted, or whose recording fails (a full disk) ends it as "aborted"
+/// with the ticks that were recorded (the stored recording is always a contiguous prefix of the
+/// run); when even that last write fails, the session stays "recording" and the next open of the
+/// database marks it "interrupted" with the same ticks.
 core::Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& script,
                         const SessionRunOptions& options, SessionRunResult* result);
 
