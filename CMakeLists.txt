@@ -4,8 +4,14 @@ project(Pliant VERSION 0.1.0 LANGUAGES CXX)
 # ---- Options -------------------------------------------------------------------------------------
 option(PLIANT_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(PLIANT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PLIANT_FUZZ "Build the libFuzzer targets (clang; everything with ASan, UBSan and fuzzer coverage)" OFF)
 option(PLIANT_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
 option(PLIANT_BUILD_BENCHMARKS "Build the benchmarks (needs Google Benchmark and LAPACK)" ${PROJECT_IS_TOP_LEVEL})
+
+if(PLIANT_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "PLIANT_FUZZ=ON needs clang (libFuzzer): configure with "
+                      "CXX=clang++, or run scripts/fuzz, which does")
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -30,7 +36,11 @@ function(pliant_target_defaults target)
   if(PLIANT_WARNINGS_AS_ERRORS)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
-  if(PLIANT_SANITIZE)
+  if(PLIANT_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                             -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  elseif(PLIANT_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all
                                              -fno-omit-frame-pointer)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)

@@ -180,7 +180,7 @@ struct CorotationalContactStep::Impl {
   int num_prev = 0;
   std::vector<double> weights;  // contact length weights (ContactLengthWeights)
   NodalLoads contact_loads;  // nodal equivalents of the contact forces, handle frame
-  const std::vector<LoadDef> no_loads;  // the step applies no loads but the contacts'
+  const std::vector<LoadDef> no_loads{};  // the step applies no loads but the contacts'
   // The evaluation of the current shape (forces only, no contacts) kept for the next iteration.
   bool cached = false;
   Eigen::VectorXd cached_residual;

@@ -1,0 +1,151 @@
+// Fuzz targets of the binary files a user may hand the program: a baked mesh (.pbk), a recording
+// chunk as stored in the database, a database file, and a mesh through the import sandbox.
+
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../fuzz_target.h"
+#include "pliant/core/baked_mesh.h"
+#include "pliant/core/mesh_import.h"
+#include "pliant/core/triangle_mesh.h"
+#include "pliant/curriculum/database.h"
+#include "pliant/curriculum/recording.h"
+
+namespace {
+
+void RemoveScratch(const std::string& path) {
+  std::error_code ec;
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) {
+    std::filesystem::remove(path + suffix, ec);
+  }
+}
+
+bool SameBits(const void* a, const void* b, std::size_t n) { return std::memcmp(a, b, n) == 0; }
+
+}  // namespace
+
+// A loaded baked file always validates (LoadBakedMesh promises it), and a refusal names the path.
+PLIANT_FUZZ_TARGET(baked_mesh) {
+  static const std::string path = pliant::fuzz::ScratchPath("baked_mesh", ".pbk");
+  pliant::fuzz::WriteScratch(path, data, size);
+  pliant::core::BakedMesh mesh;
+  const pliant::core::Status s = pliant::core::LoadBakedMesh(path, &mesh);
+  if (!s.ok()) {
+    PLIANT_FUZZ_CHECK(s.message().rfind(path, 0) == 0, s.message());
+  } else {
+    const pliant::core::Status valid = pliant::core::ValidateBakedMesh(mesh);
+    PLIANT_FUZZ_CHECK(valid.ok(), valid.message());
+    pliant::fuzz::NoteAccepted();
+  }
+  RemoveScratch(path);
+  return 0;
+}
+
+// A decoded chunk encodes back to the same bytes (the format has one encoding of each record)
+// and decodes again to the same samples.
+PLIANT_FUZZ_TARGET(recording_chunk) {
+  std::vector<pliant::haptics::ServoSample> samples;
+  const pliant::core::Status s =
+      pliant::curriculum::DecodeChunk(data, size, "fuzz chunk", &samples);
+  if (!s.ok()) {
+    PLIANT_FUZZ_CHECK(s.message().find("fuzz chunk") != std::string::npos, s.message());
+    return 0;
+  }
+  PLIANT_FUZZ_CHECK(samples.size() <= static_cast<std::size_t>(pliant::curriculum::kMaxChunkTicks),
+                    std::to_string(samples.size()));
+  pliant::fuzz::NoteAccepted();
+  if (samples.empty()) return 0;
+  const std::vector<std::uint8_t> again =
+      pliant::curriculum::EncodeChunk(samples.data(), static_cast<int>(samples.size()));
+  PLIANT_FUZZ_CHECK(again.size() == size && SameBits(again.data(), data, size),
+                    "re-encoded " + std::to_string(again.size()) + " bytes of " +
+                        std::to_string(size));
+  return 0;
+}
+
+// Any file as a database: opened or refused naming the path; once open, every listing, session,
+// event list and recording reads or fails with a message, never a crash.
+PLIANT_FUZZ_TARGET(database) {
+  static const std::string path = pliant::fuzz::ScratchPath("database", ".db");
+  RemoveScratch(path);
+  pliant::fuzz::WriteScratch(path, data, size);
+  {
+    std::unique_ptr<pliant::curriculum::Database> db;
+    const pliant::core::Status s = pliant::curriculum::Database::Open(path, false, &db);
+    if (!s.ok()) {
+      PLIANT_FUZZ_CHECK(s.message().find(path) != std::string::npos, s.message());
+    } else {
+      pliant::fuzz::NoteAccepted();
+      std::string integrity;
+      (void)db->IntegrityCheck(&integrity);
+      std::vector<pliant::curriculum::TraineeRow> trainees;
+      (void)db->ListTrainees(&trainees);
+      std::vector<pliant::curriculum::SessionRow> sessions;
+      if (db->ListSessions(pliant::curriculum::SessionFilter{}, &sessions).ok()) {
+        int shown = 0;
+        for (const pliant::curriculum::SessionRow& row : sessions) {
+          if (++shown > 16) break;
+          pliant::curriculum::SessionRow one;
+          const pliant::core::Status g = db->GetSession(row.id, &one);
+          PLIANT_FUZZ_CHECK(g.ok() || !g.message().empty(), "GetSession");
+          std::vector<pliant::curriculum::EventRow> events;
+          (void)db->ListEvents(row.id, &events);
+          std::vector<pliant::haptics::ServoSample> recording;
+          const pliant::core::Status r = db->ReadRecording(row.id, &recording);
+          PLIANT_FUZZ_CHECK(r.ok() || !r.message().empty(), "ReadRecording");
+        }
+      }
+    }
+  }
+  RemoveScratch(path);
+  return 0;
+}
+
+// A mesh file of any format through ImportMesh and its sandbox (the child process and limits):
+// the format is taken from the content as a user's file name would give it. Crashes and hangs of
+// assimp are the sandbox's to catch; what is fuzzed is the screen, the sandbox and the parent's
+// check of the child's answer.
+PLIANT_FUZZ_TARGET(mesh_import) {
+  const std::string head(reinterpret_cast<const char*>(data), size < 16 ? size : 16);
+  std::string ext = ".stl";
+  if (head.rfind("ply", 0) == 0) {
+    ext = ".ply";
+  } else if (head.rfind("glTF", 0) == 0) {
+    ext = ".glb";
+  } else if (head.find('{') != std::string::npos) {
+    ext = ".gltf";
+  } else if (head.rfind("v ", 0) == 0 || head.rfind("#", 0) == 0 || head.rfind("o ", 0) == 0 ||
+             head.rfind("mtllib", 0) == 0) {
+    ext = ".obj";
+  }
+  const std::string path = pliant::fuzz::ScratchPath("mesh_import", ext);
+  pliant::fuzz::WriteScratch(path, data, size);
+  pliant::core::MeshImportOptions options;
+  options.unit_scale_m = 1e-3;
+  options.bodies = pliant::core::MeshImportOptions::Bodies::kSplitConnected;
+  options.sandbox.wall_limit_s = 10.0;
+  options.sandbox.cpu_limit_s = 10.0;
+  options.sandbox.memory_limit_bytes = std::int64_t{512} << 20;
+  std::vector<pliant::core::TriangleMesh> meshes;
+  pliant::core::MeshImportReport report;
+  const pliant::core::Status s = pliant::core::ImportMesh(path, options, &meshes, &report);
+  if (!s.ok()) {
+    PLIANT_FUZZ_CHECK(s.message().rfind(path, 0) == 0, s.message());
+    PLIANT_FUZZ_CHECK(meshes.empty(), s.message());
+  } else {
+    int triangles = 0;
+    for (const pliant::core::TriangleMesh& m : meshes) {
+      const pliant::core::Status valid = pliant::core::ValidateTriangleMesh(m);
+      PLIANT_FUZZ_CHECK(valid.ok(), valid.message());
+      triangles += m.num_triangles();
+    }
+    pliant::fuzz::NoteAccepted();
+    PLIANT_FUZZ_CHECK(triangles == report.triangles && report.bodies == static_cast<int>(meshes.size()),
+                      "report counts");
+  }
+  RemoveScratch(path);
+  return 0;
+}

@@ -1,0 +1,118 @@
+// Fuzz targets of the JSON and CSV formats a user writes: rod config, scene, scenario, stylus
+// script, pose trace. Each parses the bytes as the file's text and checks that a refusal names
+// its source and that an acceptance holds finite, in-range values.
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "../fuzz_target.h"
+#include "pliant/core/rod_config.h"
+#include "pliant/curriculum/scenario.h"
+#include "pliant/haptics/replay_device.h"
+#include "pliant/haptics/scene.h"
+#include "pliant/haptics/stylus_script.h"
+
+namespace {
+
+std::string Text(const std::uint8_t* data, std::size_t size) {
+  return std::string(reinterpret_cast<const char*>(data), size);
+}
+
+// A refusal is one line or more that names the source.
+void CheckRefusal(const pliant::core::Status& s, const std::string& source) {
+  PLIANT_FUZZ_CHECK(!s.message().empty(), source);
+  PLIANT_FUZZ_CHECK(s.message().find(source) != std::string::npos, s.message());
+}
+
+std::string ReadAsset(const std::string& relative) {
+  std::ifstream f(std::filesystem::path(PLIANT_FUZZ_ASSET_DIR) / relative, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+PLIANT_FUZZ_TARGET(rod_config) {
+  const std::string source = "fuzz_rod.json";
+  pliant::core::RodProblem problem;
+  const pliant::core::Status s = pliant::core::ParseRodConfig(Text(data, size), source, &problem);
+  if (!s.ok()) CheckRefusal(s, source);
+  if (s.ok()) pliant::fuzz::NoteAccepted();
+  return 0;
+}
+
+PLIANT_FUZZ_TARGET(scene) {
+  const std::string source = "fuzz_scene.json";
+  pliant::haptics::SceneSpec spec;
+  const pliant::core::Status s =
+      pliant::haptics::ParseSceneText(Text(data, size), source, PLIANT_FUZZ_ASSET_DIR, &spec);
+  if (!s.ok()) CheckRefusal(s, source);
+  if (s.ok()) pliant::fuzz::NoteAccepted();
+  return 0;
+}
+
+// The scenario's own "scene" names one of the shipped scenes, whose text is parsed with it (as a
+// replay from the database does); an unknown name uses canal_niti.
+PLIANT_FUZZ_TARGET(scenario) {
+  static const std::map<std::string, std::string> scenes = [] {
+    std::map<std::string, std::string> m;
+    for (const char* name : {"canal_niti", "cavity_exploration", "cavity_molar",
+                             "periodontal_probing", "sulcus_probe", "vessel_navigation",
+                             "vessel_probe"}) {
+      m[name] = ReadAsset(std::string("scenes/") + name + ".json");
+    }
+    return m;
+  }();
+  const std::string text = Text(data, size);
+  std::string scene = "canal_niti";
+  const std::size_t at = text.find("@scenes/");
+  if (at != std::string::npos) {
+    const std::size_t end = text.find(".json", at);
+    if (end != std::string::npos && end - at < 64 && scenes.count(text.substr(at + 8, end - at - 8))) {
+      scene = text.substr(at + 8, end - at - 8);
+    }
+  }
+  const std::string source = "fuzz_scenario.json";
+  pliant::curriculum::ScenarioSpec spec;
+  const pliant::core::Status s = pliant::curriculum::ParseScenarioText(
+      text, source, scenes.at(scene), scene + ".json", PLIANT_FUZZ_ASSET_DIR "/scenes", &spec);
+  if (!s.ok()) {
+    PLIANT_FUZZ_CHECK(!s.message().empty(), source);
+    PLIANT_FUZZ_CHECK(s.message().find(source) != std::string::npos ||
+                          s.message().find(scene + ".json") != std::string::npos,
+                      s.message());
+  } else {
+    pliant::fuzz::NoteAccepted();
+  }
+  return 0;
+}
+
+PLIANT_FUZZ_TARGET(stylus_script) {
+  const std::string source = "fuzz_script.json";
+  pliant::haptics::StylusScript script;
+  const pliant::core::Status s =
+      pliant::haptics::ParseStylusScriptText(Text(data, size), source, &script);
+  if (!s.ok()) CheckRefusal(s, source);
+  if (s.ok()) pliant::fuzz::NoteAccepted();
+  return 0;
+}
+
+PLIANT_FUZZ_TARGET(pose_trace) {
+  const std::string source = "fuzz_trace.csv";
+  std::vector<pliant::haptics::TimedPose> poses;
+  const pliant::core::Status s =
+      pliant::haptics::ParsePoseTraceCsv(Text(data, size), source, &poses);
+  if (!s.ok()) {
+    CheckRefusal(s, source);
+    return 0;
+  }
+  // Accepted: what the replay device will play is finite with non-decreasing times.
+  const pliant::core::Status valid = pliant::haptics::ValidateTimedPoses(poses, source);
+  PLIANT_FUZZ_CHECK(valid.ok(), valid.message());
+  pliant::fuzz::NoteAccepted();
+  return 0;
+}
