@@ -1,6 +1,7 @@
 # pliant_app_tests: the rod config parser and the `pliant` command line, run as a real process.
 add_executable(pliant_app_tests
   bake_command_test.cpp
+  bake_hostile_test.cpp
   plot_test.cpp
   ${PROJECT_SOURCE_DIR}/app/plot.cpp
   report_command_test.cpp
@@ -20,7 +21,8 @@ target_compile_definitions(pliant_app_tests PRIVATE
   PLIANT_EXE="$<TARGET_FILE:pliant>"
   PLIANT_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
   PLIANT_VERSION="${PROJECT_VERSION}"
-  PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}")
+  PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}"
+  PLIANT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(pliant_app_tests PRIVATE ${PROJECT_SOURCE_DIR}/app)
 add_dependencies(pliant_app_tests pliant)
 if(PLIANT_HAVE_OPENHAPTICS)
