@@ -55,18 +55,24 @@ std::string Bytes(std::int64_t bytes) {
   return buf;
 }
 
-// Bytes of address space the calling process has mapped (first field of /proc/self/statm, in
-// pages); 0 when unknown.
-std::int64_t MappedBytes() {
-  const int fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+// Bytes of a process's address space (field 0 of /proc/PID/statm) or resident set (field 1);
+// 0 when unknown. `pid` 0 is the calling process.
+std::int64_t StatmBytes(pid_t pid, int field) {
+  char path[64];
+  if (pid == 0) {
+    std::snprintf(path, sizeof(path), "/proc/self/statm");
+  } else {
+    std::snprintf(path, sizeof(path), "/proc/%d/statm", static_cast<int>(pid));
+  }
+  const int fd = open(path, O_RDONLY | O_CLOEXEC);
   if (fd < 0) return 0;
   char buf[128] = {};
   const ssize_t got = read(fd, buf, sizeof(buf) - 1);
   close(fd);
   if (got <= 0) return 0;
-  long long pages = 0;
-  if (std::sscanf(buf, "%lld", &pages) != 1) return 0;
-  return static_cast<std::int64_t>(pages) * sysconf(_SC_PAGESIZE);
+  long long pages[2] = {0, 0};
+  if (std::sscanf(buf, "%lld %lld", &pages[0], &pages[1]) != 2) return 0;
+  return static_cast<std::int64_t>(pages[field]) * sysconf(_SC_PAGESIZE);
 }
 
 bool WriteAll(int fd, const char* data, std::size_t size) {
@@ -83,6 +89,11 @@ bool WriteAll(int fd, const char* data, std::size_t size) {
 }
 
 [[noreturn]] void ChildMain(int fd, const ChildLimits& limits, const ChildWork& work) {
+  // The parent's handlers of fatal signals (a crash reporter, libFuzzer's, a sanitizer's) must not
+  // run in the child: a crash here is the parent's to report, by the child's wait status.
+  for (const int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGTRAP, SIGXCPU, SIGSYS}) {
+    signal(sig, SIG_DFL);
+  }
   signal(SIGPIPE, SIG_IGN);
   // The library's own diagnostics (assimp's ai_assert text before its abort) would reach the
   // user's terminal beside the caller's clear error; a sanitizer build keeps them for the report.
@@ -99,7 +110,7 @@ bool WriteAll(int fd, const char* data, std::size_t size) {
   const rlimit cpu_limit{cpu, cpu + 1};
   setrlimit(RLIMIT_CPU, &cpu_limit);
 #if !defined(PLIANT_CHILD_UNDER_ASAN)
-  if (const std::int64_t mapped = MappedBytes(); mapped > 0) {
+  if (const std::int64_t mapped = StatmBytes(0, 0); mapped > 0) {
     const rlim_t as = static_cast<rlim_t>(mapped + limits.memory_bytes);
     const rlimit as_limit{as, as};
     setrlimit(RLIMIT_AS, &as_limit);
@@ -171,11 +182,15 @@ Status RunInChildProcess(const ChildLimits& limits, const ChildWork& work, std::
   }
   close(fds[1]);
 
-  // Read the answer until end of file or the deadline.
+  // Read the answer until end of file or the deadline. Every 50 ms the child's resident set is
+  // compared with what it inherited plus the budget: the net where RLIMIT_AS is not set (ASan)
+  // and a second one where it is (a parser touching memory it mapped before the limit).
   const double deadline = MonotonicSeconds() + limits.wall_s;
+  const std::int64_t resident_at_fork = StatmBytes(0, 1);
   std::string bytes;
   bool timed_out = false;
   bool too_large = false;
+  bool over_memory = false;
   char buf[1 << 16];
   for (;;) {
     const double left = deadline - MonotonicSeconds();
@@ -184,10 +199,15 @@ Status RunInChildProcess(const ChildLimits& limits, const ChildWork& work, std::
       break;
     }
     pollfd p{fds[0], POLLIN, 0};
-    const int ms = static_cast<int>(std::ceil(std::min(left, 3600.0) * 1000.0));
+    const int ms = static_cast<int>(std::ceil(std::min(left, 0.05) * 1000.0));
     const int r = poll(&p, 1, ms);
     if (r < 0) {
       if (errno == EINTR) continue;
+      break;
+    }
+    if (const std::int64_t resident = StatmBytes(pid, 1);
+        resident > resident_at_fork + limits.memory_bytes) {
+      over_memory = true;
       break;
     }
     if (r == 0) continue;  // the loop head sees the deadline
@@ -210,13 +230,14 @@ Status RunInChildProcess(const ChildLimits& limits, const ChildWork& work, std::
   }
   close(fds[0]);
   bool killed = false;
-  if (timed_out || too_large) {
+  if (timed_out || too_large || over_memory) {
     kill(pid, SIGKILL);
     killed = true;
   }
   const int status = Reap(pid, MonotonicSeconds() + 5.0, &killed);
 
   if (timed_out) return Status::Error("did not finish within " + Seconds(limits.wall_s) + " s");
+  if (over_memory) return Status::Error("needed more than " + Bytes(limits.memory_bytes) + " of memory");
   if (too_large) {
     return Status::Error("gave an answer larger than " + Bytes(limits.max_answer_bytes));
   }

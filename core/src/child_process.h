@@ -10,8 +10,11 @@
 /// the child's address space at the fork plus a budget (the child inherits the parent's mappings,
 /// a GUI's GL driver among them, so an absolute limit would refuse every allocation). The parent
 /// reads the child's answer through a pipe with a wall-clock deadline (poll), kills the child
-/// (SIGKILL) when it passes, and always reaps it. Under AddressSanitizer the address-space limit
-/// is not set (ASan reserves terabytes of shadow); the CPU limit and the deadline still hold.
+/// (SIGKILL) when it passes, and always reaps it. Every 50 ms it also reads the child's resident
+/// set (/proc/PID/statm) and kills it past what it inherited plus the budget. Under
+/// AddressSanitizer the address-space limit is not set (ASan reserves terabytes of shadow); the
+/// resident-set watch, the CPU limit and the deadline still hold. The parent's handlers of fatal
+/// signals are reset in the child, so a crash there is reported by its wait status only.
 ///
 /// fork() in a process with other threads copies only the calling thread. The child therefore
 /// runs only `work` and leaves with _exit (no atexit handlers, no stdio flush of the parent's

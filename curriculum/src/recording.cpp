@@ -85,7 +85,9 @@ void WriteHeader(std::uint32_t count, std::vector<std::uint8_t>* blob) {
   w.U32(count);
 }
 
-void ReadRecord(const std::uint8_t* p, haptics::ServoSample* s) {
+// Decodes one record; false when its full_update byte is neither 0 nor 1 (a corrupt record:
+// the encoder writes only those, so a decoded chunk encodes back to the same bytes).
+bool ReadRecord(const std::uint8_t* p, haptics::ServoSample* s, int* bad_flag) {
   ByteReader r(p);
   s->tick = r.I64();
   s->time_s = r.F64();
@@ -99,7 +101,12 @@ void ReadRecord(const std::uint8_t* p, haptics::ServoSample* s) {
   for (int i = 0; i < 3; ++i) s->velocity_m_per_s[i] = r.F32();
   s->buttons = r.U32();
   s->contacts = r.U16();
-  s->full_update = r.U8() != 0;
+  const std::uint8_t full_update = r.U8();
+  if (full_update > 1) {
+    *bad_flag = full_update;
+    return false;
+  }
+  s->full_update = full_update != 0;
   s->budget_level = r.U8();
   s->max_penetration_m = r.F32();
   s->force_scale = r.F32();
@@ -115,6 +122,7 @@ void ReadRecord(const std::uint8_t* p, haptics::ServoSample* s) {
     c.arc_length_m = r.F32();
     for (int i = 0; i < 3; ++i) c.point_m[i] = r.F32();
   }
+  return true;
 }
 
 }  // namespace
@@ -186,11 +194,19 @@ core::Status DecodeChunk(const std::uint8_t* data, std::size_t size, const std::
     return core::Status::Error(source + ": recording chunk of " + std::to_string(size) + " bytes holds " +
                                std::to_string(count) + " records by its header, which needs " +
                                std::to_string(expected) + " bytes");
+  if (count < 1) return core::Status::Error(source + ": recording chunk holds no records");
   // Decode.
   const std::size_t base = out->size();
   out->resize(base + count);
-  for (std::uint32_t i = 0; i < count; ++i)
-    ReadRecord(data + kHeaderBytes + static_cast<std::size_t>(i) * kRecordBytesV1, &(*out)[base + i]);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    int bad_flag = 0;
+    if (!ReadRecord(data + kHeaderBytes + static_cast<std::size_t>(i) * kRecordBytesV1, &(*out)[base + i],
+                    &bad_flag)) {
+      out->resize(base);
+      return core::Status::Error(source + ": recording chunk record " + std::to_string(i) +
+                                 ": full_update must be 0 or 1 (got " + std::to_string(bad_flag) + ")");
+    }
+  }
   return core::Status::Ok();
 }
 

@@ -211,6 +211,20 @@ TEST(Recording, MalformedChunksAreRejectedNamingTheRule) {
   EXPECT_FALSE(st.ok());
   EXPECT_NE(st.message().find("384"), std::string::npos) << st.message();
 
+  // A full_update byte other than 0 or 1 (fuzzing found it decoded as true and re-encoded as 1).
+  bad = good;
+  bad[12 + 376 + 214] = 7;  // record 1's full_update (offset 214 of the v1 layout)
+  st = decode(bad);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("record 1: full_update must be 0 or 1 (got 7)"), std::string::npos) << st.message();
+  EXPECT_TRUE(out.empty());
+
+  // A chunk of no records (the database never holds one: ticks >= 1).
+  bad = EncodeChunk(s, 0);
+  st = decode(bad);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("holds no records"), std::string::npos) << st.message();
+
   bad = good;
   bad.pop_back();  // truncated
   st = decode(bad);

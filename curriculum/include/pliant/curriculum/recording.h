@@ -34,8 +34,11 @@ int RecordBytes();
 void AppendRecord(const haptics::ServoSample& sample, std::vector<std::uint8_t>* blob);
 /// Encodes `count` samples as one chunk blob (header + records). Allocates.
 std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int count);
-/// Decodes a chunk blob, appending its samples to `out`. Errors (bad magic, record size, length)
-/// name the rule; `source` names the chunk in messages ("session 12 chunk 7").
+/// Decodes a chunk blob, appending its samples to `out` (nothing appended on an error). Errors
+/// (bad magic, record size, length, no records, a full_update byte other than 0 or
+/// 1) name the rule; `source` names the chunk in messages ("session 12 chunk 7"). A
+/// decoded chunk encodes back to the same bytes, except that a signalling NaN stored in a 32-bit
+/// field comes back quiet.
 core::Status DecodeChunk(const std::uint8_t* data, std::size_t size, const std::string& source,
                          std::vector<haptics::ServoSample>* out);
 
