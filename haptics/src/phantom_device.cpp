@@ -1,5 +1,5 @@
 // OpenHaptics HD backend (phantom_device.h). Compiled only with the SDK (PLIANT_HAVE_OPENHAPTICS);
-// reviewed against the HD API reference, never compiled or run here.
+// compiled against the OpenHaptics 3.0 Linux SDK's headers, never run on a device here.
 
 #include "pliant/haptics/phantom_device.h"
 
