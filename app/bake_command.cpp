@@ -39,7 +39,9 @@ constexpr const char* kBakeUsage =
     "and duplicate faces, floating debris, borders, orientation, holes), simplifies it to a\n"
     "triangle budget, builds its collision BVH and bounding sphere, and writes a baked mesh file\n"
     "that runs load without repeating any of it. Every repair is reported. With --verify, loads\n"
-    "a baked file with every check (version, size, checksum, structure) and prints its summary.\n"
+    "a baked file with every check (version, size, checksum, structure), recomputes from its\n"
+    "bodies what it can of the summary (components, boundary edges, holes left open,\n"
+    "self-intersections when not simplified; bounds for input_triangles) and prints it.\n"
     "\n"
     "options:\n"
     "  --out FILE            the baked mesh file to write (written only when the bake succeeds)\n"
@@ -515,16 +517,39 @@ int RunVerify(const BakeArgs& a, Clock::time_point start) {
     std::cerr << s.message() << "\n";
     return kExitBadInput;
   }
+  // The summary against the bodies: a file whose summary was edited (its checksum recomputed)
+  // passes the load but not this. Each disagreement is one line naming the file and the field.
+  core::BakedSummaryCheck check;
+  core::CheckBakedMeshSummary(mesh, &check);
+  if (!check.mismatches.empty()) {
+    for (const core::BakedSummaryMismatch& m : check.mismatches) {
+      if (m.stored.empty()) {
+        std::cerr << a.verify << ": " << m.field << ": " << m.recomputed << " (" << m.rule
+                  << ")\n";
+      } else {
+        std::cerr << a.verify << ": summary field \"" << m.field << "\" is " << m.stored
+                  << ", the bodies give " << m.recomputed << " (" << m.rule << ")\n";
+      }
+    }
+    std::cerr << a.verify << ": the summary disagrees with the stored bodies in "
+              << check.mismatches.size()
+              << (check.mismatches.size() == 1 ? " field" : " fields")
+              << " (edited after the bake?)\n";
+    return kExitBadInput;
+  }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   if (a.json) {
     nlohmann::json j = SummaryJson(mesh, stats, a.verify);
     j["valid"] = true;
+    j["summary_recomputed"] = check.recomputed;
+    j["summary_bounded"] = check.bounded;
+    j["summary_not_checked"] = check.not_checked;
     j["seconds"] = seconds;
     std::cout << JsonText(j) << "\n";
     return kExitOk;
   }
   std::cout << "verify " << a.verify << ": valid (format " << stats.format_version
-            << ", checksum and structure checked)\n"
+            << ", checksum, structure and summary checked)\n"
             << "  source       " << mesh.info.source_file << " (" << mesh.info.source_format
             << "), " << Num(mesh.info.unit_scale_m) << " m per unit\n";
   PrintSummary(mesh, stats, a.verify);
@@ -535,6 +560,16 @@ int RunVerify(const BakeArgs& a, Clock::time_point start) {
               << (b.closed ? "closed" : "open") << ", BVH " << b.bvh.nodes().size()
               << " nodes depth " << b.bvh.depth() << ", sphere radius "
               << Num(b.sphere.radius_m * 1e3) << " mm\n";
+  }
+  auto join = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (const std::string& x : v) out += (out.empty() ? "" : ", ") + x;
+    return out;
+  };
+  std::cout << "  summary      recomputed from the bodies: " << join(check.recomputed)
+            << "; bounded: " << join(check.bounded) << "\n";
+  for (const std::string& n : check.not_checked) {
+    std::cout << "               not checked: " << n << "\n";
   }
   std::cout << "  time         " << Num(seconds, 3) << " s\n";
   return kExitOk;

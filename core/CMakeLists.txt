@@ -13,6 +13,7 @@ set_target_properties(pliant_core_cgal PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_library(pliant_core STATIC
   $<TARGET_OBJECTS:pliant_core_cgal>
   src/baked_mesh.cpp
+  src/baked_mesh_summary.cpp
   src/band_lu.cpp
   src/beam_element.cpp
   src/bounding_sphere.cpp

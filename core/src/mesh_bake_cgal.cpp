@@ -190,6 +190,27 @@ Status MeshUnion(const TriangleMesh& a, const TriangleMesh& b, TriangleMesh* out
   return MeshBoolean(a, b, BooleanOp::kUnion, out);
 }
 
+Status CountSelfIntersections(const TriangleMesh& mesh, int* pairs) {
+  if (pairs == nullptr) return Status::Error("self-intersections: \"pairs\" must not be null");
+  *pairs = 0;
+  if (Status s = ValidateTriangleMesh(mesh); !s.ok()) {
+    return Status::Error("self-intersections: " + s.message());
+  }
+  try {
+    SurfaceMesh sm;
+    if (Status s = ToSurfaceMesh(mesh, "self-intersections", &sm); !s.ok()) return s;
+    // The same call as stage 8 of the bake.
+    std::vector<std::pair<FaceIndex, FaceIndex>> found;
+    PMP::self_intersections(sm.faces(), sm, std::back_inserter(found));
+    *pairs = static_cast<int>(found.size());
+    return Status::Ok();
+  } catch (const std::exception& e) {
+    return Status::Error(std::string("self-intersections: CGAL failed: ") + e.what());
+  } catch (...) {
+    return Status::Error("self-intersections: CGAL failed (unknown exception)");
+  }
+}
+
 namespace {
 
 // ---------------------------------------------------------------------------------------------

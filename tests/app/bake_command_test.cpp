@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -117,6 +118,13 @@ BakedMesh ExpectJsonMatchesFile(const Json& j, const fs::path& path) {
   for (const auto& b : mesh.bodies) triangles += b.mesh.num_triangles();
   EXPECT_EQ(triangles, j.at("triangles").get<int>());
   EXPECT_GE(j.at("seconds").get<double>(), 0.0);
+  // Every good bake agrees with the summary recomputed from its bodies (what --verify checks).
+  pliant::core::BakedSummaryCheck check;
+  pliant::core::CheckBakedMeshSummary(mesh, &check);
+  for (const pliant::core::BakedSummaryMismatch& m : check.mismatches) {
+    ADD_FAILURE() << path << ": " << m.field << ": stored " << m.stored << ", bodies give "
+                  << m.recomputed << " (" << m.rule << ")";
+  }
   return mesh;
 }
 
@@ -392,6 +400,63 @@ TEST_F(BakeCliTest, VerifyAcceptsABakedFileAndNamesTheRuleOfEachDamagedOne) {
   Write("empty.pbk", "");
   ExpectOneLineError(Run({"--verify", "empty.pbk"}), 2, "empty.pbk: ", "empty file");
   ExpectOneLineError(Run({"--verify", "missing.pbk"}), 2, "missing.pbk: ", "cannot read");
+}
+
+TEST_F(BakeCliTest, VerifyRefusesAnEditedSummaryNamingEachFieldStoredAndRecomputed) {
+  // Issue 14, item 12: the molar crown's summary edited (input_triangles 2 for 5,588 triangles,
+  // components 5,588 for one body, self_intersections 2147483647) and its CRC recomputed.
+  PLIANT_REQUIRE_MESH("molar_crown_fdi36.obj");
+  const RunResult bake = Run({SharedMesh("molar_crown_fdi36.obj"), "--out", "good.pbk"});
+  ASSERT_EQ(bake.exit_code, 0) << bake.err;
+  const RunResult good = Run({"--verify", "good.pbk", "--json"});
+  ASSERT_EQ(good.exit_code, 0) << good.err;
+  const Json j = ParseJson(good);
+  for (const char* field : {"components", "boundary_edges", "self_intersections"}) {
+    EXPECT_NE(std::find(j.at("summary_recomputed").begin(), j.at("summary_recomputed").end(),
+                        field),
+              j.at("summary_recomputed").end())
+        << field << " in " << j.dump();
+  }
+  std::string bytes = ReadAll(dir_ / "good.pbk");
+  // The i32 summary after the two strings and unit_scale_m (baked_mesh.h's metadata).
+  auto u32 = [&](size_t at) {
+    std::uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) {
+      v |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+    }
+    return v;
+  };
+  auto put = [&](size_t at, std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) bytes[at + i] = static_cast<char>((v >> (8 * i)) & 0xffu);
+  };
+  const size_t source = 40;
+  const size_t format = source + 4 + u32(source);
+  const size_t summary = format + 4 + u32(format) + 8;
+  ASSERT_EQ(u32(summary), 5588u);      // input_triangles
+  ASSERT_EQ(u32(summary + 12), 1u);    // components
+  ASSERT_EQ(u32(summary + 28), 0u);    // self_intersections
+  put(summary, 2);
+  put(summary + 12, 5588);
+  put(summary + 28, 2147483647u);
+  const uLong crc = crc32(crc32(0L, Z_NULL, 0),
+                          reinterpret_cast<const Bytef*>(bytes.data()) + 40,
+                          static_cast<uInt>(bytes.size() - 40));
+  put(32, static_cast<std::uint32_t>(crc));
+  Write("edited.pbk", bytes);
+  for (const bool json : {false, true}) {
+    const RunResult r = json ? Run({"--verify", "edited.pbk", "--json"})
+                             : Run({"--verify", "edited.pbk"});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    for (const char* line :
+         {"edited.pbk: summary field \"input_triangles\" is 2, the bodies give 5588 (",
+          "edited.pbk: summary field \"components\" is 5588, the bodies give 1 (",
+          "edited.pbk: summary field \"self_intersections\" is 2147483647, the bodies give 0 (",
+          "edited.pbk: the summary disagrees with the stored bodies in 3 fields"}) {
+      EXPECT_NE(r.err.find(line), std::string::npos) << line << " in:\n" << r.err;
+    }
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 4) << r.err;
+  }
 }
 
 // ---- Shared real meshes (../shared/meshes/README.md) -------------------------------------------

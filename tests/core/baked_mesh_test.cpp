@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "pliant/core/mesh_bake.h"
 #include "pliant/core/mesh_import.h"
 #include "procedural_meshes.h"
 
@@ -660,6 +661,199 @@ TriangleMesh FirstTriangles(int nt) {
   TriangleMesh mesh;
   EXPECT_TRUE(MakeTriangleMesh(full.vertices_m, full.triangles, &mesh).ok());
   return mesh;
+}
+
+// ---- The summary against the bodies (issue 14, item 12) -------------------------------------
+
+// `inputs` baked as `pliant bake` does (BakeMesh per body, the summary summed over bodies, repairs
+// in order), ready to save.
+BakedMesh BakeLikeTheCommand(const std::vector<TriangleMesh>& inputs, const BakeOptions& options) {
+  BakedMesh baked;
+  BakedMeshInfo& info = baked.info;
+  info.source_file = "input.obj";
+  info.source_format = "obj";
+  info.unit_scale_m = 1e-3;
+  info.bodies_split = inputs.size() > 1;
+  info.closed = true;
+  for (const TriangleMesh& input : inputs) {
+    info.input_triangles += input.num_triangles();
+    TriangleMesh mesh;
+    BakeReport report;
+    const Status s = BakeMesh(input, options, &mesh, &report);
+    EXPECT_TRUE(s.ok()) << s.message();
+    baked.bodies.push_back(MakeBody(mesh, report.closed));
+    info.triangles += report.triangles;
+    info.vertices += report.vertices;
+    info.components += report.components;
+    info.closed = info.closed && report.closed;
+    info.boundary_edges += report.boundary_edges;
+    info.holes_found += report.holes_found;
+    info.holes_filled += report.holes_filled;
+    info.self_intersections += report.self_intersections;
+    info.hausdorff_error_m = std::max(info.hausdorff_error_m, report.hausdorff_error_m);
+    info.repairs.insert(info.repairs.end(), report.repairs.begin(), report.repairs.end());
+  }
+  return baked;
+}
+
+std::string Fields(const BakedSummaryCheck& c) {
+  std::string out;
+  for (const BakedSummaryMismatch& m : c.mismatches) {
+    out += m.field + " (stored " + m.stored + ", bodies " + m.recomputed + ": " + m.rule + "); ";
+  }
+  return out;
+}
+
+const BakedSummaryMismatch* FindMismatch(const BakedSummaryCheck& c, const std::string& field) {
+  for (const BakedSummaryMismatch& m : c.mismatches) {
+    if (m.field == field) return &m;
+  }
+  return nullptr;
+}
+
+// An icosphere with a cap of triangles removed (one hole) and a duplicated face (a repair), and
+// two spheres far apart as one body (two components).
+TriangleMesh HoledSphere() {
+  TriangleMesh m = test::Icosphere(2, 0.01);
+  std::vector<Eigen::Vector3i> kept;
+  for (const Eigen::Vector3i& t : m.triangles) {
+    const bool cap = m.vertices_m[t[0]].z() > 0.009 && m.vertices_m[t[1]].z() > 0.009 &&
+                     m.vertices_m[t[2]].z() > 0.009;
+    if (!cap) kept.push_back(t);
+  }
+  kept.push_back(kept[3]);
+  TriangleMesh out;
+  EXPECT_TRUE(MakeTriangleMesh(m.vertices_m, kept, &out).ok());
+  return out;
+}
+
+TriangleMesh TwoSpheres() {
+  const TriangleMesh a = test::Icosphere(1, 0.01);
+  std::vector<Eigen::Vector3d> v = a.vertices_m;
+  std::vector<Eigen::Vector3i> t = a.triangles;
+  const int n = static_cast<int>(v.size());
+  for (const Eigen::Vector3d& p : a.vertices_m) v.push_back(p + Eigen::Vector3d(0.05, 0, 0));
+  for (const Eigen::Vector3i& tri : a.triangles) t.push_back(tri + Eigen::Vector3i::Constant(n));
+  TriangleMesh out;
+  EXPECT_TRUE(MakeTriangleMesh(std::move(v), std::move(t), &out).ok());
+  return out;
+}
+
+TEST_F(BakedMeshFile, EveryGoodBakeAgreesWithItsRecomputedSummary) {
+  struct Case {
+    std::string name;
+    std::vector<TriangleMesh> inputs;
+    BakeOptions options;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"sphere", {test::Icosphere(3, 0.01)}, {}});
+  cases.push_back({"grid (a sheet: its hole stays open)", {test::FlatGrid(6, 0.002)}, {}});
+  cases.push_back({"holed sphere, filled", {HoledSphere()}, {}});
+  BakeOptions open;
+  open.holes = HoleMode::kMarkOpen;
+  cases.push_back({"holed sphere, left open", {HoledSphere()}, open});
+  BakeOptions budget;
+  budget.max_triangles = 200;
+  cases.push_back({"sphere simplified", {test::Icosphere(3, 0.01)}, budget});
+  cases.push_back({"two spheres in one body, and a box as a second body",
+                   {TwoSpheres(), test::Box({0.01, 0.02, 0.03})},
+                   {}});
+  const fs::path molar = fs::path(PLIANT_SHARED_MESH_DIR) / "molar_crown_fdi47_with_debris.obj";
+  if (fs::exists(molar)) {
+    std::vector<TriangleMesh> meshes;
+    MeshImportOptions import;
+    import.unit_scale_m = 1e-3;
+    ASSERT_TRUE(ImportMesh(molar.string(), import, &meshes, nullptr).ok());
+    cases.push_back({"molar with debris", meshes, {}});
+  }
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const BakedMesh baked = BakeLikeTheCommand(c.inputs, c.options);
+    ASSERT_TRUE(SaveBakedMesh(baked, Path("good.pbk")).ok());
+    BakedMesh loaded;
+    ASSERT_TRUE(LoadBakedMesh(Path("good.pbk"), &loaded).ok());
+    BakedSummaryCheck check;
+    CheckBakedMeshSummary(loaded, &check);
+    EXPECT_TRUE(check.mismatches.empty()) << Fields(check);
+    for (const char* field : {"components", "boundary_edges", "closed",
+                              "holes_found - holes_filled", "holes_filled"}) {
+      EXPECT_NE(std::find(check.recomputed.begin(), check.recomputed.end(), field),
+                check.recomputed.end())
+          << field;
+    }
+  }
+}
+
+TEST_F(BakedMeshFile, EditedSummaryWithRecomputedChecksumLoadsButEachFieldIsNamed) {
+  // The issue's edit: input_triangles 2, components 5588, self_intersections 2147483647, the CRC
+  // recomputed. The load accepts it (the summary is not used by a run); the recount does not.
+  const BakedMesh baked = BakeLikeTheCommand({test::Icosphere(3, 0.01)}, {});
+  ASSERT_EQ(baked.info.triangles, 1280);
+  ASSERT_EQ(baked.info.input_triangles, 1280);
+  ASSERT_TRUE(SaveBakedMesh(baked, Path("good.pbk")).ok());
+  const std::string bytes = ReadBytes(Path("good.pbk"));
+  // The i32 summary fields follow the two strings and unit_scale_m (the design note's metadata).
+  const size_t summary = kBakedMeshHeaderBytes + 4 + baked.info.source_file.size() + 4 +
+                         baked.info.source_format.size() + 8;
+  auto field = [&](int index) { return summary + 4 * static_cast<size_t>(index); };
+  std::string b = bytes;
+  PutU32(&b, field(0), 2);             // input_triangles
+  PutU32(&b, field(3), 5588);          // components
+  PutU32(&b, field(7), 0x7fffffffu);   // self_intersections
+  FixChecksum(&b);
+  WriteBytes(Path("edited.pbk"), b);
+  BakedMesh loaded;
+  const Status s = LoadBakedMesh(Path("edited.pbk"), &loaded);
+  ASSERT_TRUE(s.ok()) << s.message();
+  BakedSummaryCheck check;
+  CheckBakedMeshSummary(loaded, &check);
+  ASSERT_EQ(check.mismatches.size(), 3u) << Fields(check);
+  const BakedSummaryMismatch* m = FindMismatch(check, "input_triangles");
+  ASSERT_NE(m, nullptr) << Fields(check);
+  EXPECT_EQ(m->stored, "2");
+  EXPECT_EQ(m->recomputed, "1280");
+  m = FindMismatch(check, "components");
+  ASSERT_NE(m, nullptr) << Fields(check);
+  EXPECT_EQ(m->stored, "5588");
+  EXPECT_EQ(m->recomputed, "1");
+  m = FindMismatch(check, "self_intersections");
+  ASSERT_NE(m, nullptr) << Fields(check);
+  EXPECT_EQ(m->stored, "2147483647");
+  EXPECT_EQ(m->recomputed, "0");
+  // The other fields, one at a time on the open grid (a sheet: 1 hole found, left open).
+  const BakedMesh grid = BakeLikeTheCommand({test::FlatGrid(6, 0.002)}, {});
+  ASSERT_FALSE(grid.info.closed);
+  ASSERT_EQ(grid.info.holes_found, 1);
+  ASSERT_TRUE(SaveBakedMesh(grid, Path("grid.pbk")).ok());
+  const std::string grid_bytes = ReadBytes(Path("grid.pbk"));
+  struct Edit {
+    int index;
+    std::uint32_t value;
+    std::string field;
+  };
+  const std::vector<Edit> edits = {
+      {4, static_cast<std::uint32_t>(grid.info.boundary_edges + 1), "boundary_edges"},
+      {5, 3, "holes_found - holes_filled"},
+      {6, 1, "holes_filled"},
+  };
+  for (const Edit& e : edits) {
+    SCOPED_TRACE(e.field);
+    std::string g = grid_bytes;
+    PutU32(&g, field(e.index), e.value);
+    FixChecksum(&g);
+    WriteBytes(Path("edited.pbk"), g);
+    ASSERT_TRUE(LoadBakedMesh(Path("edited.pbk"), &loaded).ok());
+    CheckBakedMeshSummary(loaded, &check);
+    EXPECT_NE(FindMismatch(check, e.field), nullptr) << Fields(check);
+  }
+  // A Hausdorff error without a simplification.
+  std::string h = grid_bytes;
+  PutF64(&h, field(9), 1e-3);  // after the 8 i32 fields and the u32 closed
+  FixChecksum(&h);
+  WriteBytes(Path("edited.pbk"), h);
+  ASSERT_TRUE(LoadBakedMesh(Path("edited.pbk"), &loaded).ok());
+  CheckBakedMeshSummary(loaded, &check);
+  EXPECT_NE(FindMismatch(check, "hausdorff_error_m"), nullptr) << Fields(check);
 }
 
 TEST(TriangleBvhRestore, BuiltTreeRestoresToIdenticalArrays) {

@@ -179,4 +179,51 @@ Status SaveBakedMesh(const BakedMesh& mesh, const std::string& path,
 /// version, the file size and the checksum when the header and checksum are valid.
 Status LoadBakedMesh(const std::string& path, BakedMesh* out, BakedFileStats* stats = nullptr);
 
+/// A summary field of a baked file that disagrees with what its stored bodies give
+/// (CheckBakedMeshSummary).
+struct BakedSummaryMismatch {
+  /// The field as the file and `--verify --json` name it ("components", "input_triangles", ...;
+  /// "closed (body 2)" for a body's flag).
+  std::string field;
+  /// Its stored value, as text ("5588").
+  std::string stored;
+  /// What the bodies give: a value ("1"), or a bound for a field that describes the mesh before
+  /// the bake (">= 5588").
+  std::string recomputed;
+  /// How the recomputed value follows from the bodies, one phrase.
+  std::string rule;
+};
+
+/// What CheckBakedMeshSummary compared.
+struct BakedSummaryCheck {
+  /// Every disagreement, in the file's field order; empty when the summary agrees.
+  std::vector<BakedSummaryMismatch> mismatches;
+  /// Fields recomputed from the bodies and compared exactly.
+  std::vector<std::string> recomputed;
+  /// Fields checked against a bound (they describe the mesh before the bake's repairs).
+  std::vector<std::string> bounded;
+  /// Fields not checked, each with the reason ("unit_scale_m: a choice at import").
+  std::vector<std::string> not_checked;
+};
+
+/// Recomputes from the stored bodies what `pliant bake` reported in the summary and compares
+/// (`pliant bake --verify`). LoadBakedMesh has already checked the totals (triangles, vertices,
+/// closed); this adds what needs the edges of every body (an O(T log T) sort) and, for a bake
+/// that did not simplify, CGAL's self-intersection count (about a second for 10^5 triangles), so
+/// it is not part of a load. The rules, each one a bake cannot break (mesh_bake.h's stages):
+///  - exact: components (edge-connected, summed over bodies); boundary_edges (edges of one face);
+///    each body's closed flag (no boundary edge); holes_found - holes_filled = the boundary cycles
+///    left (simplification keeps border edges and never joins two border vertices);
+///    holes_filled = the sum of the "fill_holes" repair counts; self_intersections = CGAL's count
+///    when no "simplify" repair (the bake counts before simplifying); hausdorff_error_m = 0 when
+///    no "simplify" repair;
+///  - bounds: input_triangles = triangles + faces removed by the counted repairs
+///    ("remove_collapsed_faces", "remove_duplicate_faces", "remove_degenerate_faces",
+///    "simplify") + debris triangles when no hole was filled (exact without "remove_debris"),
+///    else >= the removed faces + one triangle per component; holes_found >= the holes the
+///    hole repairs account for.
+/// A body that is not a manifold, consistently oriented surface (no bake writes one) is itself a
+/// mismatch, and its edge-derived fields are not recounted. `out` is replaced. Never throws.
+void CheckBakedMeshSummary(const BakedMesh& mesh, BakedSummaryCheck* out);
+
 }  // namespace pliant::core

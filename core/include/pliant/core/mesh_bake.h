@@ -115,6 +115,15 @@ struct BakeReport {
 Status BakeMesh(const TriangleMesh& input, const BakeOptions& options, TriangleMesh* out,
                 BakeReport* report);
 
+/// Counts the intersecting face pairs of `mesh` into `pairs` exactly as stage 8 of BakeMesh does
+/// (PMP::self_intersections on a Surface_mesh of the same vertices and faces, EPICK exact
+/// predicates; faces sharing a vertex or an edge count only when they meet elsewhere too), so a
+/// baked body that was not simplified gives the count its bake reported. `mesh` must pass
+/// ValidateTriangleMesh and be a manifold, consistently oriented surface (a bake's result is);
+/// otherwise it fails naming the triangle. Time O(T log T) (CGAL's box intersection): about a
+/// second for 10^5 triangles. Never throws.
+Status CountSelfIntersections(const TriangleMesh& mesh, int* pairs);
+
 /// `a` minus `b` (CGAL corefinement), both closed, outward, without self-intersections; the result
 /// is closed and outward with normals computed. Fails with a message when an input is not closed or
 /// self-intersects, or when CGAL cannot produce the result. Never throws.
