@@ -7,7 +7,11 @@ set(_fuzz_libs pliant_curriculum pliant_haptics pliant_core)
 
 add_executable(pliant_fuzz_replay replay_main.cpp ${_fuzz_sources})
 target_link_libraries(pliant_fuzz_replay PRIVATE ${_fuzz_libs})
-target_compile_definitions(pliant_fuzz_replay PRIVATE PLIANT_FUZZ_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+target_compile_definitions(pliant_fuzz_replay PRIVATE PLIANT_FUZZ_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
+                           PLIANT_FUZZ_ANATOMY_DIR="${PROJECT_BINARY_DIR}/assets/anatomy")
+# The scene and scenario targets resolve "@anatomy/" meshes: without them every seed would be
+# refused at its first object, and the fuzzing would stop there.
+add_dependencies(pliant_fuzz_replay pliant_anatomy_assets)
 pliant_target_defaults(pliant_fuzz_replay)
 
 file(STRINGS corpora.txt _fuzz_lines REGEX "^[a-z_]+ ")
@@ -32,7 +36,9 @@ if(PLIANT_FUZZ)
     add_executable(pliant_fuzz_${_name} libfuzzer_main.cpp ${_fuzz_sources})
     target_link_libraries(pliant_fuzz_${_name} PRIVATE ${_fuzz_libs})
     target_compile_definitions(pliant_fuzz_${_name} PRIVATE PLIANT_FUZZ_NAME="${_name}"
-                               PLIANT_FUZZ_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+                               PLIANT_FUZZ_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
+                               PLIANT_FUZZ_ANATOMY_DIR="${PROJECT_BINARY_DIR}/assets/anatomy")
+    add_dependencies(pliant_fuzz_${_name} pliant_anatomy_assets)
     pliant_target_defaults(pliant_fuzz_${_name})
     target_link_options(pliant_fuzz_${_name} PRIVATE -fsanitize=fuzzer)
     add_dependencies(pliant_fuzz_all pliant_fuzz_${_name})

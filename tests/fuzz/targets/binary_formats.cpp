@@ -24,7 +24,8 @@ void RemoveScratch(const std::string& path) {
 
 }  // namespace
 
-// A loaded baked file always validates (LoadBakedMesh promises it), and a refusal names the path.
+// A loaded baked file always validates (LoadBakedMesh promises it) and its summary can be
+// checked against its bodies; a refusal names the path.
 PLIANT_FUZZ_TARGET(baked_mesh) {
   static const std::string path = pliant::fuzz::ScratchPath("baked_mesh", ".pbk");
   pliant::fuzz::WriteScratch(path, data, size);
@@ -36,6 +37,12 @@ PLIANT_FUZZ_TARGET(baked_mesh) {
     const pliant::core::Status valid = pliant::core::ValidateBakedMesh(mesh);
     PLIANT_FUZZ_CHECK(valid.ok(), valid.message());
     pliant::fuzz::NoteAccepted();
+    // What `bake --verify` does next: the summary against the stored bodies (item 12).
+    pliant::core::BakedSummaryCheck check;
+    pliant::core::CheckBakedMeshSummary(mesh, &check);
+    for (const pliant::core::BakedSummaryMismatch& m : check.mismatches) {
+      PLIANT_FUZZ_CHECK(!m.field.empty() && !m.stored.empty() && !m.recomputed.empty(), m.field);
+    }
   }
   RemoveScratch(path);
   return 0;

@@ -29,6 +29,15 @@ void CheckRefusal(const pliant::core::Status& s, const std::string& source) {
   PLIANT_FUZZ_CHECK(s.message().find(source) != std::string::npos, s.message());
 }
 
+// The generated anatomy of this build tree, where the scenes' "@anatomy/" meshes resolve.
+void UseBuildAnatomy() {
+  static const bool added = [] {
+    pliant::haptics::AddSceneSearchPath(PLIANT_FUZZ_ANATOMY_DIR);
+    return true;
+  }();
+  (void)added;
+}
+
 std::string ReadAsset(const std::string& relative) {
   std::ifstream f(std::filesystem::path(PLIANT_FUZZ_ASSET_DIR) / relative, std::ios::binary);
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -46,6 +55,7 @@ PLIANT_FUZZ_TARGET(rod_config) {
 }
 
 PLIANT_FUZZ_TARGET(scene) {
+  UseBuildAnatomy();
   const std::string source = "fuzz_scene.json";
   pliant::haptics::SceneSpec spec;
   const pliant::core::Status s =
@@ -58,6 +68,7 @@ PLIANT_FUZZ_TARGET(scene) {
 // The scenario's own "scene" names one of the shipped scenes, whose text is parsed with it (as a
 // replay from the database does); an unknown name uses canal_niti.
 PLIANT_FUZZ_TARGET(scenario) {
+  UseBuildAnatomy();
   static const std::map<std::string, std::string> scenes = [] {
     std::map<std::string, std::string> m;
     for (const char* name : {"canal_niti", "cavity_exploration", "cavity_molar",
