@@ -448,20 +448,8 @@ int RunBake(const BakeArgs& a, Clock::time_point start) {
     body.closed = report.closed;
     baked.bodies.push_back(std::move(body));
     // Summary.
-    info.triangles += report.triangles;
-    info.vertices += report.vertices;
-    info.components += report.components;
-    info.closed = info.closed && report.closed;
-    info.boundary_edges += report.boundary_edges;
-    info.holes_found += report.holes_found;
-    info.holes_filled += report.holes_filled;
-    info.self_intersections += report.self_intersections;
-    info.hausdorff_error_m = std::max(info.hausdorff_error_m, report.hausdorff_error_m);
-    for (const core::BakeRepair& r : report.repairs) {
-      info.repairs.push_back(
-          {r.kind, r.count,
-           imported.size() > 1 ? "body " + std::to_string(i) + ": " + r.detail : r.detail});
-    }
+    core::AddBodyToSummary(report, imported.size() > 1 ? "body " + std::to_string(i) + ": " : "",
+                           &info);
   }
   progress.Clear();
   // 4. The result must be a valid baked mesh (a bake bug is a bake failure, not bad input).

@@ -703,4 +703,20 @@ Status LoadBakedMesh(const std::string& path, BakedMesh* out, BakedFileStats* st
   return Status::Ok();
 }
 
+void AddBodyToSummary(const BakeReport& report, const std::string& detail_prefix,
+                      BakedMeshInfo* info) {
+  info->triangles += report.triangles;
+  info->vertices += report.vertices;
+  info->components += report.components;
+  info->closed = info->closed && report.closed;
+  info->boundary_edges += report.boundary_edges;
+  info->holes_found += report.holes_found;
+  info->holes_filled += report.holes_filled;
+  info->self_intersections += report.self_intersections;
+  info->hausdorff_error_m = std::max(info->hausdorff_error_m, report.hausdorff_error_m);
+  for (const BakeRepair& r : report.repairs) {
+    info->repairs.push_back({r.kind, r.count, detail_prefix + r.detail});
+  }
+}
+
 }  // namespace pliant::core

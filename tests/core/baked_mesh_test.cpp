@@ -682,16 +682,7 @@ BakedMesh BakeLikeTheCommand(const std::vector<TriangleMesh>& inputs, const Bake
     const Status s = BakeMesh(input, options, &mesh, &report);
     EXPECT_TRUE(s.ok()) << s.message();
     baked.bodies.push_back(MakeBody(mesh, report.closed));
-    info.triangles += report.triangles;
-    info.vertices += report.vertices;
-    info.components += report.components;
-    info.closed = info.closed && report.closed;
-    info.boundary_edges += report.boundary_edges;
-    info.holes_found += report.holes_found;
-    info.holes_filled += report.holes_filled;
-    info.self_intersections += report.self_intersections;
-    info.hausdorff_error_m = std::max(info.hausdorff_error_m, report.hausdorff_error_m);
-    info.repairs.insert(info.repairs.end(), report.repairs.begin(), report.repairs.end());
+    AddBodyToSummary(report, "", &info);
   }
   return baked;
 }

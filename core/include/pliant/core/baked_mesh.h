@@ -169,6 +169,13 @@ Status ValidateBakedMesh(const BakedMesh& mesh);
 Status SaveBakedMesh(const BakedMesh& mesh, const std::string& path,
                      BakedFileStats* stats = nullptr);
 
+/// Adds one body's bake report to a file's summary, as `pliant bake` writes it: the counts summed,
+/// `closed` and-ed, the Hausdorff error the largest, the repairs appended with `detail_prefix`
+/// (e.g. "body 2: " in a file of several bodies, else empty) before each detail.
+/// input_triangles and the import fields are the caller's.
+void AddBodyToSummary(const BakeReport& report, const std::string& detail_prefix,
+                      BakedMeshInfo* info);
+
 /// Reads the baked mesh file at `path` into `out` (replaced only on success). Validates in the
 /// order of the design note; the error starts with the path and names the rule ("<path>: not a
 /// Pliant baked mesh (bad magic)", "<path>: format version 7 is not supported (this build reads
