@@ -1,6 +1,8 @@
 // Fuzz targets of the binary files a user may hand the program: a baked mesh (.pbk), a recording
 // chunk as stored in the database, a database file, and a mesh through the import sandbox.
 
+#include <zlib.h>
+
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -26,9 +28,24 @@ void RemoveScratch(const std::string& path) {
 
 // A loaded baked file always validates (LoadBakedMesh promises it) and its summary can be
 // checked against its bodies; a refusal names the path.
+//
+// The file's CRC-32 would stop nearly every mutation at the checksum, so for inputs whose last byte
+// is odd the target first makes the header agree with the bytes (payload size at offset 24, CRC
+// at offset 32, of the 40-byte header): half the runs reach the body parser, half the checksum.
 PLIANT_FUZZ_TARGET(baked_mesh) {
   static const std::string path = pliant::fuzz::ScratchPath("baked_mesh", ".pbk");
-  pliant::fuzz::WriteScratch(path, data, size);
+  constexpr std::size_t kHeader = pliant::core::kBakedMeshHeaderBytes;
+  if (size > kHeader && (data[size - 1] & 1) != 0) {
+    std::vector<std::uint8_t> fixed(data, data + size);
+    const std::uint64_t payload = size - kHeader;
+    for (int k = 0; k < 8; ++k) fixed[24 + k] = static_cast<std::uint8_t>(payload >> (8 * k));
+    const std::uint32_t crc = static_cast<std::uint32_t>(
+        crc32(crc32(0L, Z_NULL, 0), fixed.data() + kHeader, static_cast<uInt>(payload)));
+    for (int k = 0; k < 4; ++k) fixed[32 + k] = static_cast<std::uint8_t>(crc >> (8 * k));
+    pliant::fuzz::WriteScratch(path, fixed.data(), fixed.size());
+  } else {
+    pliant::fuzz::WriteScratch(path, data, size);
+  }
   pliant::core::BakedMesh mesh;
   const pliant::core::Status s = pliant::core::LoadBakedMesh(path, &mesh);
   if (!s.ok()) {
