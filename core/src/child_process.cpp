@@ -248,6 +248,10 @@ Status RunInChildProcess(const ChildLimits& limits, const ChildWork& work, std::
                            " s of CPU time");
     }
     if (sig == SIGKILL) return Status::Error("was killed by the system (signal 9)");
+    if (sig == SIGINT || sig == SIGTERM || sig == SIGHUP) {
+      return Status::Error(std::string("was interrupted (") + strsignal(sig) + ", signal " +
+                           std::to_string(sig) + ")");
+    }
     return Status::Error(std::string("crashed (") + strsignal(sig) + ", signal " +
                          std::to_string(sig) + ")");
   }
