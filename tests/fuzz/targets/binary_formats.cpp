@@ -57,8 +57,10 @@ PLIANT_FUZZ_TARGET(baked_mesh) {
     // What `bake --verify` does next: the summary against the stored bodies (item 12).
     pliant::core::BakedSummaryCheck check;
     pliant::core::CheckBakedMeshSummary(mesh, &check);
+    // Each disagreement names its field and what the bodies give (a body that is not a manifold
+    // surface has no stored value to quote: `stored` is empty then).
     for (const pliant::core::BakedSummaryMismatch& m : check.mismatches) {
-      PLIANT_FUZZ_CHECK(!m.field.empty() && !m.stored.empty() && !m.recomputed.empty(), m.field);
+      PLIANT_FUZZ_CHECK(!m.field.empty() && !m.recomputed.empty() && !m.rule.empty(), m.field);
     }
   }
   RemoveScratch(path);

@@ -192,7 +192,8 @@ struct BakedSummaryMismatch {
   /// The field as the file and `--verify --json` name it ("components", "input_triangles", ...;
   /// "closed (body 2)" for a body's flag).
   std::string field;
-  /// Its stored value, as text ("5588").
+  /// Its stored value, as text ("5588"); empty for a body that is not a manifold, consistently
+  /// oriented surface (field "body N"), which has no summary field of its own.
   std::string stored;
   /// What the bodies give: a value ("1"), or a bound for a field that describes the mesh before
   /// the bake (">= 5588").
