@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <mutex>
 #include <new>
 #include <numeric>
 #include <string>
@@ -733,6 +734,35 @@ Status ImportInProcess(const std::string& path, const MeshImportOptions& options
   return status;
 }
 
+// Runs assimp once in this process on three tiny built-in meshes (trusted input), so that the
+// import children forked later inherit its resolved symbols and touched pages instead of each
+// paying for them: measured 250 ms of a 290 ms isolated import of a 5,588-triangle OBJ before.
+void WarmImporterOnce() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    static const char kStl[] =
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+        "endloop\nendfacet\nendsolid t\n";
+    static const char kObj[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    static const char kPly[] =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    const std::pair<const char*, const char*> meshes[] = {{kStl, "stl"}, {kObj, "obj"}, {kPly, "ply"}};
+    for (const auto& [text, hint] : meshes) {
+      try {
+        Assimp::Importer importer;
+        if (importer.ReadFileFromMemory(text, std::strlen(text), 0, hint) != nullptr) {
+          importer.ApplyPostProcessing(aiProcess_RemoveComponent | aiProcess_Triangulate |
+                                       aiProcess_JoinIdenticalVertices);
+        }
+      } catch (...) {
+        // A warm-up only: the real import reports its own errors.
+      }
+    }
+  });
+}
+
 }  // namespace
 
 Status ImportMesh(const std::string& path, const MeshImportOptions& options,
@@ -781,6 +811,7 @@ Status ImportMesh(const std::string& path, const MeshImportOptions& options,
     return ImportInProcess(path, options, out, r, &out_of_memory);
   }
 
+  WarmImporterOnce();
   internal::ChildLimits limits;
   limits.wall_s = box.wall_limit_s;
   limits.cpu_s = box.cpu_limit_s;
