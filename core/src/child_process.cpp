@@ -12,7 +12,9 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <string>
 #include <new>
 #include <utility>
 
@@ -96,14 +98,16 @@ bool WriteAll(int fd, const char* data, std::size_t size) {
   }
   signal(SIGPIPE, SIG_IGN);
   // The library's own diagnostics (assimp's ai_assert text before its abort) would reach the
-  // user's terminal beside the caller's clear error; a sanitizer build keeps them for the report.
-#if !defined(PLIANT_CHILD_UNDER_ASAN)
-  if (const int null_fd = open("/dev/null", O_WRONLY | O_CLOEXEC); null_fd >= 0) {
-    dup2(null_fd, STDOUT_FILENO);
-    dup2(null_fd, STDERR_FILENO);
-    close(null_fd);
+  // user's terminal beside the caller's clear error. PLIANT_CHILD_STDERR=1 keeps them (and a
+  // sanitizer's report from the child) for whoever debugs the importer.
+  const char* keep = std::getenv("PLIANT_CHILD_STDERR");
+  if (keep == nullptr || std::string(keep) != "1") {
+    if (const int null_fd = open("/dev/null", O_WRONLY | O_CLOEXEC); null_fd >= 0) {
+      dup2(null_fd, STDOUT_FILENO);
+      dup2(null_fd, STDERR_FILENO);
+      close(null_fd);
+    }
   }
-#endif
   const rlimit no_core{0, 0};
   setrlimit(RLIMIT_CORE, &no_core);
   const rlim_t cpu = static_cast<rlim_t>(std::ceil(limits.cpu_s));

@@ -49,7 +49,8 @@ using ChildWork = std::function<bool(std::string* answer)>;
 /// path (the caller names the file): "crashed (Segmentation fault, signal 11)", "did not finish
 /// within 120 s", "used more than 120 s of CPU time", "needed more than 1.0 GiB of memory",
 /// "failed without an answer (exit status 1)", or why the child could not be started. The
-/// child's stdout and stderr go to /dev/null (kept under AddressSanitizer, for its reports).
+/// child's stdout and stderr go to /dev/null unless PLIANT_CHILD_STDERR=1 is set (for debugging
+/// the importer, or reading a sanitizer's report from the child).
 /// Never throws; always reaps the child.
 Status RunInChildProcess(const ChildLimits& limits, const ChildWork& work, std::string* answer);
 
