@@ -14,6 +14,8 @@ target_compile_definitions(pliant_fuzz_replay PRIVATE PLIANT_FUZZ_ASSET_DIR="${P
 add_dependencies(pliant_fuzz_replay pliant_anatomy_assets)
 pliant_target_defaults(pliant_fuzz_replay)
 
+# corpora.txt is read here, at configure time: an edit to it must re-run CMake.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS corpora.txt)
 file(STRINGS corpora.txt _fuzz_lines REGEX "^[a-z_]+ ")
 set(_fuzz_names "")
 foreach(_line IN LISTS _fuzz_lines)
