@@ -17,7 +17,6 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <mutex>
 #include <new>
 #include <numeric>
 #include <string>
@@ -737,9 +736,10 @@ Status ImportInProcess(const std::string& path, const MeshImportOptions& options
 // Runs assimp once in this process on three tiny built-in meshes (trusted input), so that the
 // import children forked later inherit its resolved symbols and touched pages instead of each
 // paying for them: measured 250 ms of a 290 ms isolated import of a 5,588-triangle OBJ before.
+// Once per process: a function-local static's initializer runs exactly once (core holds no
+// thread primitives of its own).
 void WarmImporterOnce() {
-  static std::once_flag once;
-  std::call_once(once, [] {
+  static const bool warmed = [] {
     static const char kStl[] =
         "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
         "endloop\nendfacet\nendsolid t\n";
@@ -760,7 +760,9 @@ void WarmImporterOnce() {
         // A warm-up only: the real import reports its own errors.
       }
     }
-  });
+    return true;
+  }();
+  (void)warmed;
 }
 
 }  // namespace
