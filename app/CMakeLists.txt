@@ -17,6 +17,7 @@ add_library(pliant_gui STATIC
   gui/gl_geometry.cpp
   gui/gui_app.cpp
   gui/i18n.cpp
+  gui/labels.cpp
   gui/instructor_screen.cpp
   gui/live_session.cpp
   gui/replay_model.cpp

@@ -5,6 +5,7 @@
 #include <system_error>
 
 #include "../app_paths.h"
+#include "fonts.h"
 
 namespace pliant::app::gui {
 namespace fs = std::filesystem;
@@ -33,11 +34,28 @@ void ScanFolder(const fs::path& dir, bool shipped, AppContext& ctx) {
       ctx.scenario_load_errors += entry.path + ": a shipped scenario is already named \"" + entry.name + "\"\n";
       continue;
     }
+    // Every text of the entry that a screen may show, in every language it has.
+    RequestGlyphs(entry.spec.title);
+    RequestGlyphs(entry.spec.description);
+    for (const auto& [lang, text] : entry.spec.instructions) RequestGlyphs(text);
+    RequestGlyphs(entry.spec.scene.instrument.description);
     ctx.scenarios.push_back(std::move(entry));
   }
 }
 
 }  // namespace
+
+void AppContext::Error(const std::string& message) {
+  status = message;
+  status_is_error = true;
+  RequestGlyphs(message);
+}
+
+void AppContext::Info(const std::string& message) {
+  status = message;
+  status_is_error = false;
+  RequestGlyphs(message);
+}
 
 std::string ScenarioUserDir(const AppContext& ctx) {
   return (fs::path(ctx.db_path).parent_path() / "scenarios").string();
@@ -48,6 +66,7 @@ void ReloadScenarios(AppContext& ctx) {
   ctx.scenario_load_errors.clear();
   ScanFolder(AssetDir() / "scenarios", true, ctx);
   ScanFolder(ScenarioUserDir(ctx), false, ctx);
+  RequestGlyphs(ctx.scenario_load_errors);
 }
 
 }  // namespace pliant::app::gui

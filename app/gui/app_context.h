@@ -58,8 +58,8 @@ struct AppContext {
   std::string requested_screen;                     ///< a screen asks the app to switch ("review", ...).
   std::int64_t requested_session = 0;               ///< with requested_screen "review": open its replay.
 
-  void Error(const std::string& message) { status = message; status_is_error = true; }
-  void Info(const std::string& message) { status = message; status_is_error = false; }
+  void Error(const std::string& message);
+  void Info(const std::string& message);
   /// The catalogue entry named `name`, or null.
   const ScenarioEntry* FindScenario(const std::string& name) const {
     for (const ScenarioEntry& e : scenarios)

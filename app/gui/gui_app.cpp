@@ -280,6 +280,12 @@ int App::Run(const GuiOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   while (exit_code == kExitOk && !glfwWindowShouldClose(window)) {
     glfwPollEvents();
+    // Texts met since the last frame whose glyphs the atlas lacks (fonts.h): a new atlas, and
+    // the renderer's texture made from it.
+    if (ctx_.frame > 0 && RebuildFontsIfNeeded()) {  // (frame 0: NewFrame makes the texture)
+      ImGui_ImplOpenGL3_DestroyFontsTexture();
+      ImGui_ImplOpenGL3_CreateFontsTexture();
+    }
     ImGui_ImplOpenGL3_NewFrame();
     ImGui_ImplGlfw_NewFrame();
     ImGui::NewFrame();
@@ -301,6 +307,7 @@ int App::Run(const GuiOptions& options) {
       notes["language"] = ctx_.language;
       notes["framebuffer"] = {fb_w, fb_h};
       notes["windows"] = WindowsJson();
+      notes["replacement_glyphs"] = CountReplacementGlyphs(ImGui::GetDrawData());
       nlohmann::json screen_notes = nlohmann::json::object();
       active_->Annotate(ctx_, &screen_notes);
       notes["screen_facts"] = screen_notes;

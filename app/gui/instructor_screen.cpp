@@ -24,6 +24,7 @@
 
 #include "../app_paths.h"
 #include "app_context.h"
+#include "fonts.h"
 #include "i18n.h"
 #include "live_session.h"
 #include "pliant/core/instrument_preset.h"
@@ -649,6 +650,7 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
   if (ImGui::CollapsingHeader(_("New scenario from a mesh"), editor_->has_scenario() ? 0 : ImGuiTreeNodeFlags_DefaultOpen)) {
     ImGui::InputText(_("Name"), form_name_, sizeof(form_name_));
     ImGui::InputText(_("Mesh file"), form_mesh_, sizeof(form_mesh_));
+    RequestGlyphs(std::string(form_name_) + form_mesh_);  // typed text, drawn from the next frame
     const char* units[] = {"m", "mm", "cm", "um", "in"};
     ImGui::Combo(_("Units"), &form_units_, units, 5);
     const std::vector<std::string> presets = core::InstrumentPresetNames();
@@ -691,6 +693,7 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     char buf[256];
     std::snprintf(buf, sizeof(buf), "%s", spec.title.c_str());
     if (ImGui::InputText(_("Title"), buf, sizeof(buf))) set("title", std::string(buf));
+    RequestGlyphs(buf);
   }
   if (ImGui::TreeNode(_("Instructions"))) {
     for (const char* lang : curriculum::kScenarioLanguages) {
@@ -700,6 +703,7 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
       if (ImGui::InputTextMultiline(lang, buf, sizeof(buf), ImVec2(-1, 60))) {
         set((std::string("instructions.") + lang).c_str(), std::string(buf));
       }
+      RequestGlyphs(buf);
     }
     ImGui::TreePop();
   }
@@ -795,6 +799,7 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     }
   }
   ImGui::InputText(_("Save as"), save_as_, sizeof(save_as_));
+  RequestGlyphs(save_as_);
   ImGui::SameLine();
   if (ImGui::Button(_("Save as..."))) {
     if (Status s = Act(ctx, "save_as", {{"name", save_as_}}); !s.ok()) ctx.Error(s.message());

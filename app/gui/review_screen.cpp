@@ -12,6 +12,7 @@
 
 #include "app_context.h"
 #include "force_plot.h"
+#include "fonts.h"
 #include "i18n.h"
 #include "replay_model.h"
 #include "video_export.h"
@@ -250,6 +251,8 @@ class ReviewScreen final : public Screen {
     if (Status s = ctx.db->ListSessions(f, &sessions_); !s.ok()) ctx.Error(s.message());
     std::reverse(sessions_.begin(), sessions_.end());  // newest first
     if (Status s = ctx.db->ListTrainees(&trainees_); !s.ok()) ctx.Error(s.message());
+    for (const curriculum::SessionRow& r : sessions_) RequestGlyphs(r.trainee + r.scenario);
+    for (const curriculum::TraineeRow& t : trainees_) RequestGlyphs(t.name + t.cohort);
   }
 
   Status Open(AppContext& ctx, std::int64_t id) {
@@ -612,6 +615,7 @@ class ReviewScreen final : public Screen {
     ImGui::TextUnformatted(_("Export"));
     ImGui::SetNextItemWidth(-1);
     ImGui::InputTextWithHint("##path", _("file path (.avi, .mp4 or .png)"), path_buf_, sizeof path_buf_);
+    RequestGlyphs(path_buf_);
     ImGui::SetNextItemWidth(ImGui::GetFontSize() * 5);
     ImGui::InputDouble(_("fps"), &export_fps_, 0, 0, "%.0f");
     ImGui::SameLine();

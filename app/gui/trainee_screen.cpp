@@ -14,7 +14,9 @@
 #include <nlohmann/json.hpp>
 
 #include "app_context.h"
+#include "fonts.h"
 #include "i18n.h"
+#include "labels.h"
 #include "live_session.h"
 #include "pliant/curriculum/scoring.h"
 #include "screen.h"
@@ -69,28 +71,29 @@ const std::string& InstructionsLanguage(const curriculum::ScenarioSpec& spec, co
   return spec.instructions.count(ui) != 0 ? ui : kEnglish;
 }
 
-// An event's value with its unit ("" for events that carry none).
+// An event's value with its unit ("" for events that carry none), in the UI's number format.
 std::string EventValueText(const curriculum::ScoreEvent& e) {
-  char text[48] = "";
+  std::string out;
   switch (e.kind) {
     case curriculum::EventKind::kForceViolation:
     case curriculum::EventKind::kApicalViolation:
-      std::snprintf(text, sizeof text, "%.2f N", e.value);
+      out = LocalNumber(e.value, 2) + " N";
       break;
     case curriculum::EventKind::kSiteProbed:
     case curriculum::EventKind::kWorkingLength:
     case curriculum::EventKind::kDeviation:
-      std::snprintf(text, sizeof text, "%.2f mm", e.value * 1e3);
+      out = LocalNumber(e.value * 1e3, 2) + " mm";
       break;
     default:
       break;
   }
-  std::string out = text;
-  if (e.duration_s > 0.0) {
-    std::snprintf(text, sizeof text, "%s%.2f s", out.empty() ? "" : ", ", e.duration_s);
-    out += text;
-  }
+  if (e.duration_s > 0.0) out += (out.empty() ? "" : ", ") + LocalNumber(e.duration_s, 2) + " s";
   return out;
+}
+
+// Whether the trainee's event list shows `e` (not the program's own start-up ramp and the like).
+bool EventShown(const curriculum::ScoreEvent& e) {
+  return e.kind != curriculum::EventKind::kSafetyEvent || SafetyEventIsShown(e.detail);
 }
 
 // Arguments of an action: typed reads whose errors name the action, the argument and the rule.
@@ -186,6 +189,12 @@ class TraineeScreen final : public Screen {
   bool interactive_ = false;
   haptics::DeviceKind device_ = haptics::DeviceKind::kSimulated;
   std::array<float, 4> gauge_rect_{};
+  struct GaugeLabel {
+    std::string text;
+    float y = 0, h = 0;  // screen pixels
+  };
+  std::vector<GaugeLabel> gauge_labels_;  // drawn this frame
+  double gauge_top_n_ = 0.0;              // the scale's top (N)
 
   // The last result.
   bool has_result_ = false;
@@ -203,6 +212,7 @@ void TraineeScreen::RefreshTrainees(AppContext& ctx) {
   if (ctx.db) {
     if (Status s = ctx.db->ListTrainees(&trainees_); !s.ok()) ctx.Error(s.message());
   }
+  for (const curriculum::TraineeRow& t : trainees_) RequestGlyphs(t.name + t.cohort);
 }
 
 Status TraineeScreen::SelectTrainee(AppContext& ctx, const std::string& name, const std::string& cohort) {
@@ -414,7 +424,9 @@ void TraineeScreen::DrawPick(AppContext& ctx) {
   ImGui::BeginChild("##trainees", ImVec2(left_w, 0), true);
   ImGui::TextUnformatted(_("Trainee"));
   ImGui::Separator();
-  if (ImGui::BeginListBox("##trainee_list", ImVec2(-1, ImGui::GetTextLineHeightWithSpacing() * 10))) {
+  if (trainees_.empty()) {
+    ImGui::TextWrapped("%s", _("No trainees yet. Type your name below and press Create."));
+  } else if (ImGui::BeginListBox("##trainee_list", ImVec2(-1, ImGui::GetTextLineHeightWithSpacing() * 10))) {
     std::string clicked;  // applied after the loop (selecting refreshes trainees_)
     for (const curriculum::TraineeRow& t : trainees_) {
       std::string label = t.name + (t.cohort.empty() ? "" : "  (" + t.cohort + ")") + "##t" + std::to_string(t.id);
@@ -429,6 +441,7 @@ void TraineeScreen::DrawPick(AppContext& ctx) {
   ImGui::TextUnformatted(_("New trainee"));
   ImGui::InputText(_("Name"), new_name_, sizeof new_name_);
   ImGui::InputText(_("Cohort"), new_cohort_, sizeof new_cohort_);
+  RequestGlyphs(std::string(new_name_) + new_cohort_);  // typed text, drawn from the next frame
   if (ImGui::Button(_("Create"))) {
     const Status s = SelectTrainee(ctx, new_name_, new_cohort_);
     form_error_ = s.ok() ? "" : s.message();
@@ -534,7 +547,9 @@ void TraineeScreen::DrawInstructions(AppContext& ctx) {
   ImGui::SameLine();
   ImGui::BeginChild("##instructions", ImVec2(0, 0), true);
   const curriculum::ScenarioSpec* spec = loading_ ? nullptr : Spec();
-  if (spec == nullptr) {
+  if (loading_) {
+    ImGui::TextDisabled("%s", _("Loading the exercise..."));
+  } else if (spec == nullptr) {
     ImGui::TextDisabled("%s", _("No exercise loaded"));
   } else {
     ImGui::TextWrapped("%s", spec->title.c_str());
@@ -545,9 +560,16 @@ void TraineeScreen::DrawInstructions(AppContext& ctx) {
     const auto it = spec->instructions.find(lang);
     ImGui::TextWrapped("%s", it != spec->instructions.end() ? it->second.c_str() : "");
     ImGui::Spacing();
-    ImGui::Text("%s: %.2f - %.2f N  (%s %.2f N)", _("Force band"), spec->force.band_min_n, spec->force.band_max_n,
-                _("limit"), spec->force.limit_n);
-    ImGui::Text("%s: %.0f s  (%s %.0f s)", _("Time target"), spec->time.target_s, _("limit"), spec->time.limit_s);
+    // The numbers the gauge, the scorer and the instructions use, in one format (issue 15, item 6).
+    ImGui::TextWrapped("%s: %s - %s N  (%s %s N)", _("Force band"), LocalNumber(spec->force.band_min_n, 2).c_str(),
+                       LocalNumber(spec->force.band_max_n, 2).c_str(), _("limit"), LocalNumber(spec->force.limit_n, 2).c_str());
+    if (spec->force.apical_limit_n > 0.0)
+      ImGui::TextWrapped("%s: %s N", _("Apical force limit"), LocalNumber(spec->force.apical_limit_n, 2).c_str());
+    if (spec->type == curriculum::ExerciseType::kCanal && spec->has_path)
+      ImGui::TextWrapped("%s: %s mm (%s %s mm)", _("Working length"), LocalNumber(spec->path.working_length_m * 1e3, 1).c_str(),
+                         _("reached from"), LocalNumber((spec->path.working_length_m - spec->path.working_length_tolerance_m) * 1e3, 1).c_str());
+    ImGui::TextWrapped("%s: %s s  (%s %s s)", _("Time target"), LocalNumber(spec->time.target_s, 0).c_str(), _("limit"),
+                       LocalNumber(spec->time.limit_s, 0).c_str());
     ImGui::TextWrapped("%s: %s", _("Instrument"), spec->scene.instrument.description.c_str());
     ImGui::Spacing();
     ImGui::Separator();
@@ -575,29 +597,47 @@ void TraineeScreen::DrawGauge(float width, float height) {
   const double lo = spec ? spec->force.band_min_n : 0.0;
   const double hi = spec ? spec->force.band_max_n : 1.0;
   const double limit = spec ? spec->force.limit_n : 1.5;
-  const double top = std::max({limit * 1.3, hi * 1.5, f * 1.05, 0.1});
+  // A fixed scale (issue 15, item 4): the band and the limit line never move while the trainee
+  // works. A force above the scale fills the bar and raises an arrow at its top.
+  const double top = std::max({limit * 1.3, hi * 1.5, 0.1});
+  gauge_top_n_ = top;
   auto y_of = [&](double v) { return static_cast<float>(b1.y - std::clamp(v / top, 0.0, 1.0) * (b1.y - b0.y)); };
   // Background, band (green), the force bar (coloured by where it is), the limit line (red).
   dl->AddRectFilled(b0, b1, IM_COL32(40, 42, 48, 255));
   dl->AddRectFilled(ImVec2(b0.x, y_of(hi)), ImVec2(b1.x, y_of(lo)), IM_COL32(60, 170, 80, 110));
   const ImU32 bar = f > limit ? IM_COL32(230, 70, 60, 255) : (f >= lo && f <= hi ? IM_COL32(90, 210, 110, 255) : IM_COL32(230, 180, 60, 255));
   dl->AddRectFilled(ImVec2(b0.x + bar_w * 0.25f, y_of(f)), ImVec2(b1.x - bar_w * 0.25f, b1.y), bar);
+  if (f > top) {
+    const float cx = 0.5f * (b0.x + b1.x);
+    dl->AddTriangleFilled(ImVec2(cx, b0.y - 5.0f), ImVec2(cx - bar_w * 0.3f, b0.y + 9.0f), ImVec2(cx + bar_w * 0.3f, b0.y + 9.0f),
+                          IM_COL32(255, 90, 70, 255));
+  }
   dl->AddLine(ImVec2(b0.x - 3, y_of(limit)), ImVec2(b1.x + 3, y_of(limit)), IM_COL32(240, 60, 50, 255), 2.5f);
   dl->AddRect(b0, b1, IM_COL32(150, 150, 150, 255));
-  // Labels: band edges, limit, the current force.
-  char text[64];
+  // Labels, most important first; one that would overlap a placed one is left out, and a band
+  // too narrow for two labels gets one ("0,05 - 0,10").
   const float tx = b1.x + 8.0f;
-  const float lh = ImGui::GetTextLineHeight() * 0.5f;
-  std::snprintf(text, sizeof text, "%.2f N", limit);
-  dl->AddText(ImVec2(tx, y_of(limit) - lh), IM_COL32(240, 90, 80, 255), text);
-  std::snprintf(text, sizeof text, "%.2f", hi);
-  dl->AddText(ImVec2(tx, y_of(hi) - lh), IM_COL32(120, 210, 130, 255), text);
-  std::snprintf(text, sizeof text, "%.2f", lo);
-  dl->AddText(ImVec2(tx, y_of(lo) - lh), IM_COL32(120, 210, 130, 255), text);
-  std::snprintf(text, sizeof text, "0");
-  dl->AddText(ImVec2(tx, b1.y - lh), IM_COL32(170, 170, 170, 255), text);
+  const float line_h = ImGui::GetTextLineHeight();
+  gauge_labels_.clear();
+  auto place = [&](float y_mid, ImU32 col, const std::string& text) {
+    const float y0 = y_mid - 0.5f * line_h;
+    for (const GaugeLabel& g : gauge_labels_) {
+      if (y0 < g.y + g.h && g.y < y0 + line_h) return;
+    }
+    dl->AddText(ImVec2(tx, y0), col, text.c_str());
+    gauge_labels_.push_back({text, y0, line_h});
+  };
+  place(y_of(limit), IM_COL32(240, 90, 80, 255), LocalNumber(limit, 2) + " N");
+  const ImU32 green = IM_COL32(120, 210, 130, 255);
+  if (y_of(lo) - y_of(hi) >= line_h) {
+    place(y_of(hi), green, LocalNumber(hi, 2));
+    place(y_of(lo), green, LocalNumber(lo, 2));
+  } else {
+    place(0.5f * (y_of(hi) + y_of(lo)), green, LocalNumber(lo, 2) + " - " + LocalNumber(hi, 2));
+  }
+  place(b1.y, IM_COL32(170, 170, 170, 255), "0");
   ImGui::Dummy(ImVec2(width, height));
-  ImGui::Text("%s: %.2f N", _("Force"), f);
+  ImGui::Text("%s: %s N", _("Force"), LocalNumber(f, 2).c_str());
 }
 
 void TraineeScreen::DrawRunning(AppContext& ctx) {
@@ -641,8 +681,9 @@ void TraineeScreen::DrawRunning(AppContext& ctx) {
                      ImVec2(ImGui::GetContentRegionAvail().x, 48));  // (1.86: no -1 "fill" for plots)
   }
   ImGui::Separator();
-  ImGui::Text("%s: %.1f s", _("Time"), progress_.elapsed_s);
-  ImGui::Text("%s %.0f s  |  %s %.0f s", _("target"), progress_.time_target_s, _("limit"), progress_.time_limit_s);
+  ImGui::Text("%s: %s s", _("Time"), LocalNumber(progress_.elapsed_s, 1).c_str());
+  ImGui::Text("%s %s s  |  %s %s s", _("target"), LocalNumber(progress_.time_target_s, 0).c_str(), _("limit"),
+              LocalNumber(progress_.time_limit_s, 0).c_str());
   const float frac = progress_.time_limit_s > 0 ? static_cast<float>(progress_.elapsed_s / progress_.time_limit_s) : 0.0f;
   ImGui::PushStyleColor(ImGuiCol_PlotHistogram, progress_.elapsed_s <= progress_.time_target_s
                                                      ? ImVec4(0.3f, 0.7f, 0.4f, 1) : ImVec4(0.85f, 0.6f, 0.2f, 1));
@@ -650,10 +691,11 @@ void TraineeScreen::DrawRunning(AppContext& ctx) {
   ImGui::PopStyleColor();
   ImGui::Separator();
   if (spec && spec->type == curriculum::ExerciseType::kCanal) {
-    ImGui::Text("%s: %.1f / %.1f mm", _("Depth reached"), progress_.depth_reached_m * 1e3, progress_.working_length_m * 1e3);
+    ImGui::Text("%s: %s / %s mm", _("Depth reached"), LocalNumber(progress_.depth_reached_m * 1e3, 1).c_str(),
+                LocalNumber(progress_.working_length_m * 1e3, 1).c_str());
   } else if (spec && spec->type == curriculum::ExerciseType::kProbing) {
     ImGui::Text("%s: %d / %d", _("Sites probed"), progress_.targets_touched, progress_.targets_total);
-  } else {
+  } else if (progress_.targets_total > 0) {
     ImGui::Text("%s: %d / %d", _("Targets touched"), progress_.targets_touched, progress_.targets_total);
   }
   ImGui::Text("%s: %d   %s: %d", _("Forbidden contacts"), progress_.forbidden_contacts, _("Overshoots"), progress_.overshoots);
@@ -715,12 +757,13 @@ void TraineeScreen::DrawResult(AppContext& ctx) {
   ImGui::BeginChild("##score", ImVec2(left_w, 0), true);
   if (spec) ImGui::TextWrapped("%s", spec->title.c_str());
   ImGui::SetWindowFontScale(2.0f);
-  ImGui::Text("%.1f / 100", b.total);
+  ImGui::Text("%s / 100", LocalNumber(b.total, 1).c_str());
   ImGui::SetWindowFontScale(1.0f);
   if (!result_.quality.trustworthy) {
-    std::string why;
-    for (const std::string& r : result_.quality.reasons) why += (why.empty() ? "" : ", ") + r;
-    ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "%s: %s", _("Not trustworthy"), why.c_str());
+    const std::string why = QualityReasonsText(result_.quality);
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1, 0.6f, 0.3f, 1));
+    ImGui::TextWrapped("%s: %s", _("Not trustworthy"), why.c_str());
+    ImGui::PopStyleColor();
   }
   ImGui::Separator();
   struct Component {
@@ -756,32 +799,37 @@ void TraineeScreen::DrawResult(AppContext& ctx) {
   }
   ImGui::Separator();
   if (spec && spec->type == curriculum::ExerciseType::kCanal)
-    ImGui::Text("%s: %.1f / %.1f mm", _("Depth reached"), b.reached_length_m * 1e3, spec->path.working_length_m * 1e3);
+    ImGui::Text("%s: %s / %s mm", _("Depth reached"), LocalNumber(b.reached_length_m * 1e3, 1).c_str(),
+                LocalNumber(spec->path.working_length_m * 1e3, 1).c_str());
   else
     ImGui::Text("%s: %d / %d", _("Targets reached"), b.targets_reached, b.targets_total);
   if (!b.targets_missed.empty()) {
     std::string missed;
-    for (const std::string& m : b.targets_missed) missed += (missed.empty() ? "" : ", ") + m;
+    for (const std::string& m : b.targets_missed) missed += (missed.empty() ? "" : ", ") + ZoneLabel(m);
     ImGui::TextWrapped("%s: %s", _("Missed"), missed.c_str());
   }
-  ImGui::Text("%s: %.1f s / %.1f s", _("Time in band / in contact"), b.time_in_band_s, b.time_in_contact_s);
-  ImGui::Text("%s: %.2f N   %s: %d", _("Peak force"), b.peak_force_n, _("Overshoots"), b.overshoot_count);
+  ImGui::Text("%s: %s s / %s s", _("Time in band / in contact"), LocalNumber(b.time_in_band_s, 1).c_str(),
+              LocalNumber(b.time_in_contact_s, 1).c_str());
+  ImGui::Text("%s: %s N   %s: %d", _("Peak force"), LocalNumber(b.peak_force_n, 2).c_str(), _("Overshoots"), b.overshoot_count);
   ImGui::Text("%s: %d", _("Forbidden contacts"), b.forbidden_contacts);
-  ImGui::Text("%s: %.1f s%s", _("Completion time"), b.completion_time_s, b.completed ? "" : _(" (not completed)"));
-  ImGui::Text("%s: %.1f mm", _("Tip path length"), b.path_length_m * 1e3);
-  if (spec && spec->has_path) ImGui::Text("%s: %.2f mm (max %.2f)", _("RMS deviation"), b.rms_deviation_m * 1e3, b.max_deviation_m * 1e3);
+  ImGui::Text("%s: %s s%s", _("Completion time"), LocalNumber(b.completion_time_s, 1).c_str(), b.completed ? "" : _(" (not completed)"));
+  ImGui::Text("%s: %s mm", _("Tip path length"), LocalNumber(b.path_length_m * 1e3, 1).c_str());
+  if (spec && spec->has_path)
+    ImGui::Text("%s: %s mm (%s %s)", _("RMS deviation"), LocalNumber(b.rms_deviation_m * 1e3, 2).c_str(), _("max"),
+                LocalNumber(b.max_deviation_m * 1e3, 2).c_str());
   for (const curriculum::SiteResult& s : b.sites)
-    ImGui::Text("%s %s: %.1f mm, %.2f N%s", _("Site"), s.name.c_str(), s.depth_m * 1e3, s.force_at_depth_n,
-                s.probed ? "" : _(" (not probed)"));
+    ImGui::Text("%s %s: %s mm, %s N%s", _("Site"), s.name.c_str(), LocalNumber(s.depth_m * 1e3, 1).c_str(),
+                LocalNumber(s.force_at_depth_n, 2).c_str(), s.probed ? "" : _(" (not probed)"));
   ImGui::EndChild();
   ImGui::SameLine();
 
   // 2. Learning curve, events, navigation.
   ImGui::BeginChild("##curve_events", ImVec2(0, 0), true);
-  ImGui::Text("%s (%s, %zu %s)", _("Learning curve"), ctx.trainee.c_str(), curve_.size(), _("attempts"));
+  ImGui::Text("%s (%s, %s: %zu)", _("Learning curve"), ctx.trainee.c_str(), _("attempts"), curve_.size());
   DrawCurve(ImGui::GetContentRegionAvail().x, 200.0f);
   ImGui::Separator();
-  ImGui::Text("%s (%zu)", _("Events"), result_.events.size());
+  const std::size_t shown = static_cast<std::size_t>(std::count_if(result_.events.begin(), result_.events.end(), EventShown));
+  ImGui::Text("%s (%zu)", _("Events"), shown);
   if (ImGui::BeginTable("##events", 4, ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_SizingStretchProp,
                         ImVec2(0, std::max(80.0f, ImGui::GetContentRegionAvail().y - ImGui::GetFrameHeightWithSpacing() * 2.5f)))) {
     ImGui::TableSetupColumn(_("Time (s)"), ImGuiTableColumnFlags_WidthStretch, 0.8f);
@@ -790,15 +838,16 @@ void TraineeScreen::DrawResult(AppContext& ctx) {
     ImGui::TableSetupColumn(_("Detail"), ImGuiTableColumnFlags_WidthStretch, 1.5f);
     ImGui::TableHeadersRow();
     for (const curriculum::ScoreEvent& e : result_.events) {
+      if (!EventShown(e)) continue;
       ImGui::TableNextRow();
       ImGui::TableSetColumnIndex(0);
-      ImGui::Text("%.2f", e.time_s);
+      ImGui::TextUnformatted(LocalNumber(e.time_s, 2).c_str());
       ImGui::TableSetColumnIndex(1);
       ImGui::TextUnformatted(EventLabel(e.kind));
       ImGui::TableSetColumnIndex(2);
       ImGui::TextUnformatted(EventValueText(e).c_str());
       ImGui::TableSetColumnIndex(3);
-      ImGui::TextUnformatted(e.detail.c_str());
+      ImGui::TextUnformatted(EventDetailText(curriculum::EventKindName(e.kind), e.detail).c_str());
     }
     ImGui::EndTable();
   }
@@ -858,6 +907,10 @@ void TraineeScreen::Annotate(const AppContext& ctx, nlohmann::json* out) const {
   }
   if (phase_ == Phase::kRunning) {
     j["gauge_rect"] = Rect(gauge_rect_);
+    j["gauge_top_n"] = gauge_top_n_;
+    nlohmann::json labels = nlohmann::json::array();
+    for (const GaugeLabel& g : gauge_labels_) labels.push_back({{"text", g.text}, {"y", g.y}, {"h", g.h}});
+    j["gauge_labels"] = labels;
     j["force_trace_points"] = forces_.size();
   }
   if (phase_ == Phase::kResult && has_result_) {

@@ -743,6 +743,7 @@ QualityStamp MakeQualityStamp(const LoadedScenario& scenario, haptics::DeviceKin
     const std::uint32_t bit = 1u << b;
     if ((bit & haptics::kSafetyFaultMask) != 0 && n > 0) {
       faults += n;
+      q.safety_faults.emplace_back(haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(bit)), n);
       fault_kinds += std::string(fault_kinds.empty() ? "" : ", ") +
                      haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(bit)) + " " +
                      std::to_string(n);
@@ -800,6 +801,8 @@ std::string BreakdownToJson(const ScoreBreakdown& b) {
 }
 
 std::string QualityStampToJson(const QualityStamp& q) {
+  Json faults = Json::object();
+  for (const auto& [kind, n] : q.safety_faults) faults[kind] = n;
   const Json j = {{"pliant_version", q.pliant_version},
                   {"scenario_hash", q.scenario_hash},
                   {"device", q.device},
@@ -808,6 +811,7 @@ std::string QualityStampToJson(const QualityStamp& q) {
                   {"ticks", q.ticks},
                   {"overruns", q.overruns},
                   {"safety_events", q.safety_events},
+                  {"safety_faults", faults},
                   {"samples_dropped", q.samples_dropped},
                   {"period_histogram", q.period_histogram},
                   {"period_bin_us", q.period_bin_us},

@@ -19,6 +19,8 @@
 
 #include "gui/fonts.h"
 #include "gui/i18n.h"
+#include "gui/labels.h"
+#include "pliant/haptics/safety.h"
 #include "number_text.h"
 
 namespace pliant::app::gui {
@@ -265,6 +267,70 @@ TEST(I18n, FontAtlasHasAGlyphForEveryCharacterOfEveryTranslation) {
   // A CJK glyph the catalogs do not use is not in the atlas (the ranges come from the strings).
   EXPECT_EQ(font->FindGlyphNoFallback(static_cast<ImWchar>(0x9F8D)), nullptr);  // 龍
   ImGui::DestroyContext();
+}
+
+TEST(I18n, GlyphsOfATextMetLaterAreAddedToTheAtlasBetweenFrames) {
+  ImGui::CreateContext();
+  ASSERT_TRUE(LoadAppFonts(PLIANT_LOCALE_DIR, kAppFontSizePx).ok());
+  ImFont* font = ImGui::GetIO().Fonts->Fonts[0];
+  // A missing glyph is drawn as U+FFFD (not '?', which texts contain).
+  EXPECT_EQ(font->FallbackChar, static_cast<ImWchar>(0xFFFD));
+  const std::string name = "\xE9\xBE\x8D\xE4\xB9\x8B\xE4\xBB\x8B \xC5\x81ukasz";  // 龍之介 Łukasz
+  EXPECT_FALSE(AtlasCovers(name));
+  EXPECT_FALSE(RebuildFontsIfNeeded()) << "nothing requested yet";
+  RequestGlyphs(name);
+  EXPECT_TRUE(RebuildFontsIfNeeded());
+  font = ImGui::GetIO().Fonts->Fonts[0];  // a new atlas: a new font
+  EXPECT_TRUE(AtlasCovers(name));
+  EXPECT_NE(font->FindGlyphNoFallback(static_cast<ImWchar>(0x9F8D)), nullptr);  // 龍
+  // Asked once: no second rebuild for the same text, nor for a code point neither font has.
+  RequestGlyphs(name);
+  EXPECT_FALSE(RebuildFontsIfNeeded());
+  RequestGlyphs("\xE0\xB8\xAA");  // Thai SO SUA: in neither font
+  EXPECT_TRUE(RebuildFontsIfNeeded());
+  RequestGlyphs("\xE0\xB8\xAA");
+  EXPECT_FALSE(RebuildFontsIfNeeded());
+  EXPECT_FALSE(AtlasCovers("\xE0\xB8\xAA"));
+  ImGui::DestroyContext();
+}
+
+TEST(I18n, EngineCodesAreShownAsTranslatedWordsAndNumbersInTheLanguagesFormat) {
+  std::string error;
+  ASSERT_TRUE(InitI18n(PLIANT_LOCALE_DIR, &error)) << error;
+  for (const std::string lang : {"en", "de", "es", "fr", "zh_CN"}) {
+    SetLanguage(lang);
+    // Every safety event kind has words, in every language (not the snake_case code).
+    for (int b = 0; b < haptics::kSafetyEventKinds; ++b) {
+      const std::string code = haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(1u << b));
+      const std::string label = SafetyEventLabel(code);
+      EXPECT_NE(label, code) << lang;
+      EXPECT_EQ(label.find('_'), std::string::npos) << lang << ": " << label;
+    }
+    for (const char* zone : {"floor", "mesial", "distal", "buccal", "lingual", "gingiva", "working length"})
+      EXPECT_FALSE(ZoneLabel(zone).empty()) << zone;
+    if (lang != "en") EXPECT_NE(ZoneLabel("floor"), "floor") << lang;
+    EXPECT_EQ(ZoneLabel("my own zone"), "my own zone");  // an instructor's name stays as written
+  }
+  SetLanguage("en");
+  EXPECT_EQ(LocalNumber(1.25, 2), "1.25");
+  EXPECT_EQ(LocalNumber(20.5, 1), "20.5");
+  SetLanguage("zh_CN");
+  EXPECT_EQ(LocalNumber(1.5, 1), "1.5");
+  SetLanguage("de");
+  EXPECT_EQ(LocalNumber(1.5, 1), "1,5");
+  EXPECT_EQ(LocalNumber(2.0, 2), "2,00");
+  // Quality in words: counts with their meaning, the kind of each fault.
+  curriculum::QualityStamp q;
+  q.trustworthy = false;
+  q.overruns = 2;
+  q.safety_faults = {{"deadline_miss", 2}};
+  q.reasons = {"2 overruns", "2 safety faults (deadline_miss 2)"};
+  const std::string de = QualityReasonsText(q);
+  EXPECT_EQ(de.find("deadline_miss"), std::string::npos) << de;
+  EXPECT_NE(de.find(SafetyEventLabel("deadline_miss")), std::string::npos) << de;
+  EXPECT_NE(de.find(": 2"), std::string::npos) << de;
+  SetLanguage("en");
+  EXPECT_EQ(QualityReasonsText(curriculum::QualityStamp()), "");
 }
 
 // A German locale of the C library (generated with localedef into a temporary folder: the machine

@@ -314,6 +314,38 @@ TEST(Screenshot, TranslatedStringsAppearInEveryLanguage) {
   }
 }
 
+TEST(Screenshot, ScenarioTextsAndTraineeNamesHaveEveryGlyphInEveryLanguage) {
+  // Issue 15 item 1: the atlas held only the catalogs' glyphs, so the Chinese instructions of the
+  // shipped scenarios were drawn mostly as fallback glyphs. Every capture counts the glyphs drawn
+  // as the replacement character U+FFFD (fonts.h, CountReplacementGlyphs).
+  const fs::path dir = ArtifactDir("glyphs");
+  const Result r = Pliant("--screenshot " + Quote(dir.string()) + " --frames 2 --script " +
+                           Quote(std::string(PLIANT_GUI_TEST_DIR) + "/scripts/glyphs.json"),
+                       dir);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  int captures = 0;
+  for (const char* lang : {"en", "de", "es", "fr", "zh_CN"}) {
+    for (const std::string name : {"pick", "canal_negotiation", "cavity_exploration", "periodontal_probing", "vessel_navigation"}) {
+      const std::string stem = StemOf(dir, name + "_" + lang);
+      ASSERT_NE(stem, "") << name << " " << lang;
+      const Capture c = Load(dir, stem);
+      EXPECT_EQ(c.facts["language"], lang);
+      if (name != "pick") {
+        EXPECT_EQ(c.facts["screen_facts"]["phase"], "instructions") << stem;
+        EXPECT_EQ(c.facts["screen_facts"]["scenario"], name) << stem;
+        EXPECT_EQ(c.facts["screen_facts"]["instructions_language"], lang) << stem;
+      }
+      EXPECT_EQ(c.facts["replacement_glyphs"], 0) << stem << ": glyphs drawn as U+FFFD";
+      ++captures;
+    }
+  }
+  EXPECT_EQ(captures, 25);
+  // The count can fail: a Thai name is in neither font, so it is drawn as replacement glyphs
+  // (5 letters, one U+FFFD each).
+  const Capture thai = Load(dir, StemOf(dir, "thai_pick"));
+  EXPECT_GE(thai.facts["replacement_glyphs"].get<int>(), 5) << thai.facts.dump();
+}
+
 TEST(Screenshot, BadScriptExitsWith2NamingTheFileAndLine) {
   const fs::path dir = ArtifactDir("bad_script");
   const fs::path script = dir / "bad.json";

@@ -288,6 +288,55 @@ TEST_F(TraineeScreenTest, ScriptedAttemptScoresAsRunSessionAndFillsTheLearningCu
   EXPECT_EQ(Facts()["phase"], "pick");
 }
 
+TEST_F(TraineeScreenTest, GaugeKeepsItsScaleAboveTheLimitAndItsLabelsNeverOverlap) {
+  // Issue 15 item 4: the gauge's scale followed the force (band and limit lines jumped when the
+  // force passed the limit) and its bottom labels overlapped ("0.05", "0.10" and "0").
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Gauge"}}).ok());
+  auto check_labels = [](const json& f, const std::string& where) {
+    const json& labels = f["gauge_labels"];
+    ASSERT_GE(labels.size(), 2u) << where << ": " << f.dump();
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      for (std::size_t k = i + 1; k < labels.size(); ++k) {
+        const double yi = labels[i]["y"].get<double>(), hi = labels[i]["h"].get<double>();
+        const double yk = labels[k]["y"].get<double>(), hk = labels[k]["h"].get<double>();
+        EXPECT_FALSE(yi < yk + hk && yk < yi + hi)
+            << where << ": \"" << labels[i]["text"] << "\" and \"" << labels[k]["text"] << "\" overlap";
+      }
+    }
+    EXPECT_NE(labels[0]["text"].get<std::string>().find(" N"), std::string::npos) << "the limit first: " << labels.dump();
+  };
+  // Every shipped exercise's band and limit: labels apart (perio's band is 0.20-0.25 N).
+  for (const char* name : {"cavity_exploration", "periodontal_probing", "canal_negotiation", "vessel_navigation"}) {
+    ASSERT_TRUE(Act("select_scenario", {{"name", name}}).ok());
+    ASSERT_TRUE(FramesUntilIdle());
+    ASSERT_TRUE(Act("start", {{"script", std::string("@scripts/") + name + "-good.json"}, {"speed", 1}}).ok());
+    Frames(3, 5);
+    const json f = Facts();
+    ASSERT_EQ(f["phase"], "running") << name;
+    check_labels(f, name);
+    ASSERT_TRUE(Act("finish").ok());
+    ASSERT_TRUE(FramesUntilIdle());
+  }
+  // The bad cavity script presses 1.5 N against a 1.0 N limit: the scale stays put.
+  ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
+  ASSERT_TRUE(FramesUntilIdle());
+  const double limit = ctx_.FindScenario("cavity_exploration")->spec.force.limit_n;
+  ASSERT_TRUE(Act("start", {{"script", "@scripts/cavity_exploration-bad.json"}, {"speed", 4}}).ok());
+  double top = -1.0, peak = 0.0;
+  for (int i = 0; i < 4000 && screen_->Busy(ctx_); ++i) {
+    Frame();
+    const json f = Facts();
+    if (f["phase"] != "running") break;
+    if (top < 0.0) top = f["gauge_top_n"].get<double>();
+    EXPECT_EQ(f["gauge_top_n"].get<double>(), top) << "at force " << f["force_n"];
+    peak = std::max(peak, f["force_n"].get<double>());
+    if (i % 50 == 0) check_labels(f, "bad run");
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_GT(peak, limit) << "the run never passed the limit, so the scale was not tested there";
+  EXPECT_GE(top, 1.3 * limit - 1e-12);
+}
+
 TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt) {
   ASSERT_TRUE(Act("select_trainee", {{"name", "Grace"}}).ok());
   ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());

@@ -25,6 +25,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pliant/core/status.h"
@@ -112,6 +113,9 @@ struct QualityStamp {
   std::int64_t ticks = 0;
   std::int64_t overruns = 0;      ///< ticks over their deadline.
   std::int64_t safety_events = 0; ///< safety episodes (all kinds).
+  /// Safety fault episodes by kind (haptics::SafetyEventName, kinds in kSafetyFaultMask with at
+  /// least one episode, in bit order): what `reasons` says in English, for a UI to say in words.
+  std::vector<std::pair<std::string, std::int64_t>> safety_faults;
   std::int64_t samples_dropped = 0;  ///< samples the recorder lost.
   /// Tick period histogram (real time): counts per bin of `period_bin_us` (µs), from 0.
   std::vector<std::int64_t> period_histogram;
