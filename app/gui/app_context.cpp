@@ -6,6 +6,7 @@
 
 #include "../app_paths.h"
 #include "fonts.h"
+#include "i18n.h"
 
 namespace pliant::app::gui {
 namespace fs = std::filesystem;
@@ -36,6 +37,7 @@ void ScanFolder(const fs::path& dir, bool shipped, AppContext& ctx) {
     }
     // Every text of the entry that a screen may show, in every language it has.
     RequestGlyphs(entry.spec.title);
+    for (const auto& [lang, text] : entry.spec.titles) RequestGlyphs(text);
     RequestGlyphs(entry.spec.description);
     for (const auto& [lang, text] : entry.spec.instructions) RequestGlyphs(text);
     RequestGlyphs(entry.spec.scene.instrument.description);
@@ -45,13 +47,27 @@ void ScanFolder(const fs::path& dir, bool shipped, AppContext& ctx) {
 
 }  // namespace
 
+void AppContext::Say(const char* msgid, const std::string& suffix) {
+  status = suffix;
+  status_is_error = false;
+  status_msgid = msgid;
+  RequestGlyphs(suffix);
+}
+
+std::string AppContext::StatusText() const {
+  if (status_msgid == nullptr) return status;
+  return std::string(Translate(status_msgid)) + (status.empty() ? "" : " " + status);
+}
+
 void AppContext::Error(const std::string& message) {
+  status_msgid = nullptr;
   status = message;
   status_is_error = true;
   RequestGlyphs(message);
 }
 
 void AppContext::Info(const std::string& message) {
+  status_msgid = nullptr;
   status = message;
   status_is_error = false;
   RequestGlyphs(message);

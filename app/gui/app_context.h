@@ -27,12 +27,14 @@ struct ScenarioEntry {
 /// The servo as the status bar shows it (filled by the screen running a session, every frame).
 struct ServoStatus {
   bool running = false;          ///< a session's servo loop runs.
-  std::string device;            ///< "simulated", "phantom", ... (DeviceKindName).
+  std::string device;            ///< "simulated", "phantom", ... (DeviceKindName: a code, shown in words).
+  bool virtual_time = false;     ///< a scripted run in virtual time (the rate is the nominal one).
   double rate_hz = 0.0;          ///< measured over the last second.
   double jitter_p99_s = 0.0;     ///< |period - T| p99 over the last second (s).
   std::int64_t overruns = 0;     ///< deadline misses so far.
   bool fifo = false;             ///< SCHED_FIFO granted.
-  std::string safety;            ///< "ok", or the active safety state ("ramping", "fault: ...").
+  std::string safety;            ///< "ok", "ramping" or "fault" (codes, shown in words).
+  std::string safety_fault;      ///< with "fault": the SafetyEventName of the fault.
 };
 
 struct AppContext {
@@ -60,6 +62,12 @@ struct AppContext {
 
   void Error(const std::string& message);
   void Info(const std::string& message);
+  /// A message the app words itself: the msgid (N_) is translated when drawn, so the status bar
+  /// follows a language switch; `suffix` (a number, a path) is appended as is.
+  void Say(const char* msgid, const std::string& suffix = "");
+  /// The status bar's text in the current language.
+  std::string StatusText() const;
+  const char* status_msgid = nullptr;               ///< Say()'s msgid (null after Info / Error).
   /// The catalogue entry named `name`, or null.
   const ScenarioEntry* FindScenario(const std::string& name) const {
     for (const ScenarioEntry& e : scenarios)

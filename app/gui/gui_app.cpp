@@ -23,6 +23,7 @@
 #include "app_context.h"
 #include "fonts.h"
 #include "i18n.h"
+#include "labels.h"
 #include "screen.h"
 #include "ui_script.h"
 #include "view3d.h"
@@ -108,22 +109,31 @@ void App::DrawStatusBar(float height) {
   ImGui::Begin("##status", nullptr, flags);
   const ServoStatus& s = ctx_.servo;
   if (s.running) {
-    ImGui::Text("%s: %s  %.0f Hz  %s p99 %.1f us  %s %lld  %s", _("Servo"), s.device.c_str(), s.rate_hz,
-                _("jitter"), s.jitter_p99_s * 1e6, _("overruns"), static_cast<long long>(s.overruns),
-                s.fifo ? "SCHED_FIFO" : _("best effort"));
+    // Every part in words of the UI language (issue 15, item 14); numbers in its format.
+    std::string device = s.device == "simulated" ? _("simulated device") : s.device == "phantom" ? "PHANToM" : s.device;
+    if (s.virtual_time) {
+      ImGui::Text("%s: %s (%s)", _("Servo"), device.c_str(), _("virtual time"));
+    } else {
+      // Until the loop's first full second there is no measured rate: "starting", not "0 Hz".
+      const std::string rate = s.rate_hz > 0.0 ? LocalNumber(s.rate_hz, 0) + " Hz" : std::string(_("starting"));
+      ImGui::Text("%s: %s  %s  %s p99 %s us  %s %lld  %s", _("Servo"), device.c_str(), rate.c_str(), _("jitter"),
+                  LocalNumber(s.jitter_p99_s * 1e6, 1).c_str(), _("overruns"), static_cast<long long>(s.overruns),
+                  s.fifo ? "SCHED_FIFO" : _("best effort"));
+    }
     ImGui::SameLine();
     const bool ok = s.safety == "ok";
-    ImGui::TextColored(ok ? ImVec4(0.4f, 0.9f, 0.4f, 1) : ImVec4(1.0f, 0.5f, 0.2f, 1), "%s: %s", _("Safety"),
-                       ok ? _("ok") : s.safety.c_str());
+    const std::string state = ok ? _("ok") : s.safety == "ramping" ? _("force ramping in")
+                                                               : std::string(_("fault")) + ": " + SafetyEventLabel(s.safety_fault);
+    ImGui::TextColored(ok ? ImVec4(0.4f, 0.9f, 0.4f, 1) : ImVec4(1.0f, 0.5f, 0.2f, 1), "%s: %s", _("Safety"), state.c_str());
   } else {
     ImGui::TextDisabled("%s", _("Servo idle"));
   }
   ImGui::SameLine();
-  ImGui::TextDisabled("|  %.0f fps", ImGui::GetIO().Framerate);
-  if (!ctx_.status.empty()) {
+  ImGui::TextDisabled("|  %s fps", LocalNumber(ImGui::GetIO().Framerate, 0).c_str());
+  if (!ctx_.status.empty() || ctx_.status_msgid != nullptr) {
     ImGui::SameLine();
     ImGui::TextColored(ctx_.status_is_error ? ImVec4(1, 0.35f, 0.3f, 1) : ImVec4(0.8f, 0.8f, 0.8f, 1), "|  %s",
-                       ctx_.status.c_str());
+                       ctx_.StatusText().c_str());
   }
   ImGui::End();
 }
@@ -308,6 +318,7 @@ int App::Run(const GuiOptions& options) {
       notes["framebuffer"] = {fb_w, fb_h};
       notes["windows"] = WindowsJson();
       notes["replacement_glyphs"] = CountReplacementGlyphs(ImGui::GetDrawData());
+      notes["status"] = ctx_.StatusText();
       nlohmann::json screen_notes = nlohmann::json::object();
       active_->Annotate(ctx_, &screen_notes);
       notes["screen_facts"] = screen_notes;

@@ -338,7 +338,7 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
           validation_ = editor_->validation().ok() ? "" : editor_->validation().message();
           shown_ = editor_->TakeLoaded();
           ShowScenario(c);
-          c.Info(_("Mesh imported and baked."));
+          c.Say(N_("Mesh imported and baked."));
         });
   }
   if (action == "open_scenario") {
@@ -694,6 +694,18 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     std::snprintf(buf, sizeof(buf), "%s", spec.title.c_str());
     if (ImGui::InputText(_("Title"), buf, sizeof(buf))) set("title", std::string(buf));
     RequestGlyphs(buf);
+  }
+  if (ImGui::TreeNode(_("Title in other languages"))) {
+    for (const char* lang : curriculum::kScenarioLanguages) {
+      if (std::string(lang) == "en") continue;
+      auto it = spec.titles.find(lang);
+      char buf[256];
+      std::snprintf(buf, sizeof(buf), "%s", it == spec.titles.end() ? "" : it->second.c_str());
+      if (ImGui::InputText((std::string(lang) + "##title").c_str(), buf, sizeof(buf)))
+        set((std::string("title.") + lang).c_str(), std::string(buf));
+      RequestGlyphs(buf);
+    }
+    ImGui::TreePop();
   }
   if (ImGui::TreeNode(_("Instructions"))) {
     for (const char* lang : curriculum::kScenarioLanguages) {

@@ -61,6 +61,33 @@ std::string EventDetailText(const std::string& kind, const std::string& detail) 
   return ZoneLabel(detail);
 }
 
+namespace {
+
+// The presets' descriptions, word for word as core/src/instrument_preset.cpp writes them (the
+// test I18n.InstrumentPresetDescriptionsAreTranslated fails when one of them changes there).
+const char* const kPresetDescriptions[] = {
+    N_("Dental explorer, #23 shepherd's hook type: 14 mm shank, hook of two 3 mm bends (90 and "
+       "120 deg), 2 mm point; stainless steel, 1.2 mm tapering to 0.2 mm (representative "
+       "catalogue dimensions)"),
+    N_("Periodontal probe, Williams/UNC-15 type with a 0.5 mm ball end: straight, 20 mm "
+       "(15 mm graduated + 5 mm shank), stainless steel, 1.0 mm tapering to 0.5 mm"),
+    N_("NiTi root-canal file ISO 25/.02: 0.25 mm tip, taper 0.02 mm/mm (0.57 mm at the 16 mm of "
+       "flutes), 25 mm long; the rod's single taper continues through the shank (0.75 mm at the "
+       "handle); superelastic NiTi in its linear range"),
+    N_("Surgical probe / guidewire: 0.035 in (0.889 mm) NiTi core wire, 60 mm free length from "
+       "the fingers to the vessel entry"),
+    N_("0.035 in (0.889 mm) NiTi guidewire, 60 mm free length, angled tip"),
+};
+
+}  // namespace
+
+std::string InstrumentDescriptionText(const std::string& description) {
+  for (const char* d : kPresetDescriptions) {
+    if (description == d) return _(d);
+  }
+  return description;
+}
+
 std::string LocalNumber(double value, int decimals) {
   char text[64];
   std::snprintf(text, sizeof text, "%.*f", decimals, value);  // LC_NUMERIC is "C" (i18n.h)

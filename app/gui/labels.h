@@ -30,6 +30,11 @@ std::string QualityReasonsText(const curriculum::QualityStamp& q);
 /// An event's detail as shown: a safety event's words, a zone's label, else as stored.
 std::string EventDetailText(const std::string& kind, const std::string& detail);
 
+/// An instrument's description in the UI language: the shipped presets' descriptions
+/// (core/src/instrument_preset.cpp) are msgids of the catalogs; any other text (a scene's own
+/// description) is shown as written.
+std::string InstrumentDescriptionText(const std::string& description);
+
 /// "1.5" or "1,5": a number with `decimals` digits after the locale's decimal separator (the UI
 /// language's: a comma in de, es and fr, a point in en and zh_CN), rounded half away from zero.
 /// Files and the command line never use this (number_text.h).

@@ -288,11 +288,18 @@ LiveServoStats LiveSession::servo_stats() const {
 }
 const curriculum::LoadedScenario& LiveSession::scenario() const { return *impl_->scenario; }
 
+std::vector<Eigen::Vector3d> LiveSession::RestInstrumentPoints(const core::Pose& stylus) const {
+  const core::Pose& mount = impl_->scenario->spec.scene.instrument.mount;
+  const Eigen::Matrix3d r = stylus.rotation * mount.rotation;
+  const Eigen::Vector3d clamp = stylus.rotation * mount.position_m + stylus.position_m;
+  return {stylus.position_m, clamp, r * impl_->rest_tip_handle_m + clamp};
+}
+
 void LiveSession::FillServoStatus(ServoStatus* out) const {
   const LiveServoStats s = servo_stats();
   out->running = !finished();
   out->device = haptics::DeviceKindName(impl_->device);
-  if (!impl_->interactive) out->device += " (virtual time)";
+  out->virtual_time = !impl_->interactive;
   out->rate_hz = s.rate_hz;
   out->jitter_p99_s = s.jitter_p99_s;
   out->overruns = s.overruns;
@@ -300,7 +307,8 @@ void LiveSession::FillServoStatus(ServoStatus* out) const {
   if (s.recent_faults != 0) {
     for (int b = 0; b < haptics::kSafetyEventKinds; ++b) {
       if ((s.recent_faults & (1u << b)) != 0) {
-        out->safety = std::string("fault: ") + haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(1u << b));
+        out->safety = "fault";
+        out->safety_fault = haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(1u << b));
         break;
       }
     }

@@ -117,6 +117,9 @@ class LiveSession {
   /// the shape's handle pose. 0 for an empty shape.
   double TipDeflection(const haptics::RodShapeFrame& shape) const;
   const curriculum::LoadedScenario& scenario() const;
+  /// The instrument at rest when the stylus is at `stylus` (world, m): the clamp (stylus x the
+  /// scene's mount) and the rest tip. For framing the view at the start of an attempt.
+  std::vector<Eigen::Vector3d> RestInstrumentPoints(const core::Pose& stylus) const;
 
  private:
   struct Impl;

@@ -290,7 +290,7 @@ class ReviewScreen final : public Screen {
         model_ = std::move(next);
         time_s_ = 0.0;
         playing_ = false;
-        ctx.Info(std::string(_("Replay loaded: session")) + " " + std::to_string(model_->session.id));
+        ctx.Say(N_("Replay loaded: session"), std::to_string(model_->session.id));
       } else {
         load_error_ = loader_->status().message();
         ctx.Error(load_error_);
@@ -318,7 +318,7 @@ class ReviewScreen final : public Screen {
         exporter_.reset();
       } else if (exporter_->done()) {
         exported_ = exporter_->options().path;
-        ctx.Info(std::string(_("Video written:")) + " " + exported_);
+        ctx.Say(N_("Video written:"), exported_);
         exporter_.reset();
       }
     }
@@ -411,7 +411,7 @@ class ReviewScreen final : public Screen {
       return s;
     }
     exported_ = path;
-    ctx.Info(std::string(_("Screenshot written:")) + " " + path);
+    ctx.Say(N_("Screenshot written:"), path);
     return Status::Ok();
   }
 
@@ -639,7 +639,7 @@ class ReviewScreen final : public Screen {
       if (ImGui::SmallButton(_("Cancel"))) {
         exporter_->Cancel();
         exporter_.reset();
-        ctx.Info(_("Export cancelled"));
+        ctx.Say(N_("Export cancelled"));
       }
     } else if (!export_error_.empty()) {
       ImGui::TextColored(ImVec4(1, 0.4f, 0.3f, 1), "%s", export_error_.c_str());

@@ -364,6 +364,19 @@ Status ScenarioEditor::Set(const std::string& field, const nlohmann::json& value
     return number(slot);
   }
   if (field == "title") return text(&spec_.title);
+  if (field.rfind("title.", 0) == 0) {
+    const std::string lang = field.substr(6);
+    std::string t;
+    if (Status st = text(&t); !st.ok()) return st;
+    if (lang == "en") {
+      spec_.title = t;
+    } else if (t.empty()) {
+      spec_.titles.erase(lang);
+    } else {
+      spec_.titles[lang] = t;
+    }
+    return Status::Ok();
+  }
   if (field == "description") return text(&spec_.description);
   if (field == "difficulty") return integer(&spec_.difficulty);
   if (field.rfind("instructions.", 0) == 0) {
@@ -405,7 +418,7 @@ Status ScenarioEditor::Set(const std::string& field, const nlohmann::json& value
   }
   return Status::Error("set: unknown field \"" + field + "\" (fields: force.band_n, force.limit_n, "
                        "force.contact_threshold_n, time.target_s, time.limit_s, weights.NAME, "
-                       "title, description, difficulty, instructions.LANG, instrument, "
+                       "title, title.LANG, description, difficulty, instructions.LANG, instrument, "
                        "model.elements, model.corotational, model.refactor_every)");
 }
 

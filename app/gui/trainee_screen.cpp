@@ -275,6 +275,9 @@ Status TraineeScreen::StartRun(AppContext& ctx, const std::string& script, doubl
   interactive_ = session_->interactive();
   device_ = session_->device();
   stylus_.Reset(session_->start_pose(), loaded_->spec.scene.device.limits);
+  // The instrument and the anatomy in view from the first frame (issue 15, item 2): the scene's
+  // box alone left the handle, centimetres above the tooth, outside the picture.
+  if (ctx.view) ctx.view->FrameSceneAnd(session_->RestInstrumentPoints(session_->start_pose()));
   forces_.clear();
   shape_ = haptics::RodShapeFrame();
   sample_ = haptics::ServoSample();
@@ -282,8 +285,8 @@ Status TraineeScreen::StartRun(AppContext& ctx, const std::string& script, doubl
   tip_deflection_m_ = 0.0;
   has_result_ = false;
   phase_ = Phase::kRunning;
-  ctx.Info(interactive_ ? _("Attempt started: move the stylus with the mouse (left drag), Esc or Finish to end")
-                        : _("Scripted attempt started"));
+  ctx.Say(interactive_ ? N_("Attempt started: move the stylus with the mouse (left drag), Esc or Finish to end")
+                       : N_("Scripted attempt started"));
   return Status::Ok();
 }
 
@@ -315,7 +318,7 @@ void TraineeScreen::Poll(AppContext& ctx, bool wait_for_load) {
         if (Status c = ctx.db->LearningCurve(ctx.trainee_id, scenario_name_, &curve_); !c.ok()) ctx.Error(c.message());
       }
       phase_ = Phase::kResult;
-      ctx.Info(std::string(_("Attempt recorded as session")) + " " + std::to_string(result_.session_id));
+      ctx.Say(N_("Attempt recorded as session"), std::to_string(result_.session_id));
     } else {
       phase_ = Phase::kInstructions;
       ctx.Error(s.message());
@@ -468,7 +471,8 @@ void TraineeScreen::DrawPick(AppContext& ctx) {
     for (const ScenarioEntry& e : ctx.scenarios) {
       ImGui::TableNextRow();
       ImGui::TableSetColumnIndex(0);
-      const std::string label = (e.spec.title.empty() ? e.name : e.spec.title) + "##s" + e.name;
+      const std::string& title = curriculum::ScenarioTitle(e.spec, ctx.language);
+      const std::string label = (title.empty() ? e.name : title) + "##s" + e.name;
       if (ImGui::Selectable(label.c_str(), e.name == scenario_name_, ImGuiSelectableFlags_SpanAllColumns)) {
         if (Status s = SelectScenario(ctx, e.name); !s.ok()) ctx.Error(s.message());
       }
@@ -552,7 +556,7 @@ void TraineeScreen::DrawInstructions(AppContext& ctx) {
   } else if (spec == nullptr) {
     ImGui::TextDisabled("%s", _("No exercise loaded"));
   } else {
-    ImGui::TextWrapped("%s", spec->title.c_str());
+    ImGui::TextWrapped("%s", curriculum::ScenarioTitle(*spec, ctx.language).c_str());
     ImGui::TextDisabled("%s  |  %s %d / 5", TypeLabel(spec->type), _("difficulty"), spec->difficulty);
     ImGui::Separator();
     ImGui::TextUnformatted(_("Instructions"));
@@ -570,7 +574,7 @@ void TraineeScreen::DrawInstructions(AppContext& ctx) {
                          _("reached from"), LocalNumber((spec->path.working_length_m - spec->path.working_length_tolerance_m) * 1e3, 1).c_str());
     ImGui::TextWrapped("%s: %s s  (%s %s s)", _("Time target"), LocalNumber(spec->time.target_s, 0).c_str(), _("limit"),
                        LocalNumber(spec->time.limit_s, 0).c_str());
-    ImGui::TextWrapped("%s: %s", _("Instrument"), spec->scene.instrument.description.c_str());
+    ImGui::TextWrapped("%s: %s", _("Instrument"), InstrumentDescriptionText(spec->scene.instrument.description).c_str());
     ImGui::Spacing();
     ImGui::Separator();
     if (ctx.trainee_id == 0) ImGui::TextColored(ImVec4(1, 0.6f, 0.3f, 1), "%s", _("Choose a trainee first"));
@@ -668,7 +672,7 @@ void TraineeScreen::DrawRunning(AppContext& ctx) {
   ImGui::SameLine();
   // 3. Gauge, timer, progress, Finish.
   ImGui::BeginChild("##run_panel", ImVec2(0, 0), true);
-  if (spec) ImGui::TextWrapped("%s", spec->title.c_str());
+  if (spec) ImGui::TextWrapped("%s", curriculum::ScenarioTitle(*spec, ctx.language).c_str());
   ImGui::Separator();
   const float gauge_h = std::clamp(ImGui::GetContentRegionAvail().y * 0.45f, 140.0f, 360.0f);
   DrawGauge(ImGui::GetContentRegionAvail().x, gauge_h);
@@ -755,7 +759,7 @@ void TraineeScreen::DrawResult(AppContext& ctx) {
   const float left_w = std::max(380.0f, ImGui::GetContentRegionAvail().x * 0.42f);
   // 1. Score, components, measurements.
   ImGui::BeginChild("##score", ImVec2(left_w, 0), true);
-  if (spec) ImGui::TextWrapped("%s", spec->title.c_str());
+  if (spec) ImGui::TextWrapped("%s", curriculum::ScenarioTitle(*spec, ctx.language).c_str());
   ImGui::SetWindowFontScale(2.0f);
   ImGui::Text("%s / 100", LocalNumber(b.total, 1).c_str());
   ImGui::SetWindowFontScale(1.0f);
@@ -870,6 +874,7 @@ void TraineeScreen::Annotate(const AppContext& ctx, nlohmann::json* out) const {
   j["phase"] = PhaseName(phase_);
   j["scenario"] = loaded_ ? scenario_name_ : std::string();
   j["trainee"] = ctx.trainee;
+  if (loaded_ != nullptr) j["title"] = curriculum::ScenarioTitle(loaded_->spec, ctx.language);
   j["busy"] = Busy(ctx);
   const curriculum::ScenarioSpec* spec = Spec();
   if (spec) {

@@ -17,6 +17,7 @@
 #include <imgui_internal.h>
 
 #include <algorithm>
+#include <limits>
 #include <cctype>
 #include <cmath>
 #include <cstddef>
@@ -1107,6 +1108,25 @@ void View3D::ResetCamera() {
   // The bounding sphere of the box fills the vertical field of view (with a margin).
   c.target_m = 0.5 * (m.bbox_min + m.bbox_max);
   const double radius = std::max(0.5 * (m.bbox_max - m.bbox_min).norm(), 1e-4);
+  c.distance_m = 1.15 * radius / std::sin(0.5 * c.fov_y_rad);
+}
+
+void View3D::FrameSceneAnd(const std::vector<Eigen::Vector3d>& points_m) {
+  Impl& m = *impl_;
+  ResetCamera();
+  Eigen::Vector3d lo = m.has_bbox ? m.bbox_min : Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = m.has_bbox ? m.bbox_max : Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  for (const Eigen::Vector3d& p : points_m) {
+    if (!p.allFinite()) continue;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (!(lo.array() <= hi.array()).all()) return;  // nothing to frame
+  Camera& c = m.camera;
+  c.target_m = 0.5 * (lo + hi);
+  const double radius = std::max(0.5 * (hi - lo).norm(), 1e-4);
+  // The sphere must fit the narrower of the two fields of view (the view is usually wider than
+  // tall, so the vertical one), with a margin.
   c.distance_m = 1.15 * radius / std::sin(0.5 * c.fov_y_rad);
 }
 

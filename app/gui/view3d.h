@@ -162,6 +162,9 @@ class View3D {
   const Camera& camera() const;
   /// Frames the scene's bounding box.
   void ResetCamera();
+  /// Frames the scene's bounding box together with `points_m` (world, m): at the start of an
+  /// attempt, the instrument (handle and rest tip) and the anatomy are both in view.
+  void FrameSceneAnd(const std::vector<Eigen::Vector3d>& points_m);
 
  private:
   struct Impl;

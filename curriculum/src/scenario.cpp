@@ -432,13 +432,14 @@ class Checker : public JsonChecker {
     return true;
   }
 
-  bool ReadInstructions(const Json& j, const Field& f, std::map<std::string, std::string>* out) {
+  bool ReadInstructions(const Json& j, const Field& f, std::map<std::string, std::string>* out,
+                        const char* what = "instructions") {
     if (!CheckObject(j, f, {kScenarioLanguages[0], kScenarioLanguages[1], kScenarioLanguages[2],
                             kScenarioLanguages[3], kScenarioLanguages[4]})) {
       return false;
     }
     if (!j.contains("en")) {
-      return FailAt(f.pointer, f.Key("en").name + " is required (English instructions)");
+      return FailAt(f.pointer, f.Key("en").name + " is required (English " + what + ")");
     }
     for (auto it = j.begin(); it != j.end(); ++it) {
       const Field lf = f.Key(it.key());
@@ -482,9 +483,21 @@ class Checker : public JsonChecker {
       if (!ok) return Fail(nf, "must match [a-z0-9_-]{1,64}", j["name"]);
     }
     const Field tf = root.Key("title");
-    if (!ReadString(j["title"], tf, &spec->title)) return false;
-    if (spec->title.empty() || Utf8Length(spec->title) > 80) {
-      return Fail(tf, "must be 1..80 characters", j["title"]);
+    if (j["title"].is_object()) {
+      // Per language, like the instructions; "en" required.
+      std::map<std::string, std::string> titles;
+      if (!ReadInstructions(j["title"], tf, &titles, "title")) return false;
+      for (const auto& [lang, text] : titles) {
+        if (Utf8Length(text) > 80) return Fail(tf.Key(lang), "must be 1..80 characters", j["title"][lang]);
+      }
+      spec->title = titles["en"];
+      titles.erase("en");
+      spec->titles = std::move(titles);
+    } else {
+      if (!ReadString(j["title"], tf, &spec->title)) return false;
+      if (spec->title.empty() || Utf8Length(spec->title) > 80) {
+        return Fail(tf, "must be 1..80 characters", j["title"]);
+      }
     }
     if (j.contains("description") &&
         !ReadString(j["description"], root.Key("description"), &spec->description)) {
@@ -973,6 +986,11 @@ Status LoadScenario(const ScenarioSpec& spec, LoadedScenario* out) {
   } catch (const std::exception& e) {
     return Status::Error(spec.source + ": loading failed: " + e.what());
   }
+}
+
+const std::string& ScenarioTitle(const ScenarioSpec& spec, const std::string& language) {
+  const auto it = spec.titles.find(language);
+  return it != spec.titles.end() && !it->second.empty() ? it->second : spec.title;
 }
 
 }  // namespace pliant::curriculum

@@ -58,7 +58,19 @@ std::string WriteScenarioText(const ScenarioSpec& spec, const std::string& scene
   Json j;
   j["schema"] = spec.schema;
   j["name"] = spec.name;
-  j["title"] = spec.title;
+  if (spec.titles.empty()) {
+    j["title"] = spec.title;
+  } else {
+    Json titles = Json::object();
+    titles["en"] = spec.title;
+    for (const char* lang : kScenarioLanguages) {
+      if (auto it = spec.titles.find(lang); it != spec.titles.end()) titles[lang] = it->second;
+    }
+    for (const auto& [lang, text] : spec.titles) {
+      if (!titles.contains(lang)) titles[lang] = text;
+    }
+    j["title"] = titles;
+  }
   if (!spec.description.empty()) j["description"] = spec.description;
   j["difficulty"] = spec.difficulty;
   j["type"] = ExerciseTypeName(spec.type);

@@ -4,6 +4,7 @@
 // regions.
 
 #include "pliant/curriculum/scenario.h"
+#include "pliant/curriculum/scenario_writer.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -275,6 +276,31 @@ TEST_F(ScenarioTest, MissingEnglishInstructionsIsAnError) {
   EXPECT_EQ(ErrorWith(6, "  \"instructions\": {\"en\": \"x\", \"it\": \"y\"},")
                 .rfind(Where(6) + "unknown key instructions.it", 0),
             0u);
+}
+
+TEST_F(ScenarioTest, TitleIsAStringOrAnObjectPerLanguageWithEnglishRequired) {
+  // A string: English only; every language shows it.
+  ScenarioSpec spec;
+  ASSERT_TRUE(Parse(BaseLines(), &spec).ok());
+  EXPECT_TRUE(spec.titles.empty());
+  EXPECT_EQ(ScenarioTitle(spec, "de"), "Cavity exploration");
+  // An object: per language, English required, the same keys as the instructions.
+  std::vector<std::string> lines = BaseLines();
+  lines[2] = "  \"title\": {\"en\": \"Cavity exploration\", \"de\": \"Kavit\u00e4t\", \"zh_CN\": \"\u7a9d\u6d1e\"},";
+  ASSERT_TRUE(Parse(lines, &spec).ok());
+  EXPECT_EQ(spec.title, "Cavity exploration");
+  EXPECT_EQ(ScenarioTitle(spec, "de"), "Kavit\u00e4t");
+  EXPECT_EQ(ScenarioTitle(spec, "zh_CN"), "\u7a9d\u6d1e");
+  EXPECT_EQ(ScenarioTitle(spec, "fr"), "Cavity exploration");  // none in French: English
+  EXPECT_EQ(spec.titles.count("en"), 0u);
+  // Written back and read again: the same titles.
+  ScenarioSpec again;
+  ASSERT_TRUE(ParseScenarioFile(Write("w.json", WriteScenarioText(spec, ShippedScene("cavity_molar"))), &again).ok());
+  EXPECT_EQ(again.title, spec.title);
+  EXPECT_EQ(again.titles, spec.titles);
+  EXPECT_EQ(ErrorWith(3, "  \"title\": {\"de\": \"Kavit\u00e4t\"},"), Where(3) + "title.en is required (English title)");
+  EXPECT_EQ(ErrorWith(3, "  \"title\": {\"en\": \"x\", \"it\": \"y\"},").rfind(Where(3) + "unknown key title.it", 0), 0u);
+  EXPECT_EQ(ErrorWith(3, "  \"title\": {\"en\": \"x\", \"de\": \"\"},").rfind(Where(3) + "title.de must not be empty", 0), 0u);
 }
 
 TEST_F(ScenarioTest, UnknownObjectIsAnErrorListingTheSceneObjects) {

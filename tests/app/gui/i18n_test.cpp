@@ -20,6 +20,8 @@
 #include "gui/fonts.h"
 #include "gui/i18n.h"
 #include "gui/labels.h"
+#include "pliant/core/instrument_preset.h"
+#include "pliant/curriculum/scenario.h"
 #include "pliant/haptics/safety.h"
 #include "number_text.h"
 
@@ -331,6 +333,30 @@ TEST(I18n, EngineCodesAreShownAsTranslatedWordsAndNumbersInTheLanguagesFormat) {
   EXPECT_NE(de.find(": 2"), std::string::npos) << de;
   SetLanguage("en");
   EXPECT_EQ(QualityReasonsText(curriculum::QualityStamp()), "");
+}
+
+TEST(I18n, InstrumentPresetDescriptionsAndScenarioTitlesAreTranslated) {
+  // Issue 15 item 14: titles and instrument descriptions stayed English in de and zh_CN.
+  std::string error;
+  ASSERT_TRUE(InitI18n(PLIANT_LOCALE_DIR, &error)) << error;
+  for (const std::string lang : {"de", "es", "fr", "zh_CN"}) {
+    SetLanguage(lang);
+    for (const std::string& name : core::InstrumentPresetNames()) {
+      core::InstrumentPreset preset;
+      ASSERT_TRUE(core::FindInstrumentPreset(name, &preset).ok());
+      EXPECT_NE(InstrumentDescriptionText(preset.description), preset.description)
+          << lang << ": preset " << name << " (its description changed in core without the catalog?)";
+    }
+    for (const auto& entry : fs::directory_iterator(fs::path(PLIANT_ASSET_DIR) / "scenarios")) {
+      curriculum::ScenarioSpec spec;
+      ASSERT_TRUE(curriculum::ParseScenarioFile(entry.path().string(), &spec).ok()) << entry.path();
+      EXPECT_NE(curriculum::ScenarioTitle(spec, lang), spec.title) << lang << ": " << entry.path();
+      EXPECT_NE(InstrumentDescriptionText(spec.scene.instrument.description), spec.scene.instrument.description)
+          << lang << ": " << entry.path();
+    }
+  }
+  SetLanguage("en");
+  EXPECT_EQ(InstrumentDescriptionText("my own wire"), "my own wire");
 }
 
 // A German locale of the C library (generated with localedef into a temporary folder: the machine

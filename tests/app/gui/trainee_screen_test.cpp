@@ -337,6 +337,35 @@ TEST_F(TraineeScreenTest, GaugeKeepsItsScaleAboveTheLimitAndItsLabelsNeverOverla
   EXPECT_GE(top, 1.3 * limit - 1e-12);
 }
 
+TEST_F(TraineeScreenTest, AnInteractiveAttemptStartsWithTheInstrumentAndTheAnatomyInView) {
+  // Issue 15 item 2: the first attempt opened with the instrument outside the picture (the
+  // camera framed the anatomy alone; the handle is centimetres above it).
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Framed"}}).ok());
+  for (const char* name : {"cavity_exploration", "periodontal_probing", "canal_negotiation", "vessel_navigation"}) {
+    ASSERT_TRUE(Act("select_scenario", {{"name", name}}).ok());
+    ASSERT_TRUE(FramesUntilIdle());
+    ASSERT_TRUE(Act("start").ok());
+    Frames(5, 10);
+    const json f = Facts();
+    ASSERT_EQ(f["phase"], "running") << name;
+    const json r = f["view_rect"];
+    const double x0 = r[0].get<double>(), y0 = r[1].get<double>();
+    const double x1 = x0 + r[2].get<double>(), y1 = y0 + r[3].get<double>();
+    auto inside = [&](const json& p) {
+      return p.is_array() && p[0].get<double>() >= x0 && p[0].get<double>() <= x1 && p[1].get<double>() >= y0 &&
+             p[1].get<double>() <= y1;
+    };
+    EXPECT_TRUE(inside(f["stylus_px"])) << name << ": handle at " << f["stylus_px"] << ", view " << r;
+    ASSERT_GT(f["rod_nodes_px"].size(), 1u) << name;
+    for (const json& p : f["rod_nodes_px"]) EXPECT_TRUE(inside(p)) << name << ": rod node at " << p << ", view " << r;
+    // The status bar's servo entry: a code for the device, words drawn from it.
+    EXPECT_EQ(ctx_.servo.device, "simulated");
+    EXPECT_FALSE(ctx_.servo.virtual_time);
+    ASSERT_TRUE(Act("finish").ok());
+    ASSERT_TRUE(FramesUntilIdle());
+  }
+}
+
 TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt) {
   ASSERT_TRUE(Act("select_trainee", {{"name", "Grace"}}).ok());
   ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());

@@ -33,6 +33,10 @@ namespace pliant::curriculum {
 /// Schema version this build reads and writes ("schema": 1).
 constexpr int kScenarioSchemaVersion = 1;
 
+/// The title in `language`, English when the scenario has none in it.
+struct ScenarioSpec;
+const std::string& ScenarioTitle(const ScenarioSpec& spec, const std::string& language);
+
 /// Languages a scenario may carry instructions for; "en" is required.
 constexpr std::array<const char*, 5> kScenarioLanguages = {"en", "de", "es", "fr", "zh_CN"};
 
@@ -136,7 +140,10 @@ struct ScenarioSpec {
   std::string source;        ///< the scenario file's path (messages).
   int schema = kScenarioSchemaVersion;
   std::string name;          ///< file stem unless given.
-  std::string title;         ///< short title for lists.
+  std::string title;         ///< short title for lists (English).
+  /// The title in other languages (kScenarioLanguages but "en"): the file's "title" may be a
+  /// string (English only) or an object {"en": ..., "de": ...} like "instructions".
+  std::map<std::string, std::string> titles;
   std::string description;
   int difficulty = 1;        ///< 1 (easy) .. 5.
   ExerciseType type = ExerciseType::kExploration;
