@@ -1,6 +1,11 @@
 #include "live_session.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -26,6 +31,8 @@ namespace {
 constexpr double kForceBucketS = 0.005;
 // Progress: published at most this often (wall time).
 constexpr double kProgressPeriodS = 0.05;
+// Real time: how much nicer than the servo thread the worker (scoring, recording) runs.
+constexpr int kWorkerNiceIncrement = 10;
 
 
 }  // namespace
@@ -53,6 +60,7 @@ struct LiveSession::Impl {
   haptics::SpscQueue<ForcePoint> forces{8192};
 
   // Worker-only state.
+  bool lowered_priority = false;
   Clock::time_point wall_start;
   Clock::time_point last_progress;
   double bucket_start_s = 0.0;
@@ -92,6 +100,16 @@ void LiveSession::Impl::PublishProgress(const haptics::ServoSample& s, const cur
 // history, progress from the session's own score, servo status, pacing of scripted runs.
 void LiveSession::Impl::Consume(const haptics::ServoSample& s, const curriculum::Scorer& scorer) {
   latest.Store(s);
+  // 0. Real time, first sample: the servo thread runs (it was started from this thread, so it
+  // keeps the nice value this thread had then); this thread, which scores and records with a
+  // 4 s queue of slack, steps back so that the scheduler prefers the servo thread when SCHED_FIFO
+  // was refused (containers, no rtprio limit). An unprivileged thread may raise its own nice.
+  if (interactive && !lowered_priority) {
+    lowered_priority = true;
+    errno = 0;
+    const int now = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+    if (errno == 0) setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), std::min(19, now + kWorkerNiceIncrement));
+  }
 
   // 1. Force history: the largest |F| per bucket of run time.
   const float f = static_cast<float>(s.force_n.norm());

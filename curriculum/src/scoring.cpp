@@ -186,6 +186,9 @@ struct Scorer::Impl {
   int movements = 0;
 
   std::array<std::int64_t, kHistogramBins> histogram{};
+  double startup_window_s = 0.0;
+  std::uint32_t previous_safety_bits = 0;
+  Scorer::Startup startup;
   std::vector<ScoreEvent> events;
 
   int ObjectIndex(const std::string& name) const {
@@ -357,6 +360,18 @@ struct Scorer::Impl {
     ++samples;
     const ForceSpec& fs = spec->force;
     const double force = s.force_n.norm();
+
+    // Start-up: deadline misses and the fault episodes that begin in the window.
+    if (t - first_time_s < startup_window_s) {
+      const std::uint32_t bits = s.safety_events;
+      if ((bits & haptics::kSafetyDeadlineMiss) != 0) ++startup.overrun_ticks;
+      for (int b = 0; b < haptics::kSafetyEventKinds; ++b) {
+        const std::uint32_t bit = 1u << b;
+        if ((bit & haptics::kSafetyFaultMask) != 0 && (bits & bit) != 0 && (previous_safety_bits & bit) == 0)
+          ++startup.fault_episodes[static_cast<std::size_t>(b)];
+      }
+    }
+    previous_safety_bits = s.safety_events;
 
     // Period histogram.
     const std::int64_t bin =
@@ -719,11 +734,15 @@ std::vector<std::int64_t> Scorer::period_histogram() const {
   return std::vector<std::int64_t>(impl_->histogram.begin(), impl_->histogram.end());
 }
 
+void Scorer::SetStartupWindow(double seconds) { impl_->startup_window_s = std::max(0.0, seconds); }
+
+const Scorer::Startup& Scorer::startup() const { return impl_->startup; }
+
 QualityStamp MakeQualityStamp(const LoadedScenario& scenario, haptics::DeviceKind device,
                               bool realtime, double rate_hz, const haptics::ServoStats& stats,
                               const haptics::SafetyReport& safety,
                               const std::vector<std::int64_t>& period_histogram,
-                              const std::string& pliant_version) {
+                              const std::string& pliant_version, const Scorer::Startup& startup) {
   QualityStamp q;
   q.pliant_version = pliant_version;
   q.scenario_hash = scenario.spec.content_hash;
@@ -741,15 +760,20 @@ QualityStamp MakeQualityStamp(const LoadedScenario& scenario, haptics::DeviceKin
     const std::int64_t n = safety.episode_count[static_cast<std::size_t>(b)];
     q.safety_events += n;
     const std::uint32_t bit = 1u << b;
-    if ((bit & haptics::kSafetyFaultMask) != 0 && n > 0) {
-      faults += n;
-      q.safety_faults.emplace_back(haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(bit)), n);
-      fault_kinds += std::string(fault_kinds.empty() ? "" : ", ") +
-                     haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(bit)) + " " +
-                     std::to_string(n);
-    }
+    if ((bit & haptics::kSafetyFaultMask) == 0 || n <= 0) continue;
+    // Episodes that began in the start-up window are counted apart (QualityStamp).
+    const std::int64_t at_start = std::min(n, startup.fault_episodes[static_cast<std::size_t>(b)]);
+    q.startup_faults += at_start;
+    const std::int64_t counted = n - at_start;
+    if (counted <= 0) continue;
+    faults += counted;
+    q.safety_faults.emplace_back(haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(bit)), counted);
+    fault_kinds += std::string(fault_kinds.empty() ? "" : ", ") +
+                   haptics::SafetyEventName(static_cast<haptics::SafetyEvent>(bit)) + " " + std::to_string(counted);
   }
-  if (q.overruns > 0) q.reasons.push_back(std::to_string(q.overruns) + " overruns");
+  q.startup_overruns = std::min(q.overruns, startup.overrun_ticks);
+  const std::int64_t overruns = q.overruns - q.startup_overruns;
+  if (overruns > 0) q.reasons.push_back(std::to_string(overruns) + " overruns");
   if (q.samples_dropped > 0) {
     q.reasons.push_back(std::to_string(q.samples_dropped) + " samples dropped");
   }
@@ -812,6 +836,8 @@ std::string QualityStampToJson(const QualityStamp& q) {
                   {"overruns", q.overruns},
                   {"safety_events", q.safety_events},
                   {"safety_faults", faults},
+                  {"startup_overruns", q.startup_overruns},
+                  {"startup_faults", q.startup_faults},
                   {"samples_dropped", q.samples_dropped},
                   {"period_histogram", q.period_histogram},
                   {"period_bin_us", q.period_bin_us},

@@ -77,6 +77,8 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   result->failed_before_run = true;
   std::unique_ptr<Scorer> scorer;
   if (Status s = Scorer::Create(scenario, &scorer); !s.ok()) return s;
+  // Start-up: while the force ramps in, the servo's first deadline misses are not the trainee's.
+  scorer->SetStartupWindow(options.run.safety.ramp_in_s);
   std::unique_ptr<Database> db;
   std::unique_ptr<Recorder> recorder;
   std::int64_t session_id = 0;
@@ -170,7 +172,7 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   result->events = scorer->events();
   result->quality = MakeQualityStamp(scenario, result->run.device, result->run.realtime,
                                      result->run.rate_hz, result->run.stats, result->run.safety,
-                                     scorer->period_histogram(), options.pliant_version);
+                                     scorer->period_histogram(), options.pliant_version, scorer->startup());
   if (result->recorder.samples_dropped > 0) {
     result->quality.samples_dropped += result->recorder.samples_dropped;
     result->quality.trustworthy = false;

@@ -52,6 +52,9 @@ SimulatedDevice::SimulatedDevice(const SimulatedDeviceDef& def, const LatestValu
   x_ = start.pose.position_m;
   target_m_ = start.pose.position_m;
   rotation_ = start.pose.rotation;
+  live_from_m_ = start.pose.position_m;
+  live_from_q_ = Eigen::Quaterniond(start.pose.rotation).normalized();
+  live_to_ = start.pose;
 }
 
 double SimulatedDevice::duration_s() const noexcept {
@@ -67,12 +70,23 @@ void SimulatedDevice::Read(double time_s, DeviceSample* out) noexcept {
     // A live hand: the newest target, whole (seqlock copy); a torn write is retried, never waited on.
     LiveTarget live;
     if (live_->TryLoad(&live) && live.pose.position_m.allFinite() && live.pose.rotation.allFinite()) {
-      target = live.pose;
       live_buttons_ = live.buttons;
-    } else {
-      target.position_m = target_m_;
-      target.rotation = rotation_;
+      if (live.pose.position_m != live_to_.position_m || live.pose.rotation != live_to_.rotation) {
+        // A new target: a new segment from where the hand is now, over the interval since the
+        // previous new target (the GUI's frame time).
+        const double since = live_last_update_s_ < 0.0 ? kLiveMinIntervalS : t1 - live_last_update_s_;
+        live_interval_s_ = std::clamp(since, kLiveMinIntervalS, kLiveMaxIntervalS);
+        live_last_update_s_ = t1;
+        live_from_m_ = target_m_;
+        live_from_q_ = Eigen::Quaterniond(rotation_).normalized();
+        live_to_ = live.pose;
+        live_begin_s_ = t_s_;  // the segment starts at the previous Read: it moves during this one
+      }
     }
+    const double s = std::clamp((t1 - live_begin_s_) / live_interval_s_, 0.0, 1.0);
+    target.position_m = live_from_m_ + s * (live_to_.position_m - live_from_m_);
+    const Eigen::Quaterniond to_q = Eigen::Quaterniond(live_to_.rotation).normalized();
+    target.rotation = s >= 1.0 ? live_to_.rotation : live_from_q_.slerp(s, to_q).toRotationMatrix();
     fault_ = ScriptFault::kNone;
   } else {
     player_.Update(t1, force_n_, &target, &fault_);

@@ -715,6 +715,53 @@ TEST(ScoringTest, TotalIsTheWeightedMeanOfTheComponents) {
 
 // ---- Quality stamp and JSON --------------------------------------------------------------------
 
+TEST(ScoringTest, DeadlineMissesWhileTheForceRampsInAreCountedApartAndDoNotBlameTheTrainee) {
+  // Issue 15 item 2: the first interactive attempt was stamped "Not trustworthy: 2 overruns, 2
+  // safety faults" for misses of the servo's first ticks, during the force's ramp-in.
+  LoadedScenario s = MakeScenario(ExerciseType::kExploration);
+  std::unique_ptr<Scorer> scorer = MakeScorer(s);
+  scorer->SetStartupWindow(0.5);
+  haptics::SafetyReport safety;
+  haptics::ServoStats stats;
+  const auto miss = static_cast<std::size_t>(haptics::SafetyEventIndex(haptics::kSafetyDeadlineMiss));
+  for (std::int64_t k = 0; k < 3000; ++k) {
+    haptics::ServoSample x = Sample(k, 0.0);
+    // Misses at ticks 3-4 (one episode of two ticks) and 200 in the window, 2000 after it.
+    if (k == 3 || k == 4 || k == 200 || k == 2000) {
+      x.safety_events = haptics::kSafetyDeadlineMiss;
+      ++stats.total.overruns;
+    }
+    scorer->Add(x);
+  }
+  safety.episode_count[miss] = 3;
+  EXPECT_EQ(scorer->startup().overrun_ticks, 3);
+  EXPECT_EQ(scorer->startup().fault_episodes[miss], 2);
+  const std::vector<std::int64_t> hist(41, 0);
+  QualityStamp q = MakeQualityStamp(s, haptics::DeviceKind::kSimulated, true, 1000.0, stats, safety, hist, "t",
+                                    scorer->startup());
+  EXPECT_EQ(q.overruns, 4);  // all of them, still
+  EXPECT_EQ(q.startup_overruns, 3);
+  EXPECT_EQ(q.startup_faults, 2);
+  EXPECT_FALSE(q.trustworthy);  // the miss at 2 s is counted
+  EXPECT_EQ(q.reasons, (std::vector<std::string>{"1 overruns", "1 safety faults (deadline_miss 1)"}));
+  ASSERT_EQ(q.safety_faults.size(), 1u);
+  EXPECT_EQ(q.safety_faults[0].second, 1);
+  // Only start-up misses: trustworthy.
+  stats.total.overruns = 3;
+  safety.episode_count[miss] = 2;
+  q = MakeQualityStamp(s, haptics::DeviceKind::kSimulated, true, 1000.0, stats, safety, hist, "t", scorer->startup());
+  EXPECT_TRUE(q.trustworthy) << q.reasons.size();
+  const nlohmann::json j = nlohmann::json::parse(QualityStampToJson(q));
+  EXPECT_EQ(j["startup_overruns"].get<int>(), 3);
+  EXPECT_EQ(j["startup_faults"].get<int>(), 2);
+  // Without a window (the default) every miss counts.
+  std::unique_ptr<Scorer> plain = MakeScorer(s);
+  haptics::ServoSample x = Sample(0, 0.0);
+  x.safety_events = haptics::kSafetyDeadlineMiss;
+  plain->Add(x);
+  EXPECT_EQ(plain->startup().overrun_ticks, 0);
+}
+
 TEST(ScoringTest, QualityStampIsUntrustworthyWithOverrunsDropsOrFaults) {
   LoadedScenario s = MakeScenario(ExerciseType::kExploration);
   s.spec.content_hash = "0123456789abcdef";

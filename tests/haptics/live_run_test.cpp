@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <thread>
 
@@ -95,6 +97,66 @@ TEST(LiveRun, VirtualHandFollowsTheTargetAndStopEndsTheRun) {
   const double hand_n = 300.0 * (last.pose.position_m.z() - 19e-3);
   EXPECT_GT(last.pose.position_m.z(), 19.1e-3) << "held off the target";
   EXPECT_NEAR(hand_n, last.force_n.z(), 0.07);
+}
+
+// Issue 15 item 3: a GUI moves the target once per frame. The hand must move through those
+// targets at the mouse's speed, not jump to each (a 0.67 mm step in one 1 ms tick is a hand
+// velocity of 0.67 m/s and 2.7 N through the 4 N s/m hand damper).
+TEST(LiveRun, ATargetSteppedAtFrameRateMovesTheHandSmoothlyAndPressesWithoutOvershoot) {
+  LoadedScene scene = PlateScene(1000.0, 0.0);
+  SceneRunOptions options = DefaultRunOptions(scene.spec);
+  options.device = DeviceKind::kSimulated;
+  LatestValue<LiveTarget> target;
+  LiveTarget t;
+  t.pose = StylusAt(30e-3);  // tip 10 mm above the plate
+  target.Store(t);
+  std::atomic<bool> stop{false};
+  options.live.target = &target;
+  options.live.stop = &stop;
+  constexpr int kFrameTicks = 33;        // 30 frames a second
+  constexpr double kSpeed = 0.02;        // 20 mm/s down, a hand's approach
+  constexpr double kEnd = 19e-3;         // 1 mm past touching
+  std::vector<ServoSample> samples;
+  options.consumer = [&](const ServoSample& s) {
+    samples.push_back(s);
+    if (s.tick % kFrameTicks == 0) {
+      const double z = std::max(kEnd, 30e-3 - kSpeed * s.time_s);
+      LiveTarget next;
+      next.pose = StylusAt(z);
+      target.Store(next);
+    }
+    if (s.tick == 2999) stop.store(true);
+  };
+  SceneRunResult result;
+  const StylusScript unused;
+  ASSERT_TRUE(RunScene(scene, unused, options, &result).ok());
+  ASSERT_EQ(samples.size(), 3000u);
+  // The approach (0.1-0.4 s, in the air): the stylus moves at the hand's speed, without the
+  // steps' velocity spikes.
+  double vmax = 0.0;
+  for (std::size_t k = 100; k < 400; ++k) {
+    ASSERT_EQ(samples[k].contacts, 0) << k;
+    vmax = std::max(vmax, samples[k].velocity_m_per_s.norm());
+  }
+  EXPECT_LT(vmax, 1.5 * kSpeed) << "stylus speed during the approach";
+  // Held still from 0.55 s on, pressing: the force settles where the hand spring balances it,
+  // and never overshoots that by more than 20 %.
+  double peak = 0.0, sum = 0.0, sum2 = 0.0;
+  int n = 0;
+  for (const ServoSample& s : samples) {
+    peak = std::max(peak, s.force_n.norm());
+    if (s.time_s >= 2.0) {
+      const double f = s.force_n.norm();
+      sum += f;
+      sum2 += f * f;
+      ++n;
+    }
+  }
+  const double mean = sum / n;
+  const double sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  ASSERT_GT(mean, 0.1) << "pressing";
+  EXPECT_LT(sd, 0.05 * mean) << "held still: the force is steady";
+  EXPECT_LT(peak, 1.2 * mean) << "the approach overshoots the held force";
 }
 
 // Real time: a stop from another thread ends a run whose device never finishes.

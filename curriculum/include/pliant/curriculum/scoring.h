@@ -22,6 +22,7 @@
 /// episode (flicker at a zone's edge or at the limit). Deterministic: the same samples give the
 /// same score, bit for bit.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -120,7 +121,13 @@ struct QualityStamp {
   /// Tick period histogram (real time): counts per bin of `period_bin_us` (µs), from 0.
   std::vector<std::int64_t> period_histogram;
   double period_bin_us = 50.0;
-  /// false when the run missed deadlines, lost samples or had safety faults: the score says so.
+  /// Of `overruns` and `safety_faults`: those in the start-up window (Scorer::SetStartupWindow,
+  /// the safety layer's force ramp-in), while the servo thread, the caches and the device settle
+  /// and the force is still ramping up from zero. Still faults (zero force, logged), but not the
+  /// trainee's doing: they do not make the score untrustworthy (issue 15, item 2).
+  std::int64_t startup_overruns = 0;
+  std::int64_t startup_faults = 0;
+  /// false when the run missed deadlines, lost samples or had safety faults after start-up.
   bool trustworthy = true;
   std::vector<std::string> reasons;  ///< why not trustworthy ("12 overruns").
 };
@@ -142,6 +149,15 @@ class Scorer {
   /// Histogram of the samples' period_ns in bins of 50 µs from 0 (the last bin holds the rest,
   /// 41 bins: 0..2 ms); all zero in virtual time (period_ns = 0 goes to bin 0).
   std::vector<std::int64_t> period_histogram() const;
+  /// The start-up window (s from the first sample), >= 0: deadline misses and fault episodes that
+  /// begin in it are counted apart (startup()). 0 (the default): none.
+  void SetStartupWindow(double seconds);
+  /// Deadline-miss ticks, and fault episodes by SafetyEvent bit, that began in the start-up window.
+  struct Startup {
+    std::int64_t overrun_ticks = 0;
+    std::array<std::int64_t, haptics::kSafetyEventKinds> fault_episodes{};
+  };
+  const Startup& startup() const;
 
  private:
   Scorer();
@@ -154,7 +170,8 @@ QualityStamp MakeQualityStamp(const LoadedScenario& scenario, haptics::DeviceKin
                               bool realtime, double rate_hz, const haptics::ServoStats& stats,
                               const haptics::SafetyReport& safety,
                               const std::vector<std::int64_t>& period_histogram,
-                              const std::string& pliant_version);
+                              const std::string& pliant_version,
+                              const Scorer::Startup& startup = Scorer::Startup());
 
 /// JSON text of a breakdown / stamp / events (the database stores these; `pliant run --json`
 /// prints them). Numbers are locale-independent.

@@ -38,6 +38,8 @@
 /// allocate nothing.
 
 #include "pliant/haptics/device.h"
+#include <Eigen/Geometry>
+
 #include "pliant/haptics/live_run.h"
 #include "pliant/haptics/stylus_script.h"
 
@@ -70,6 +72,16 @@ class SimulatedDevice final : public HapticDevice {
   SimulatedDevice(const SimulatedDeviceDef& def, const StylusScript& script);
   /// A device whose hand follows `live_target` (a GUI's virtual stylus; must outlive the device),
   /// read at every Read. It starts at rest at the target's pose and never finishes.
+  ///
+  /// Design note (issue 15, item 3). The GUI moves the target once per frame (16-60 ms), so the
+  /// newest target is a staircase; followed as is, each step is a hand velocity of step / 1 ms
+  /// for one tick (a 1 mm step: 1 m/s, 4 N through the hand damper) and a jerk of the hand
+  /// spring: the force chattered in contact and spiked on the approach. The hand instead moves
+  /// from where it is to each new target over the interval since the previous one (clamped to
+  /// [kLiveMinIntervalS, kLiveMaxIntervalS]), position linearly and rotation by slerp: a
+  /// piecewise-linear path through the targets, one frame behind them, at the mouse's speed.
+  /// Rejected: a low-pass filter on the target (smooth, but a lag that grows with its time
+  /// constant at every speed, and no exact arrival at a target held still).
   SimulatedDevice(const SimulatedDeviceDef& def, const LatestValue<LiveTarget>* live_target);
 
   const DeviceLimits& limits() const override { return def_.limits; }
@@ -110,6 +122,21 @@ class SimulatedDevice final : public HapticDevice {
   StylusScriptPlayer player_;
   const LatestValue<LiveTarget>* live_ = nullptr;
   std::uint32_t live_buttons_ = 0;
+  // The live hand's current segment (design note above): from -> to, begun at live_begin_s_,
+  // lasting live_interval_s_.
+  Eigen::Vector3d live_from_m_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond live_from_q_ = Eigen::Quaterniond::Identity();
+  core::Pose live_to_;
+  double live_begin_s_ = 0.0;
+  double live_interval_s_ = kLiveMinIntervalS;
+  double live_last_update_s_ = -1.0;
+
+ public:
+  /// Bounds of the interval over which the live hand moves to a new target (s).
+  static constexpr double kLiveMinIntervalS = 1e-3;
+  static constexpr double kLiveMaxIntervalS = 0.1;
+
+ private:
   double t_s_ = 0.0;
   Eigen::Vector3d x_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_ = Eigen::Vector3d::Zero();
