@@ -126,6 +126,7 @@ core::Status BuildAtlas(FontState& st) {
   builder.AddRanges(io.Fonts->GetGlyphRangesDefault());
   builder.AddText("\xE2\x80\xA6\xE2\x80\x94\xE2\x80\x93\xC2\xB5\xE2\x80\x9C\xE2\x80\x9D\xE2\x80\x9E");  // … — – µ “ ” „
   builder.AddChar(static_cast<ImWchar>(IM_UNICODE_CODEPOINT_INVALID));
+  builder.AddChar(static_cast<ImWchar>(0x2191));  // ↑ (the force plot's limit above its scale)
   for (const Language& l : Languages()) builder.AddText(l.native_name);
   std::string catalog_errors;
   for (const Language& l : Languages()) {

@@ -115,7 +115,7 @@ ForcePlotResult DrawForcePlot(const char* id, const ForcePlotInput& input, float
   if (!(y_max > 0)) {
     float data_max = 0.0f;
     for (const auto& p : pts) data_max = std::max(data_max, p.second);
-    y_max = 1.15 * std::max({static_cast<double>(data_max), input.limit_n, input.band_max_n, 0.1});
+    y_max = 1.15 * std::max(static_cast<double>(data_max), 0.01);
   }
   r.y_max_n = y_max;
   auto X = [&](double t) { return static_cast<float>(a0.x + (t - t0) / (t1 - t0) * (a1.x - a0.x)); };
@@ -133,17 +133,39 @@ ForcePlotResult DrawForcePlot(const char* id, const ForcePlotInput& input, float
     const std::string label = FormatTick(v, y_max / 5.0);
     dl->AddText(ImVec2(p0.x + 2, y - font * 0.5f), text, label.c_str());
   }
+  // The x unit at the right end of the axis; tick labels centred on their tick, left out where
+  // they would overlap the unit or the previous label (the "4.5" ran into the "s").
+  const ImVec2 unit_size = ImGui::CalcTextSize("s");
+  const std::array<float, 4> unit_rect = {a1.x - unit_size.x, a1.y + 3, unit_size.x, unit_size.y};
+  r.x_label_rects.clear();
+  auto overlaps = [](const std::array<float, 4>& a, const std::array<float, 4>& b) {
+    return a[0] < b[0] + b[2] + 3.0f && b[0] < a[0] + a[2] + 3.0f;
+  };
   const std::vector<double> xt = NiceTicks(t0, t1, std::max(2, static_cast<int>((a1.x - a0.x) / (font * 5))), false);
   for (double v : xt) {
     if (v < t0 - 1e-12 || v > t1 + 1e-12) continue;
     const float x = X(v);
     dl->AddLine(ImVec2(x, a1.y), ImVec2(x, a1.y + 4), text);
     const std::string label = FormatTick(v, xt.size() > 1 ? xt[1] - xt[0] : 1.0);
-    dl->AddText(ImVec2(x - font * 0.5f, a1.y + 3), text, label.c_str());
+    const ImVec2 size = ImGui::CalcTextSize(label.c_str());
+    const std::array<float, 4> rect = {std::max(p0.x, x - 0.5f * size.x), a1.y + 3, size.x, size.y};
+    if (overlaps(rect, unit_rect) || (!r.x_label_rects.empty() && overlaps(rect, r.x_label_rects.back()))) continue;
+    dl->AddText(ImVec2(rect[0], rect[1]), text, label.c_str());
+    r.x_label_rects.push_back(rect);
   }
-  dl->AddText(ImVec2(a1.x - font * 1.2f, a1.y + 3), text, "s");
+  dl->AddText(ImVec2(unit_rect[0], unit_rect[1]), text, "s");
+  r.x_label_rects.push_back(unit_rect);
   dl->AddText(ImVec2(a0.x + 3, a0.y), text, "N");
-  if (input.limit_n > 0) dl->AddLine(ImVec2(a0.x, Y(input.limit_n)), ImVec2(a1.x, Y(input.limit_n)), IM_COL32(230, 60, 50, 255), 1.5f);
+  if (input.limit_n > 0 && input.limit_n <= y_max) {
+    dl->AddLine(ImVec2(a0.x, Y(input.limit_n)), ImVec2(a1.x, Y(input.limit_n)), IM_COL32(230, 60, 50, 255), 1.5f);
+  } else if (input.limit_n > 0) {
+    // Above the scale: a red edge and its value at the top, so the limit stays in sight.
+    r.limit_above = true;
+    dl->AddLine(ImVec2(a0.x, a0.y + 1), ImVec2(a1.x, a0.y + 1), IM_COL32(230, 60, 50, 255), 2.0f);
+    const std::string label = std::string("\xE2\x86\x91 ") + _("limit") + " " + FormatTick(input.limit_n, input.limit_n / 100.0) + " N";
+    const ImVec2 size = ImGui::CalcTextSize(label.c_str());
+    dl->AddText(ImVec2(a1.x - size.x - 4, a0.y + 2), IM_COL32(240, 90, 80, 255), label.c_str());
+  }
   // 4. Markers, the force line, the playhead.
   dl->PushClipRect(a0, a1, true);
   const ForcePlotMarker* hovered_marker = nullptr;

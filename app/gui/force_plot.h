@@ -35,7 +35,10 @@ struct ForcePlotInput {
   double band_min_n = 0.0;       ///< the working band (N); band_max_n <= band_min_n: none.
   double band_max_n = 0.0;
   double limit_n = 0.0;          ///< the limit line (N); <= 0: none.
-  double y_max_n = 0.0;          ///< top of the y axis (N); <= 0: automatic (1.15 x max of data, limit).
+  /// Top of the y axis (N); <= 0: automatic, 1.15 x the data's maximum (at least 0.01 N), so a
+  /// light attempt is not a flat line on zero under a limit far above it. The band is shaded up
+  /// to the top when it reaches above it, and a limit above the top is marked at the top edge.
+  double y_max_n = 0.0;
   std::vector<ForcePlotMarker> markers;
   double playhead_s = -1.0;      ///< < t_min_s: none.
 };
@@ -55,6 +58,9 @@ struct ForcePlotResult {
   bool clicked = false;          ///< left click (or drag) in the area this frame ...
   double clicked_time_s = 0.0;   ///< ... at this time (s).
   double y_max_n = 1.0;          ///< the y range used: 0..y_max_n.
+  bool limit_above = false;      ///< the limit lies above the y range (marked at the top edge).
+  /// The x axis's labels as drawn (ImGui px: x, y, w, h), the unit "s" last: none overlap.
+  std::vector<std::array<float, 4>> x_label_rects;
 };
 
 /// Draws the plot at the cursor of the current window, `width` x `height` ImGui px (<= 0: the

@@ -3,6 +3,7 @@
 #include "review_screen.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include "force_plot.h"
 #include "fonts.h"
 #include "i18n.h"
+#include "labels.h"
 #include "replay_model.h"
 #include "video_export.h"
 #include "view3d.h"
@@ -56,6 +58,12 @@ std::string NextDay(const std::string& day) {
   char buf[48];
   std::snprintf(buf, sizeof buf, "%04d-%02d-%02d", y, m, d);
   return buf;
+}
+
+// Where a session's export goes unless the user names a file: exports/ beside the database.
+std::string DefaultExportPath(const AppContext& ctx, std::int64_t session_id) {
+  const std::filesystem::path dir = std::filesystem::path(ctx.db_path).parent_path() / "exports";
+  return (dir / ("session-" + std::to_string(session_id) + ".mp4")).string();
 }
 
 // "2026-12-18T15:22:00.123Z" -> "2026-12-18 15:22".
@@ -231,6 +239,12 @@ class ReviewScreen final : public Screen {
     o["limit_n"] = model_ ? model_->band.limit_n : 0.0;
     o["events"] = model_ ? model_->events.size() : 0;
     o["exported"] = exported_;
+    o["export_path"] = std::string(path_buf_);
+    o["plot_y_max_n"] = plot_.y_max_n;
+    o["plot_limit_above"] = plot_.limit_above;
+    json xl = json::array();
+    for (const auto& r : plot_.x_label_rects) xl.push_back(Rect(r));
+    o["plot_x_labels"] = xl;
     o["loading"] = loader_ != nullptr;
     o["load_error"] = load_error_;
     o["export_progress"] = exporter_ ? exporter_->progress() : (exported_.empty() ? 0.0 : 1.0);
@@ -253,6 +267,15 @@ class ReviewScreen final : public Screen {
     if (Status s = ctx.db->ListTrainees(&trainees_); !s.ok()) ctx.Error(s.message());
     for (const curriculum::SessionRow& r : sessions_) RequestGlyphs(r.trainee + r.scenario);
     for (const curriculum::TraineeRow& t : trainees_) RequestGlyphs(t.name + t.cohort);
+  }
+
+  // The default exports folder is made on first use (a folder the user typed must exist: the
+  // exporter names it when it does not).
+  static void EnsureExportFolder(const AppContext& ctx, const std::string& path) {
+    const std::filesystem::path dir = std::filesystem::path(ctx.db_path).parent_path() / "exports";
+    if (std::filesystem::path(path).parent_path() != dir) return;
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
   }
 
   Status Open(AppContext& ctx, std::int64_t id) {
@@ -289,6 +312,12 @@ class ReviewScreen final : public Screen {
         if (ctx.view != nullptr) ctx.view->SetScenario(*next->scenario);
         model_ = std::move(next);
         time_s_ = 0.0;
+        // The export's default: a named file in an exports folder beside the database, shown
+        // with its folder (a bare "replay.mp4" went to whatever the working directory was).
+        if (!path_edited_) {
+          const std::string def = DefaultExportPath(ctx, model_->session.id);
+          std::snprintf(path_buf_, sizeof path_buf_, "%s", def.c_str());
+        }
         playing_ = false;
         ctx.Say(N_("Replay loaded: session"), std::to_string(model_->session.id));
       } else {
@@ -385,6 +414,7 @@ class ReviewScreen final : public Screen {
     if (Status s = NeedModel("export_video"); !s.ok()) return s;
     if (exporter_) return Status::Error(kAction + std::string("export_video: an export is already running"));
     export_error_.clear();
+    EnsureExportFolder(ctx, o.path);
     std::unique_ptr<VideoExporter> e;
     if (Status s = VideoExporter::Start(*model_, ctx.view, o, &e); !s.ok()) {
       export_error_ = s.message();
@@ -406,6 +436,7 @@ class ReviewScreen final : public Screen {
   Status SavePng(AppContext& ctx, const std::string& path, int width, int height) {
     if (Status s = NeedModel("export_png"); !s.ok()) return s;
     export_error_.clear();
+    EnsureExportFolder(ctx, path);
     if (Status s = ExportPng(*model_, ctx.view, time_s_, width, height, path); !s.ok()) {
       export_error_ = s.message();
       return s;
@@ -487,7 +518,7 @@ class ReviewScreen final : public Screen {
         ImGui::TextUnformatted(r.scenario.c_str());
         ImGui::TableNextColumn();
         if (r.has_score) {
-          ImGui::Text("%.0f%s", r.total, r.trustworthy ? "" : " *");
+          ImGui::Text("%s%s", LocalNumber(r.total, 1).c_str(), r.trustworthy ? "" : " *");  // as the result shows it
           if (!r.trustworthy && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", _("Not trustworthy: see the quality stamp"));
         } else {
           ImGui::TextDisabled("-");
@@ -573,10 +604,11 @@ class ReviewScreen final : public Screen {
     in.limit_n = m.band.limit_n;
     in.playhead_s = m.TimeOf(tick);
     for (const curriculum::EventRow& e : m.events) {
+      if (e.kind == "safety_event" && !SafetyEventIsShown(e.detail)) continue;
       ForcePlotMarker mk;
       mk.time_s = e.time_s;
       mk.color = EventColor(e.kind);
-      mk.label = std::string(EventLabel(e.kind)) + (e.detail.empty() ? "" : ": " + e.detail);
+      mk.label = std::string(EventLabel(e.kind)) + (e.detail.empty() ? "" : ": " + EventDetailText(e.kind, e.detail));
       in.markers.push_back(std::move(mk));
     }
     plot_ = DrawForcePlot("force", in, avail_w, plot_h);
@@ -594,15 +626,19 @@ class ReviewScreen final : public Screen {
   }
 
   void DrawEvents(const ReplayModel& m) {
-    ImGui::Text("%s: %d", _("Events"), static_cast<int>(m.events.size()));
+    const auto shown = std::count_if(m.events.begin(), m.events.end(), [](const curriculum::EventRow& e) {
+      return e.kind != "safety_event" || SafetyEventIsShown(e.detail);
+    });
+    ImGui::Text("%s: %d", _("Events"), static_cast<int>(shown));
     if (ImGui::BeginChild("events", ImVec2(0, 0), true)) {
       for (std::size_t i = 0; i < m.events.size(); ++i) {
         const curriculum::EventRow& e = m.events[i];
+        if (e.kind == "safety_event" && !SafetyEventIsShown(e.detail)) continue;  // the program's own ramps
         ImGui::PushID(static_cast<int>(i));
         char when[32];
         std::snprintf(when, sizeof when, "%8.3f s", e.time_s);
         ImGui::PushStyleColor(ImGuiCol_Text, ImGui::ColorConvertU32ToFloat4(EventColor(e.kind)));
-        const std::string label = std::string(when) + "  " + EventLabel(e.kind) + (e.detail.empty() ? "" : "  " + e.detail);
+        const std::string label = std::string(when) + "  " + EventLabel(e.kind) + (e.detail.empty() ? "" : "  " + EventDetailText(e.kind, e.detail));
         if (ImGui::Selectable(label.c_str(), std::abs(e.time_s - time_s_) < 0.5 / m.rate_hz)) time_s_ = e.time_s;
         ImGui::PopStyleColor();
         ImGui::PopID();
@@ -614,8 +650,12 @@ class ReviewScreen final : public Screen {
   void DrawExport(AppContext& ctx) {
     ImGui::TextUnformatted(_("Export"));
     ImGui::SetNextItemWidth(-1);
-    ImGui::InputTextWithHint("##path", _("file path (.avi, .mp4 or .png)"), path_buf_, sizeof path_buf_);
+    if (ImGui::InputTextWithHint("##path", _("file path (.avi, .mp4 or .png)"), path_buf_, sizeof path_buf_)) path_edited_ = true;
     RequestGlyphs(path_buf_);
+    {
+      const std::string folder = std::filesystem::path(path_buf_).parent_path().string();
+      ImGui::TextDisabled("%s: %s", _("Folder"), folder.empty() ? _("(the current folder)") : folder.c_str());
+    }
     ImGui::SetNextItemWidth(ImGui::GetFontSize() * 5);
     ImGui::InputDouble(_("fps"), &export_fps_, 0, 0, "%.0f");
     ImGui::SameLine();
@@ -663,6 +703,7 @@ class ReviewScreen final : public Screen {
   std::unique_ptr<VideoExporter> exporter_;
   std::string exported_, export_error_;
   char path_buf_[512] = "replay.mp4";
+  bool path_edited_ = false;  // the user typed a path: a newly opened replay keeps it
   double export_fps_ = 30.0, export_speed_ = 1.0;
   std::array<float, 4> view_rect_{};
   std::vector<std::array<float, 2>> rod_nodes_px_;

@@ -156,6 +156,38 @@ TEST_F(ReviewScreenTest, FilterCountsTheSessionInAndOut) {
   EXPECT_EQ(Facts()["sessions"], 1);
 }
 
+TEST_F(ReviewScreenTest, ThePlotScalesToTheAttemptKeepsTheLimitInSightAndTheExportHasAFolder) {
+  // Issue 15 item 13: the plot scaled to the limit (a light canal attempt, peak 0.08 N under a
+  // 2 N limit, was a flat line on zero), the x axis's last label ran into its unit, and the
+  // export path was a bare "replay.mp4" with no folder shown.
+  screen_->Enter(ctx_);
+  Frame();
+  ASSERT_TRUE(Act("open", {{"session", "latest"}}).ok());
+  ASSERT_NO_FATAL_FAILURE(WaitIdle());
+  Frame();
+  const json f = Facts();
+  // The recorded force's peak, from the recording itself.
+  std::vector<haptics::ServoSample> samples;
+  ASSERT_TRUE(ctx_.db->ReadRecording(Recorded().session_id, &samples).ok());
+  double peak = 0.0;
+  for (const haptics::ServoSample& s : samples) peak = std::max(peak, s.force_n.norm());
+  ASSERT_GT(peak, 0.05);
+  EXPECT_NEAR(f["plot_y_max_n"].get<double>(), 1.15 * peak, 0.01 * peak) << f.dump();
+  const double limit = f["limit_n"].get<double>();
+  EXPECT_EQ(f["plot_limit_above"].get<bool>(), limit > 1.15 * peak) << "limit " << limit << ", peak " << peak;
+  // No two x labels overlap (the unit "s" is the last one).
+  const json& labels = f["plot_x_labels"];
+  ASSERT_GE(labels.size(), 3u);
+  for (std::size_t i = 1; i < labels.size(); ++i) {
+    const double prev_end = labels[i - 1][0].get<double>() + labels[i - 1][2].get<double>();
+    EXPECT_LT(prev_end, labels[i][0].get<double>()) << labels.dump();
+  }
+  // The export path: a file named after the session in exports/ beside the database.
+  const fs::path want = fs::path(ctx_.db_path).parent_path() / "exports" /
+                        ("session-" + std::to_string(Recorded().session_id) + ".mp4");
+  EXPECT_EQ(f["export_path"], want.string());
+}
+
 TEST_F(ReviewScreenTest, OpenSeekPlayPauseAndThePlotFollows) {
   screen_->Enter(ctx_);
   Frame();
