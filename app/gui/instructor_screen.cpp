@@ -26,6 +26,7 @@
 #include "app_context.h"
 #include "fonts.h"
 #include "i18n.h"
+#include "labels.h"
 #include "live_session.h"
 #include "pliant/core/instrument_preset.h"
 #include "pliant/haptics/stylus_script.h"
@@ -37,6 +38,17 @@
 
 namespace pliant::app::gui {
 namespace {
+
+// A zone shape in words.
+const char* ShapeLabel(curriculum::ZoneShape shape) {
+  switch (shape) {
+    case curriculum::ZoneShape::kSphere: return _("sphere");
+    case curriculum::ZoneShape::kSurface: return _("surface");
+    case curriculum::ZoneShape::kBox: return _("box");
+    case curriculum::ZoneShape::kTube: return _("tube");
+  }
+  return "";
+}
 
 namespace fs = std::filesystem;
 using core::Status;
@@ -237,6 +249,9 @@ Status InstructorScreen::AddZoneAt(AppContext& ctx, bool target, curriculum::Zon
                                    const ZonePlacement& at, double radius_m) {
   if (Status s = editor_->AddZone(target, shape, at, radius_m); !s.ok()) return s;
   validation_.clear();
+  // Drawn at once, target green and forbidden red (issue 15, item 7: a zone added was listed but
+  // not shown until the scenario was validated again).
+  if (ctx.view != nullptr && shown_ != nullptr) ctx.view->ShowZonesOf(editor_->spec());
   HighlightZone(ctx, target ? static_cast<int>(editor_->spec().targets.size()) - 1
                             : editor_->zone_count() - 1);
   return Status::Ok();
@@ -410,6 +425,7 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     validation_.clear();
     highlight_.clear();
     if (ctx.view != nullptr) ctx.view->SetHighlight(-1, {});
+    if (ctx.view != nullptr && shown_ != nullptr) ctx.view->ShowZonesOf(editor_->spec());
     return Status::Ok();
   }
   if (action == "set") {
@@ -775,8 +791,13 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     for (const auto* list : {&spec.targets, &spec.forbidden}) {
       for (const curriculum::ZoneSpec& z : *list) {
         ImGui::PushID(index);
-        const std::string label = z.name + " (" + curriculum::ZoneShapeName(z.shape) +
-                                  (z.region.empty() ? "" : ": " + z.region) + ")";
+        // Which kind it is, in its colour and in words (the list did not say).
+        const bool is_target = list == &spec.targets;
+        ImGui::TextColored(is_target ? ImVec4(0.45f, 0.85f, 0.5f, 1) : ImVec4(1.0f, 0.45f, 0.4f, 1), "%s",
+                           is_target ? _("Target") : _("Forbidden"));
+        ImGui::SameLine();
+        const std::string label = ZoneLabel(z.name) + " (" + ShapeLabel(z.shape) +
+                                  (z.region.empty() ? "" : ": " + ZoneLabel(z.region)) + ")";
         if (ImGui::Selectable(label.c_str(), false, 0, ImVec2(std::max(60.0f, ImGui::GetContentRegionAvail().x - 70.0f), 0))) HighlightZone(ctx, index);
         ImGui::SameLine();
         if (ImGui::SmallButton(_("remove"))) remove = index;
@@ -975,7 +996,7 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
 
 // ---- [SECTION] Annotations ----------------------------------------------------------------------
 
-void InstructorScreen::Annotate(const AppContext&, nlohmann::json* out) const {
+void InstructorScreen::Annotate(const AppContext& ctx, nlohmann::json* out) const {
   nlohmann::json& j = *out;
   std::string mode = editor_->has_scenario() ? "editing" : "empty";
   if (job_ != nullptr) mode = job_->mode();
@@ -1025,6 +1046,17 @@ void InstructorScreen::Annotate(const AppContext&, nlohmann::json* out) const {
   j["view_rect"] = view_rect_;
   j["saved_path"] = saved_path_;
   j["highlight_triangles"] = highlight_.size();
+  if (ctx.view != nullptr) {
+    const View3D::ZoneStats zs = ctx.view->zone_stats();
+    j["zone_tinted_triangles"] = zs.tinted_triangles;
+    j["zone_solid_vertices"] = zs.solid_vertices;
+  }
+  if (editor_ && editor_->has_scenario()) {
+    nlohmann::json zl = nlohmann::json::array();
+    for (const curriculum::ZoneSpec& z : editor_->spec().targets) zl.push_back({{"kind", "target"}, {"name", z.name}});
+    for (const curriculum::ZoneSpec& z : editor_->spec().forbidden) zl.push_back({{"kind", "forbidden"}, {"name", z.name}});
+    j["zone_list"] = zl;
+  }
   if (preview_ != nullptr) {
     // The preview's rod as drawn (framebuffer px of the projected nodes), as the trainee screen.
     const haptics::RodShapeFrame shape = preview_->shape();

@@ -23,6 +23,7 @@
 #include "pliant/core/instrument_preset.h"
 #include "pliant/core/mesh_bake.h"
 #include "pliant/core/mesh_import.h"
+#include "pliant/core/capsule_mesh_query.h"
 #include "pliant/curriculum/scenario_writer.h"
 #include "pliant/haptics/scene_client.h"
 #include "pliant/haptics/scene_run.h"
@@ -568,9 +569,11 @@ void ScenarioEditor::ZoneTriangles(int index, int* object, std::vector<int>* tri
       if (z.shape == curriculum::ZoneShape::kSurface) {
         in = label == -2 || (static_cast<size_t>(t) < labels.size() && labels[static_cast<size_t>(t)] == label);
       } else if (z.shape == curriculum::ZoneShape::kSphere) {
+        // Every triangle the ball touches (a centroid test missed them all when the triangles
+        // are larger than the ball: a coarse scan and a 0.5 mm zone).
         const Eigen::Vector3i& tri = m.triangles[static_cast<size_t>(t)];
-        const Eigen::Vector3d c = (m.vertices_m[tri[0]] + m.vertices_m[tri[1]] + m.vertices_m[tri[2]]) / 3.0;
-        in = (c - z.center_m).norm() <= z.radius_m;
+        in = core::ClosestSegmentTriangle(z.center_m, z.center_m, m.vertices_m[tri[0]], m.vertices_m[tri[1]],
+                                          m.vertices_m[tri[2]]).distance_m <= z.radius_m;
       }
       if (in) triangles->push_back(t);
     }

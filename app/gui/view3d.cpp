@@ -350,6 +350,7 @@ struct View3D::Impl {
   };
   std::vector<Object> objects;
   int highlight_object = -1;
+  View3D::ZoneStats zone_stats;
   std::vector<int> highlight_triangles;
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Constant(-0.01);
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Constant(0.01);
@@ -567,7 +568,11 @@ struct View3D::Impl {
   }
 
   // Zones of the scenario: surface tints into triangle_colour, solids into `out`.
-  void ApplyZones(const curriculum::LoadedScenario& sc, std::vector<GlVertex>* out) {
+  void ApplyZones(const curriculum::LoadedScenario& sc, std::vector<GlVertex>* out) { ApplyZones(sc.spec, sc, out); }
+  // The zones of `spec` on the scene and regions of `sc`.
+  void ApplyZones(const curriculum::ScenarioSpec& spec, const curriculum::LoadedScenario& sc,
+                  std::vector<GlVertex>* out) {
+    zone_stats = View3D::ZoneStats();
     auto frame = [&](const std::string& name, Eigen::Matrix3d* r, Eigen::Vector3d* p) {
       const int oi = ObjectIndex(name);
       *r = Eigen::Matrix3d::Identity();
@@ -621,6 +626,7 @@ struct View3D::Impl {
               }
             }
             o.triangle_colour[ts] = Mix(o.triangle_colour[ts], tint, kTintMix);
+            ++zone_stats.tinted_triangles;
           }
           return;
         }
@@ -638,19 +644,20 @@ struct View3D::Impl {
         }
       }
     };
-    for (const curriculum::ZoneSpec& z : sc.spec.targets) apply(z, kTargetTint);
-    for (const curriculum::ZoneSpec& z : sc.spec.forbidden) apply(z, kForbiddenTint);
+    for (const curriculum::ZoneSpec& z : spec.targets) apply(z, kTargetTint);
+    for (const curriculum::ZoneSpec& z : spec.forbidden) apply(z, kForbiddenTint);
     // The exercise path as its deviation corridor; probing sites as their capture balls.
-    if (sc.spec.has_path && sc.spec.path.points_m.size() >= 2) {
+    if (spec.has_path && spec.path.points_m.size() >= 2) {
       Eigen::Matrix3d r;
       Eigen::Vector3d p;
-      frame(sc.spec.path.object, &r, &p);
+      frame(spec.path.object, &r, &p);
       std::vector<Eigen::Vector3d> pts;
-      for (const Eigen::Vector3d& q : sc.spec.path.points_m) pts.push_back(r * q + p);
-      AppendTube(pts, std::vector<double>(pts.size(), std::max(sc.spec.path.deviation_limit_m, 1e-5)),
+      for (const Eigen::Vector3d& q : spec.path.points_m) pts.push_back(r * q + p);
+      AppendTube(pts, std::vector<double>(pts.size(), std::max(spec.path.deviation_limit_m, 1e-5)),
                  kPath, 16, true, true, out);
     }
-    for (const curriculum::ProbingSiteSpec& site : sc.spec.sites) {
+    zone_stats.solid_vertices = static_cast<int>(out->size());
+    for (const curriculum::ProbingSiteSpec& site : spec.sites) {
       Eigen::Matrix3d r;
       Eigen::Vector3d p;
       frame(site.object, &r, &p);
@@ -908,6 +915,32 @@ void View3D::SetScenario(const curriculum::LoadedScenario& scenario) {
   }
   ResetCamera();
 }
+
+void View3D::ShowZonesOf(const curriculum::ScenarioSpec& spec) {
+  Impl& m = *impl_;
+  if (m.scenario == nullptr || m.scene == nullptr) return;
+  const Camera camera = m.camera;
+  const int highlight_object = m.highlight_object;
+  const std::vector<int> highlight = m.highlight_triangles;
+  const bool inside = spec.type == curriculum::ExerciseType::kCanal || spec.type == curriculum::ExerciseType::kNavigation;
+  const curriculum::LoadedScenario* scenario = m.scenario;
+  m.LoadScene(scenario->scene, inside);  // the base colours again, before the new tints
+  m.scenario = scenario;
+  std::vector<GlVertex> solids;
+  m.ApplyZones(spec, *scenario, &solids);
+  m.highlight_object = highlight_object;
+  m.highlight_triangles = highlight;
+  if (m.initialised) {
+    SavedGlState saved;
+    saved.Save();
+    m.zones.Upload(solids, GL_STATIC_DRAW);
+    m.UploadAll();
+    saved.Restore();
+  }
+  m.camera = camera;
+}
+
+View3D::ZoneStats View3D::zone_stats() const { return impl_->zone_stats; }
 
 void View3D::Clear() {
   Impl& m = *impl_;

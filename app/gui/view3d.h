@@ -47,6 +47,7 @@
 
 namespace pliant::curriculum {
 struct LoadedScenario;
+struct ScenarioSpec;
 }
 
 namespace pliant::app::gui {
@@ -119,6 +120,17 @@ class View3D {
   /// forbidden red), spheres, boxes and tubes drawn translucent. The scenario must outlive the view
   /// or the next SetScene / SetScenario.
   void SetScenario(const curriculum::LoadedScenario& scenario);
+  /// Redraws the zones of the scenario shown with the zones of `spec` (the editor's current
+  /// ones, before they are validated into a new loaded scenario): the same scene, regions and
+  /// camera. No-op without a scenario.
+  void ShowZonesOf(const curriculum::ScenarioSpec& spec);
+  /// What the last SetScenario / ShowZonesOf drew for zones: triangles tinted as surface zones
+  /// and vertices of the translucent solids (spheres, boxes, tubes, path, sites).
+  struct ZoneStats {
+    int tinted_triangles = 0;
+    int solid_vertices = 0;
+  };
+  ZoneStats zone_stats() const;
   /// Removes the scene (an empty view).
   void Clear();
 

@@ -366,6 +366,117 @@ TEST_F(TraineeScreenTest, AnInteractiveAttemptStartsWithTheInstrumentAndTheAnato
   }
 }
 
+// The instructor screen on the same GL view (this fixture has the window): zones shown as they
+// are added, picks at the pixels of known triangles.
+TEST_F(TraineeScreenTest, InstructorPicksEveryTriangleItDrawsAndShowsZonesAsTheyAreAdded) {
+  std::unique_ptr<Screen> instructor = MakeInstructorScreen();
+  instructor->Enter(ctx_);
+  auto frame = [&]() {
+    ImGui::GetIO().DeltaTime = 1.0f / 60.0f;
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui::NewFrame();
+    instructor->Draw(ctx_);
+    ImGui::Render();
+  };
+  auto idle = [&]() {
+    for (int i = 0; i < 20000 && instructor->Busy(ctx_); ++i) {
+      frame();
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    for (int i = 0; i < 3; ++i) frame();
+  };
+  auto facts = [&]() {
+    json j = json::object();
+    instructor->Annotate(ctx_, &j);
+    return j;
+  };
+  ASSERT_TRUE(instructor->Act(ctx_, "open_scenario", {{"name", "cavity_exploration"}}).ok());
+  idle();
+  const json f0 = facts();
+  ASSERT_EQ(f0["mode"], "editing") << f0.dump();
+  const int zones0 = f0["zones"].get<int>();
+  const json r = f0["view_rect"];
+  ASSERT_GT(r[2].get<double>(), 100.0) << f0.dump();
+  // Issue 15 item 8: clicks on pixels visibly on the mesh were refused. Every triangle centroid
+  // of the crown that projects inside the view is a pixel on the anatomy (the centroid itself, or
+  // a surface in front of it): each pick must be accepted.
+  curriculum::LoadedScenario loaded;
+  ASSERT_TRUE(curriculum::LoadScenario(ctx_.FindScenario("cavity_exploration")->spec, &loaded).ok());
+  const core::CollisionObject& crown = loaded.scene.objects[0];
+  const core::TriangleMesh& mesh = crown.body->mesh;
+  int tried = 0;
+  const int step = std::max(1, mesh.num_triangles() / 40);
+  for (int t = 0; t < mesh.num_triangles(); t += step) {
+    const Eigen::Vector3i& tri = mesh.triangles[static_cast<std::size_t>(t)];
+    const Eigen::Vector3d c = (mesh.vertices_m[tri[0]] + mesh.vertices_m[tri[1]] + mesh.vertices_m[tri[2]]) / 3.0;
+    const auto p = ctx_.view->Project(crown.pose.rotation * c + crown.pose.position_m);
+    if (!p || p->x() < 1 || p->y() < 1 || p->x() > r[2].get<double>() - 1 || p->y() > r[3].get<double>() - 1) continue;
+    const double x = r[0].get<double>() + p->x(), y = r[1].get<double>() + p->y();
+    const core::Status s = instructor->Act(ctx_, "add_zone", {{"kind", "target"}, {"shape", "sphere"}, {"pick_px", {x, y}}, {"radius_m", 0.0005}});
+    EXPECT_TRUE(s.ok()) << "triangle " << t << " at (" << x << ", " << y << "): " << s.message();
+    if (s.ok()) {
+      ++tried;
+      const json f = facts();
+      // Item 7: the zone is drawn at once (not after a validation) and highlighted.
+      EXPECT_GT(f["zone_solid_vertices"].get<int>(), 0);
+      EXPECT_GT(f["highlight_triangles"].get<int>(), 0) << "triangle " << t;
+      ASSERT_TRUE(instructor->Act(ctx_, "remove_zone", {{"index", f["zones"].get<int>() - 1}}).ok());
+    }
+    frame();
+  }
+  EXPECT_GE(tried, 10);
+  // Item 7: the list says which zone is a target and which is forbidden.
+  ASSERT_TRUE(instructor->Act(ctx_, "add_zone", {{"kind", "forbidden"}, {"shape", "sphere"}, {"at_m", {0.0, 0.0, 0.0}}, {"radius_m", 0.001}}).ok());
+  const json f = facts();
+  ASSERT_EQ(f["zones"].get<int>(), zones0 + 1);
+  EXPECT_EQ(f["zone_list"].back()["kind"], "forbidden");
+  EXPECT_EQ(f["zone_list"].front()["kind"], "target");
+  // The same on an imported scan (../shared/meshes; skipped in a bare clone).
+  const std::string scan = std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj";
+  if (fs::exists(scan)) {
+    ASSERT_TRUE(instructor->Act(ctx_, "new_scenario", {{"name", "pick_scan"}, {"mesh", scan}, {"units", "mm"}}).ok());
+    idle();
+    const json g = facts();
+    ASSERT_EQ(g["mode"], "editing") << g.dump();
+    const json rr = g["view_rect"];
+    int accepted = 0, refused = 0;
+    const cv::Mat img = ctx_.view->ReadPixels();  // BGR, the last render
+    ASSERT_FALSE(img.empty());
+    const cv::Vec3b background = img.at<cv::Vec3b>(0, 0);
+    for (int yi = 0; yi < 24; ++yi) {
+      for (int xi = 0; xi < 24; ++xi) {
+        const double x = rr[0].get<double>() + (xi + 0.5) * rr[2].get<double>() / 24;
+        const double y = rr[1].get<double>() + (yi + 0.5) * rr[3].get<double>() / 24;
+        // Only where the view draws the mesh: the pick's own test of what lies under the pixel
+        // is what is under test, so the ground truth comes from the drawn image's depth.
+        const int px = static_cast<int>(x - rr[0].get<double>()), py = static_cast<int>(y - rr[1].get<double>());
+        if (px < 0 || py < 0 || px >= img.cols || py >= img.rows) continue;
+        // Mesh pixels where the pixel and its 8 neighbours all differ from the background (an
+        // edge pixel is half background).
+        bool mesh_here = true;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int qx = std::clamp(px + dx, 0, img.cols - 1), qy = std::clamp(py + dy, 0, img.rows - 1);
+            const cv::Vec3b q = img.at<cv::Vec3b>(qy, qx);
+            mesh_here = mesh_here && cv::norm(cv::Vec3d(q) - cv::Vec3d(background)) > 12.0;
+          }
+        if (!mesh_here) continue;
+        const core::Status st = instructor->Act(ctx_, "add_zone", {{"kind", "target"}, {"shape", "sphere"}, {"pick_px", {x, y}}, {"radius_m", 0.0005}});
+        if (st.ok()) {
+          ++accepted;
+          ASSERT_TRUE(instructor->Act(ctx_, "remove_zone", {{"index", facts()["zones"].get<int>() - 1}}).ok());
+        } else {
+          ++refused;
+          ADD_FAILURE() << "pixel (" << x << ", " << y << ") shows the mesh but the pick refused it: " << st.message();
+        }
+      }
+    }
+    EXPECT_GT(accepted, 20);
+    EXPECT_EQ(refused, 0);
+  }
+  instructor.reset();
+}
+
 TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt) {
   ASSERT_TRUE(Act("select_trainee", {{"name", "Grace"}}).ok());
   ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
