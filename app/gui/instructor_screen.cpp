@@ -160,6 +160,8 @@ class InstructorScreen final : public Screen {
   SpeedAccuracyResult table_;
   std::string table_error_;
   std::unique_ptr<LiveSession> preview_;
+  std::string preview_force_text_;  // what the preview's force bar says (facts)
+  std::string import_error_;        // the last mesh import's failure, shown in its form
   const View3D* view_ = nullptr;  // the view the last frame drew into (annotations project with it)
   VirtualStylus stylus_;
   int highlight_object_ = -1;
@@ -346,9 +348,17 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
           job.set_progress(1.0);
           return Status::Ok();
         },
-        [this, fresh](AppContext& c, const Status& st) {
+        [this, fresh, mesh](AppContext& c, const Status& st) {
           bake_progress_ = 1.0;
-          if (!st.ok()) return;
+          if (!st.ok()) {
+            // In the import form, with the file's name (issue 15, item 11: only the status bar
+            // said it, while the editor still invited an import).
+            const std::string file = std::filesystem::path(mesh).filename().string();
+            import_error_ = st.message().find(file) != std::string::npos ? st.message() : file + ": " + st.message();
+            RequestGlyphs(import_error_);
+            return;
+          }
+          import_error_.clear();
           editor_ = std::move(*fresh);
           validation_ = editor_->validation().ok() ? "" : editor_->validation().message();
           shown_ = editor_->TakeLoaded();
@@ -680,8 +690,16 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     if (ImGui::Button(_("Import and bake"))) {
       nlohmann::json a = {{"name", form_name_}, {"mesh", form_mesh_}, {"units", units[form_units_]}};
       if (!presets.empty()) a["instrument"] = presets[static_cast<size_t>(form_instrument_)];
-      if (Status s = Act(ctx, "new_scenario", a); !s.ok()) ctx.Error(s.message());
+      if (Status s = Act(ctx, "new_scenario", a); !s.ok()) {
+        import_error_ = s.message();
+        ctx.Error(s.message());
+      }
       return;
+    }
+    if (!import_error_.empty()) {
+      ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.42f, 0.35f, 1));
+      ImGui::TextWrapped("%s %s", _("The mesh could not be imported:"), import_error_.c_str());
+      ImGui::PopStyleColor();
     }
   }
   if (ImGui::CollapsingHeader(_("Open a scenario"))) {
@@ -694,7 +712,7 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     }
   }
   if (!editor_->has_scenario()) {
-    ImGui::TextWrapped("%s", _("Import a mesh or open a scenario to edit it."));
+    if (import_error_.empty()) ImGui::TextWrapped("%s", _("Import a mesh or open a scenario to edit it."));
     return;
   }
   curriculum::ScenarioSpec& spec = editor_->spec();
@@ -823,6 +841,20 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     }
   } else if (ImGui::Button(_("Stop preview"))) {
     StopPreview();
+  }
+  // The preview's force, as the trainee's gauge shows it (issue 15, item 12: the preview showed
+  // no force while the rod was pressed).
+  if (preview_ != nullptr && shown_ != nullptr) {
+    const double f = preview_->latest().force_n.norm();
+    const double limit = editor_->spec().force.limit_n;
+    const bool over = f > limit;
+    ImGui::PushStyleColor(ImGuiCol_PlotHistogram, over ? ImVec4(0.9f, 0.3f, 0.25f, 1) : ImVec4(0.35f, 0.75f, 0.45f, 1));
+    const std::string text = LocalNumber(f, 2) + " N / " + LocalNumber(limit, 2) + " N";
+    ImGui::ProgressBar(static_cast<float>(std::clamp(limit > 0 ? f / limit : 0.0, 0.0, 1.0)), ImVec2(-1, 0), text.c_str());
+    ImGui::PopStyleColor();
+    preview_force_text_ = text;
+  } else {
+    preview_force_text_.clear();
   }
   if (!editor_->read_only()) {
     ImGui::SameLine();
@@ -1057,6 +1089,7 @@ void InstructorScreen::Annotate(const AppContext& ctx, nlohmann::json* out) cons
     for (const curriculum::ZoneSpec& z : editor_->spec().forbidden) zl.push_back({{"kind", "forbidden"}, {"name", z.name}});
     j["zone_list"] = zl;
   }
+  j["import_error"] = import_error_;
   if (preview_ != nullptr) {
     // The preview's rod as drawn (framebuffer px of the projected nodes), as the trainee screen.
     const haptics::RodShapeFrame shape = preview_->shape();
@@ -1070,6 +1103,7 @@ void InstructorScreen::Annotate(const AppContext& ctx, nlohmann::json* out) cons
     j["tip_deflection_m"] = shape.num_nodes > 0 ? preview_->TipDeflection(shape) : 0.0;
     j["force_n"] = s.force_n.norm();
     j["shape_tick"] = shape.tick;
+    j["preview_force_text"] = preview_force_text_;
   }
 }
 

@@ -562,6 +562,9 @@ TEST(Screenshot, InstructorOpensPlacesAZoneMeasuresAndPreviews) {
   EXPECT_LT(d0, 5e-6);
   EXPECT_GT(d1, d0 + 10e-6);
   ExpectRodDrawn(pressed, "instructor_preview_contact");
+  // Issue 15 item 12: the preview shows its force beside the limit ("0.35 N / 1.00 N").
+  const std::string force_text = pressed.facts["screen_facts"]["preview_force_text"].get<std::string>();
+  EXPECT_NE(force_text.find(" N / "), std::string::npos) << force_text;
   const Capture stopped = Load(dir, StemOf(dir, "instructor_stopped"));
   EXPECT_EQ(stopped.facts["screen_facts"]["mode"], "editing");
 }
