@@ -39,6 +39,16 @@
 namespace pliant::app::gui {
 namespace {
 
+// A parser message without its "file.json:LINE: " prefix.
+std::string WithoutSource(const std::string& message) {
+  const std::size_t json = message.find(".json:");
+  if (json == std::string::npos) return message;
+  std::size_t k = json + 6;
+  while (k < message.size() && message[k] >= '0' && message[k] <= '9') ++k;
+  if (k + 1 < message.size() && message[k] == ':' && message[k + 1] == ' ') return message.substr(k + 2);
+  return message;
+}
+
 // A zone shape in words.
 const char* ShapeLabel(curriculum::ZoneShape shape) {
   switch (shape) {
@@ -773,15 +783,28 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
                     ? (std::string(", ") + _("refactor every") + " " + std::to_string(m.refactor_every)).c_str()
                     : "");
   }
-  // Thresholds and weights.
+  // Thresholds and weights; every problem of the form next to its field (issue 15, item 10).
+  const std::vector<ScenarioEditor::FormProblem> problems = editor_->CheckForm();
+  auto field_problems = [&](const char* field) {
+    for (const ScenarioEditor::FormProblem& p : problems) {
+      if (p.field != field) continue;
+      ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.45f, 0.35f, 1));
+      ImGui::TextWrapped("%s", _(p.msgid));
+      ImGui::PopStyleColor();
+    }
+  };
   if (ImGui::TreeNodeEx(_("Thresholds"), ImGuiTreeNodeFlags_DefaultOpen)) {
     float band[2] = {static_cast<float>(spec.force.band_min_n), static_cast<float>(spec.force.band_max_n)};
     if (ImGui::InputFloat2(_("Force band (N)"), band)) set("force.band_n", {band[0], band[1]});
+    field_problems("force.band_n");
     float limit = static_cast<float>(spec.force.limit_n);
     if (ImGui::InputFloat(_("Force limit (N)"), &limit)) set("force.limit_n", limit);
+    field_problems("force.limit_n");
     float target = static_cast<float>(spec.time.target_s), tl = static_cast<float>(spec.time.limit_s);
     if (ImGui::InputFloat(_("Time target (s)"), &target)) set("time.target_s", target);
+    field_problems("time.target_s");
     if (ImGui::InputFloat(_("Time limit (s)"), &tl)) set("time.limit_s", tl);
+    field_problems("time.limit_s");
     ImGui::TreePop();
   }
   if (ImGui::TreeNode(_("Scoring weights"))) {
@@ -799,6 +822,7 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
   // Zones.
   if (ImGui::TreeNodeEx(_("Zones"), ImGuiTreeNodeFlags_DefaultOpen)) {
     ImGui::TextWrapped("%s", _("Click on the surface in the 3D view to place a zone."));
+    field_problems("zones");
     if (ImGui::RadioButton(_("target"), place_target_)) place_target_ = true;
     ImGui::SameLine();
     if (ImGui::RadioButton(_("forbidden"), !place_target_)) place_target_ = false;
@@ -870,11 +894,18 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
     if (Status s = Act(ctx, "save_as", {{"name", save_as_}}); !s.ok()) ctx.Error(s.message());
     return;
   }
-  if (validation_ == "ok") {
+  if (!problems.empty()) {
+    // All of them, in the form's words (the parser stops at the first).
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(0.95f, 0.4f, 0.3f, 1));
+    for (const ScenarioEditor::FormProblem& p : problems) ImGui::BulletText("%s", _(p.msgid));
+    ImGui::PopStyleColor();
+  } else if (validation_ == "ok") {
     ImGui::TextColored(ImVec4(0.3f, 0.8f, 0.3f, 1), "%s", _("Valid."));
   } else if (!validation_.empty()) {
+    // What the form does not check: the parser's words, without the file the instructor never
+    // saw ("name.json:14: ").
     ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(0.95f, 0.4f, 0.3f, 1));
-    ImGui::TextWrapped("%s", validation_.c_str());  // the parser's own message
+    ImGui::TextWrapped("%s", WithoutSource(validation_).c_str());
     ImGui::PopStyleColor();
   }
   if (!saved_path_.empty()) ImGui::TextWrapped("%s: %s", _("Saved"), saved_path_.c_str());
@@ -1090,6 +1121,13 @@ void InstructorScreen::Annotate(const AppContext& ctx, nlohmann::json* out) cons
     j["zone_list"] = zl;
   }
   j["import_error"] = import_error_;
+  if (editor_ && editor_->has_scenario()) {
+    nlohmann::json fp = nlohmann::json::array();
+    for (const ScenarioEditor::FormProblem& p : editor_->CheckForm()) fp.push_back({{"field", p.field}, {"text", Translate(p.msgid)}});
+    j["form_problems"] = fp;
+    j["force_band_n"] = {editor_->spec().force.band_min_n, editor_->spec().force.band_max_n};
+    j["force_limit_n"] = editor_->spec().force.limit_n;
+  }
   if (preview_ != nullptr) {
     // The preview's rod as drawn (framebuffer px of the projected nodes), as the trainee screen.
     const haptics::RodShapeFrame shape = preview_->shape();

@@ -14,11 +14,13 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <system_error>
 
+#include "i18n.h"  // N_
 #include "pliant/core/bounding_sphere.h"
 #include "pliant/core/instrument_preset.h"
 #include "pliant/core/mesh_bake.h"
@@ -262,6 +264,8 @@ Status ScenarioEditor::CreateNew(const std::string& name, const core::BakedMesh&
   spec.type = type;
   spec.instructions["en"] =
       "Touch the target zones lightly and keep off the forbidden zones.";
+  // The instrument's working band, not the parser's 0-1 N default (issue 15, item 10).
+  TypicalForceBand(preset, &spec.force.band_min_n, &spec.force.band_max_n, &spec.force.limit_n);
   spec_ = std::move(spec);
   scene_doc_ = std::move(scene);
   scene_changed_ = true;
@@ -602,6 +606,56 @@ std::string ScenarioEditor::ScenarioText() const {
 std::string ScenarioEditor::SceneText() const {
   return scene_changed_ ? scene_doc_.dump(2, ' ', false, Json::error_handler_t::replace) + "\n"
                         : spec_.scene_content;
+}
+
+void ScenarioEditor::TypicalForceBand(const std::string& preset, double* band_min_n, double* band_max_n,
+                                      double* limit_n) {
+  // From the shipped scenarios that use each instrument (their descriptions give the sources):
+  // explorer cavity_exploration, probe periodontal_probing, file canal_negotiation, guidewire
+  // vessel_navigation.
+  struct Band { const char* preset; double lo, hi, limit; };
+  static const Band kBands[] = {{"dental_explorer", 0.1, 0.6, 1.0},
+                                {"periodontal_probe", 0.2, 0.25, 0.35},
+                                {"niti_file_25_02", 0.02, 1.0, 2.0},
+                                {"surgical_probe", 0.02, 0.3, 0.5}};
+  *band_min_n = 0.1, *band_max_n = 0.6, *limit_n = 1.0;
+  for (const Band& b : kBands) {
+    if (preset == b.preset) *band_min_n = b.lo, *band_max_n = b.hi, *limit_n = b.limit;
+  }
+}
+
+std::vector<ScenarioEditor::FormProblem> ScenarioEditor::CheckForm() const {
+  std::vector<FormProblem> out;
+  if (!has_scenario_) return out;
+  auto num = [](double v) {
+    char t[32];
+    std::snprintf(t, sizeof t, "%g", v);
+    return std::string(t);
+  };
+  const curriculum::ForceSpec& f = spec_.force;
+  const std::string band = num(f.band_min_n) + " - " + num(f.band_max_n) + " N";
+  if (!(f.band_min_n >= 0.0)) out.push_back({"force.band_n", N_("The band's lower edge must be 0 N or more."), band});
+  if (!(f.band_max_n > f.band_min_n))
+    out.push_back({"force.band_n", N_("The band's upper edge must be above its lower edge."), band});
+  if (!(f.limit_n >= f.band_max_n))
+    out.push_back({"force.limit_n", N_("The limit must be at or above the band's upper edge."), num(f.limit_n) + " N"});
+  const curriculum::TimeSpec& t = spec_.time;
+  if (!(t.target_s > 0.0)) out.push_back({"time.target_s", N_("The time target must be more than 0 s."), num(t.target_s) + " s"});
+  if (!(t.limit_s >= t.target_s))
+    out.push_back({"time.limit_s", N_("The time limit must be at or above the time target."), num(t.limit_s) + " s"});
+  const curriculum::ScoringWeights& w = spec_.weights;
+  const double weights[] = {w.coverage, w.force_band, w.overshoot, w.forbidden, w.time, w.path, w.smoothness};
+  bool negative = false, any = false;
+  for (double v : weights) negative = negative || !(v >= 0.0), any = any || v > 0.0;
+  if (negative) out.push_back({"weights", N_("A weight must be 0 or more."), ""});
+  if (!any) out.push_back({"weights", N_("At least one weight must be above 0."), ""});
+  if (spec_.type == curriculum::ExerciseType::kExploration && spec_.targets.empty())
+    out.push_back({"zones", N_("Place at least one target zone (click on the surface in the view)."), ""});
+  if (spec_.title.empty()) out.push_back({"title", N_("The title must not be empty."), ""});
+  const auto en = spec_.instructions.find("en");
+  if (en == spec_.instructions.end() || en->second.empty())
+    out.push_back({"instructions.en", N_("The English instructions must not be empty."), ""});
+  return out;
 }
 
 Status ScenarioEditor::Validate() {

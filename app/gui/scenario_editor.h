@@ -111,6 +111,22 @@ class ScenarioEditor {
   /// those with a centroid inside a sphere), for the view's highlight; object -1 when none.
   void ZoneTriangles(int index, int* object, std::vector<int>* triangles) const;
 
+  /// A problem of the form, in its own words (issue 15, item 10): `field` is the Set() field it
+  /// belongs to ("force.band_n", "time.limit_s", "weights", "zones", "title", "instructions.en"),
+  /// `msgid` an English sentence (N_) that the UI translates, `value` the value as entered.
+  struct FormProblem {
+    std::string field;
+    const char* msgid = "";
+    std::string value;
+  };
+  /// Every problem of the thresholds, weights, zones, title and instructions at once (the
+  /// parser stops at the first and names a file the instructor never saw). Empty when the form
+  /// is complete; what it does not check is left to Validate.
+  std::vector<FormProblem> CheckForm() const;
+  /// The force band (N) and limit a new scenario starts with for `preset`: the working band of
+  /// the shipped exercise with that instrument (a generic 0.1-0.6 N / 1 N for other presets).
+  static void TypicalForceBand(const std::string& preset, double* band_min_n, double* band_max_n, double* limit_n);
+
   /// The scenario text as it would be saved now, and the scene text.
   std::string ScenarioText() const;
   std::string SceneText() const;

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <thread>
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -432,6 +433,56 @@ TEST(InstructorScreenTest, ABrokenMeshIsReportedInTheImportFormWithTheFileAndThe
   // A good import afterwards clears it (the shipped scenarios' mesh is not a file; a bad unit is
   // refused at once and shown the same way).
   EXPECT_FALSE(screen->Act(ctx, "new_scenario", {{"name", "broken"}, {"mesh", path}, {"units", "furlong"}}).ok());
+  screen.reset();
+  fs::remove_all(dir);
+}
+
+TEST(InstructorScreenTest, TheFormListsEveryProblemInItsOwnWordsAndStartsFromTheInstrumentsBand) {
+  // Issue 15 item 10: only the parser's first error, as "my_molar.json:14: force.band[1] must
+  // be...", and a 0-1 N default band.
+  const fs::path dir = TempDir("form");
+  const std::string cube = (dir / "cube.obj").string();
+  {
+    std::ofstream o(cube);
+    for (int i = 0; i < 8; ++i) o << "v " << (i & 1) * 10 << " " << ((i >> 1) & 1) * 10 << " " << ((i >> 2) & 1) * 10 << "\n";
+    o << "f 1 3 2\nf 2 3 4\nf 5 6 7\nf 6 8 7\nf 1 2 5\nf 2 6 5\nf 3 7 4\nf 4 7 8\nf 1 5 3\nf 3 5 7\nf 2 4 6\nf 4 8 6\n";
+  }
+  AppContext ctx;
+  ctx.db_path = (dir / "trainees.sqlite").string();
+  ctx.content_w = 1280;
+  ctx.content_h = 760;
+  ReloadScenarios(ctx);
+  HeadlessImGui gui;
+  std::unique_ptr<Screen> screen = MakeInstructorScreen();
+  screen->Enter(ctx);
+  ASSERT_TRUE(screen->Act(ctx, "new_scenario", {{"name", "cube_form"}, {"mesh", cube}, {"units", "mm"},
+                                                {"instrument", "periodontal_probe"}}).ok());
+  gui.WaitIdle(*screen, ctx);
+  auto facts = [&]() {
+    nlohmann::json j;
+    screen->Annotate(ctx, &j);
+    return j;
+  };
+  nlohmann::json j = facts();
+  ASSERT_EQ(j["mode"], "editing") << j.dump();
+  // The probe's working band (periodontal_probing's 0.20-0.25 N, limit 0.35 N), not 0-1 N.
+  EXPECT_EQ(j["force_band_n"], nlohmann::json({0.2, 0.25}));
+  EXPECT_EQ(j["force_limit_n"], 0.35);
+  ASSERT_EQ(j["form_problems"].size(), 1u) << j["form_problems"];
+  EXPECT_EQ(j["form_problems"][0]["field"], "zones");
+  // Three bad values at once: every problem listed, each with its field, none naming a file.
+  ASSERT_TRUE(screen->Act(ctx, "set", {{"field", "force.band_n"}, {"value", {0.5, 0.2}}}).ok());
+  ASSERT_TRUE(screen->Act(ctx, "set", {{"field", "time.target_s"}, {"value", -1}}).ok());
+  ASSERT_TRUE(screen->Act(ctx, "set", {{"field", "weights.coverage"}, {"value", -2}}).ok());
+  gui.Frame(*screen, ctx);
+  j = facts();
+  std::set<std::string> fields;
+  for (const nlohmann::json& p : j["form_problems"]) {
+    fields.insert(p["field"].get<std::string>());
+    EXPECT_EQ(p["text"].get<std::string>().find(".json"), std::string::npos) << p;
+  }
+  EXPECT_EQ(fields, (std::set<std::string>{"force.band_n", "time.target_s", "weights", "zones"}))
+      << j["form_problems"];
   screen.reset();
   fs::remove_all(dir);
 }
