@@ -12,6 +12,7 @@ add_library(pliant_gui STATIC
   plot.cpp
   tune.cpp
   gui/app_context.cpp
+  gui/clip_check.cpp
   gui/fonts.cpp
   gui/force_plot.cpp
   gui/gl_geometry.cpp

@@ -21,6 +21,7 @@
 #include "../cli_args.h"
 #include "../exit_codes.h"
 #include "app_context.h"
+#include "clip_check.h"
 #include "fonts.h"
 #include "i18n.h"
 #include "labels.h"
@@ -319,6 +320,9 @@ int App::Run(const GuiOptions& options) {
       notes["windows"] = WindowsJson();
       notes["replacement_glyphs"] = CountReplacementGlyphs(ImGui::GetDrawData());
       notes["status"] = ctx_.StatusText();
+      nlohmann::json clipped = nlohmann::json::array();
+      for (const ClippedContent& c : FindClippedContent()) clipped.push_back({{"where", c.where}, {"overflow_px", c.overflow_px}});
+      notes["clipped"] = clipped;
       nlohmann::json screen_notes = nlohmann::json::object();
       active_->Annotate(ctx_, &screen_notes);
       notes["screen_facts"] = screen_notes;

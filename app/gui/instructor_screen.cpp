@@ -147,6 +147,7 @@ class InstructorScreen final : public Screen {
   std::optional<ZonePlacement> PickAt(const AppContext& ctx, double x_px, double y_px) const;
   void StopPreview();
   void DrawEditor(AppContext& ctx);
+  void DrawEditorBody(AppContext& ctx);
   void DrawView(AppContext& ctx, float w, float h);
   void DrawSpeedAccuracy(AppContext& ctx);
   // The scene's option now: the editor's model, elements and refactor interval, with the
@@ -682,6 +683,19 @@ void InstructorScreen::DrawView(AppContext& ctx, float w, float h) {
 }
 
 void InstructorScreen::DrawEditor(AppContext& ctx) {
+  // Fields leave room for their longest label in the UI language (a fixed share of the panel cut
+  // "Rango de fuerza (N)" at 1280x800; issue 15, item 15).
+  float label_w = 0.0f;
+  for (const char* msgid : {N_("Force band (N)"), N_("Force limit (N)"), N_("Time target (s)"), N_("Time limit (s)"),
+                            N_("Radius (mm)"), N_("Title"), N_("Instrument"), N_("Name"), N_("Mesh file"), N_("Units")})
+    label_w = std::max(label_w, ImGui::CalcTextSize(_(msgid)).x);
+  const float indent = 2.0f * ImGui::GetStyle().IndentSpacing;  // fields sit up to two tree levels in
+  ImGui::PushItemWidth(-(label_w + indent + ImGui::GetStyle().ItemInnerSpacing.x + 4.0f));
+  DrawEditorBody(ctx);
+  ImGui::PopItemWidth();
+}
+
+void InstructorScreen::DrawEditorBody(AppContext& ctx) {
   // New scenario / open.
   if (ImGui::CollapsingHeader(_("New scenario from a mesh"), editor_->has_scenario() ? 0 : ImGuiTreeNodeFlags_DefaultOpen)) {
     ImGui::InputText(_("Name"), form_name_, sizeof(form_name_));
@@ -838,9 +852,14 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
         ImGui::TextColored(is_target ? ImVec4(0.45f, 0.85f, 0.5f, 1) : ImVec4(1.0f, 0.45f, 0.4f, 1), "%s",
                            is_target ? _("Target") : _("Forbidden"));
         ImGui::SameLine();
-        const std::string label = ZoneLabel(z.name) + " (" + ShapeLabel(z.shape) +
-                                  (z.region.empty() ? "" : ": " + ZoneLabel(z.region)) + ")";
-        if (ImGui::Selectable(label.c_str(), false, 0, ImVec2(std::max(60.0f, ImGui::GetContentRegionAvail().x - 70.0f), 0))) HighlightZone(ctx, index);
+        // The name on the row (the shape and the region in its tooltip), the button at the right
+        // edge: nothing cut in any language.
+        const std::string region = z.region.empty() || z.region == z.name ? "" : ": " + ZoneLabel(z.region);
+        const std::string details = std::string(ShapeLabel(z.shape)) + region;
+        const float remove_w = ImGui::CalcTextSize(_("remove")).x + 2.0f * ImGui::GetStyle().FramePadding.x;
+        const float row_w = std::max(40.0f, ImGui::GetContentRegionAvail().x - remove_w - ImGui::GetStyle().ItemSpacing.x);
+        if (ImGui::Selectable(ZoneLabel(z.name).c_str(), false, 0, ImVec2(row_w, 0))) HighlightZone(ctx, index);
+        if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s", details.c_str());
         ImGui::SameLine();
         if (ImGui::SmallButton(_("remove"))) remove = index;
         ImGui::PopID();
@@ -887,7 +906,12 @@ void InstructorScreen::DrawEditor(AppContext& ctx) {
       return;
     }
   }
-  ImGui::InputText(_("Save as"), save_as_, sizeof(save_as_));
+  // The name field takes what the button leaves of the row (a right-hand label and the button
+  // did not fit in German: "Speichern unter..." showed as "S").
+  ImGui::TextUnformatted(_("Save as"));
+  const float button_w = ImGui::CalcTextSize(_("Save as...")).x + 2.0f * ImGui::GetStyle().FramePadding.x;
+  ImGui::SetNextItemWidth(std::max(60.0f, ImGui::GetContentRegionAvail().x - button_w - ImGui::GetStyle().ItemSpacing.x));
+  ImGui::InputText("##save_as", save_as_, sizeof(save_as_));
   RequestGlyphs(save_as_);
   ImGui::SameLine();
   if (ImGui::Button(_("Save as..."))) {

@@ -39,6 +39,8 @@ std::string ZoneLabel(const std::string& name) {
   if (name == "lingual") return _("lingual wall");
   if (name == "gingiva") return _("gingiva");
   if (name == "target") return _("target");
+  if (name == "wall") return _("cavity wall");
+  if (name == "outer") return _("outer surface");
   if (name == "working length") return _("working length");
   return name;
 }

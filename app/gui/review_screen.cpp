@@ -495,11 +495,13 @@ class ReviewScreen final : public Screen {
                                ImGuiTableFlags_SizingStretchProp;
     if (ImGui::BeginTable("sessions", 5, tf, ImVec2(0, 0))) {
       ImGui::TableSetupScrollFreeze(0, 1);
-      ImGui::TableSetupColumn(_("Date (UTC)"));
-      ImGui::TableSetupColumn(_("Trainee"));
-      ImGui::TableSetupColumn(_("Scenario"));
-      ImGui::TableSetupColumn(_("Score"));
-      ImGui::TableSetupColumn(_("Status"));
+      // Weights by what the columns hold (a date, names, a number, a status word), so that no
+      // column's text is cut in any language at 1280x800 (issue 15, item 15).
+      ImGui::TableSetupColumn(_("Date (UTC)"), ImGuiTableColumnFlags_WidthStretch, 1.55f);
+      ImGui::TableSetupColumn(_("Trainee"), ImGuiTableColumnFlags_WidthStretch, 1.1f);
+      ImGui::TableSetupColumn(_("Scenario"), ImGuiTableColumnFlags_WidthStretch, 1.6f);
+      ImGui::TableSetupColumn(_("Score"), ImGuiTableColumnFlags_WidthStretch, 0.7f);
+      ImGui::TableSetupColumn(_("Status"), ImGuiTableColumnFlags_WidthStretch, 1.1f);
       ImGui::TableHeadersRow();
       for (const curriculum::SessionRow& r : sessions_) {
         ImGui::TableNextRow();
@@ -513,9 +515,9 @@ class ReviewScreen final : public Screen {
         }
         ImGui::PopID();
         ImGui::TableNextColumn();
-        ImGui::TextUnformatted(r.trainee.c_str());
+        ImGui::TextWrapped("%s", r.trainee.c_str());  // a long name wraps in its column
         ImGui::TableNextColumn();
-        ImGui::TextUnformatted(r.scenario.c_str());
+        ImGui::TextWrapped("%s", r.scenario.c_str());
         ImGui::TableNextColumn();
         if (r.has_score) {
           ImGui::Text("%s%s", LocalNumber(r.total, 1).c_str(), r.trustworthy ? "" : " *");  // as the result shows it
@@ -524,7 +526,7 @@ class ReviewScreen final : public Screen {
           ImGui::TextDisabled("-");
         }
         ImGui::TableNextColumn();
-        ImGui::TextUnformatted(StatusLabel(r.status));
+        ImGui::TextWrapped("%s", StatusLabel(r.status));
       }
       ImGui::EndTable();
     }
@@ -630,7 +632,8 @@ class ReviewScreen final : public Screen {
       return e.kind != "safety_event" || SafetyEventIsShown(e.detail);
     });
     ImGui::Text("%s: %d", _("Events"), static_cast<int>(shown));
-    if (ImGui::BeginChild("events", ImVec2(0, 0), true)) {
+    // Long event texts (a German safety event) scroll sideways rather than being cut.
+    if (ImGui::BeginChild("events", ImVec2(0, 0), true, ImGuiWindowFlags_HorizontalScrollbar)) {
       for (std::size_t i = 0; i < m.events.size(); ++i) {
         const curriculum::EventRow& e = m.events[i];
         if (e.kind == "safety_event" && !SafetyEventIsShown(e.detail)) continue;  // the program's own ramps
@@ -654,7 +657,9 @@ class ReviewScreen final : public Screen {
     RequestGlyphs(path_buf_);
     {
       const std::string folder = std::filesystem::path(path_buf_).parent_path().string();
-      ImGui::TextDisabled("%s: %s", _("Folder"), folder.empty() ? _("(the current folder)") : folder.c_str());
+      ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyle().Colors[ImGuiCol_TextDisabled]);
+      ImGui::TextWrapped("%s: %s", _("Folder"), folder.empty() ? _("(the current folder)") : folder.c_str());  // a long path wraps
+      ImGui::PopStyleColor();
     }
     ImGui::SetNextItemWidth(ImGui::GetFontSize() * 5);
     ImGui::InputDouble(_("fps"), &export_fps_, 0, 0, "%.0f");
@@ -684,7 +689,9 @@ class ReviewScreen final : public Screen {
     } else if (!export_error_.empty()) {
       ImGui::TextColored(ImVec4(1, 0.4f, 0.3f, 1), "%s", export_error_.c_str());
     } else if (!exported_.empty()) {
-      ImGui::TextDisabled("%s %s", _("Written:"), exported_.c_str());
+      ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyle().Colors[ImGuiCol_TextDisabled]);
+      ImGui::TextWrapped("%s %s", _("Written:"), exported_.c_str());
+      ImGui::PopStyleColor();
     }
   }
 

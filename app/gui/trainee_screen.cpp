@@ -847,11 +847,11 @@ void TraineeScreen::DrawResult(AppContext& ctx) {
       ImGui::TableSetColumnIndex(0);
       ImGui::TextUnformatted(LocalNumber(e.time_s, 2).c_str());
       ImGui::TableSetColumnIndex(1);
-      ImGui::TextUnformatted(EventLabel(e.kind));
+      ImGui::TextWrapped("%s", EventLabel(e.kind));  // wrapped in their columns: never cut
       ImGui::TableSetColumnIndex(2);
       ImGui::TextUnformatted(EventValueText(e).c_str());
       ImGui::TableSetColumnIndex(3);
-      ImGui::TextUnformatted(EventDetailText(curriculum::EventKindName(e.kind), e.detail).c_str());
+      ImGui::TextWrapped("%s", EventDetailText(curriculum::EventKindName(e.kind), e.detail).c_str());
     }
     ImGui::EndTable();
   }

@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "gui/clip_check.h"
 #include "gui/fonts.h"
 #include "gui/i18n.h"
 
@@ -344,6 +345,81 @@ TEST(Screenshot, ScenarioTextsAndTraineeNamesHaveEveryGlyphInEveryLanguage) {
   // (5 letters, one U+FFFD each).
   const Capture thai = Load(dir, StemOf(dir, "thai_pick"));
   EXPECT_GE(thai.facts["replacement_glyphs"].get<int>(), 5) << thai.facts.dump();
+}
+
+TEST(Screenshot, EveryScreenInEveryLanguageFitsAt1280x800WithNothingCut) {
+  // Issue 15 item 15: at 1280x800 in German the Review status column was cut, the Instructor's
+  // panel overflowed ("Speichern unter..." showed as "S"). Every capture lists what ImGui cut off
+  // (clip_check.h: window content wider than the window, table cells past their column).
+  const fs::path dir = ArtifactDir("layout");
+  const Result r = Pliant("--screenshot " + Quote(dir.string()) + " --frames 4 --script " +
+                           Quote(std::string(PLIANT_GUI_TEST_DIR) + "/scripts/layout.json"),
+                       dir);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  int captures = 0;
+  for (const char* lang : {"en", "de", "es", "fr", "zh_CN"}) {
+    for (const std::string name : {"trainee_result", "trainee_instructions", "trainee_pick", "instructor", "review"}) {
+      const std::string stem = StemOf(dir, name + "_" + lang);
+      ASSERT_NE(stem, "") << name << " " << lang;
+      const Capture c = Load(dir, stem);
+      EXPECT_EQ(c.facts["language"], lang);
+      EXPECT_EQ(c.facts["framebuffer"], nlohmann::json({1280, 800}));
+      EXPECT_TRUE(c.facts["clipped"].is_array()) << stem;
+      EXPECT_EQ(c.facts["clipped"].size(), 0u) << stem << ": " << c.facts["clipped"].dump();
+      EXPECT_EQ(c.facts["replacement_glyphs"], 0) << stem;
+      EXPECT_EQ(CheckWindows(c), "") << stem;
+      ++captures;
+    }
+  }
+  EXPECT_EQ(captures, 25);
+}
+
+TEST(Screenshot, TheClipCheckFindsAWindowAndATableColumnThatCutTheirText) {
+  // The check above can fail: a 200 px window holding a 600 px line, and a narrow table column.
+  ImGui::CreateContext();
+  ImGuiIO& io = ImGui::GetIO();
+  io.DisplaySize = ImVec2(800, 600);
+  io.IniFilename = nullptr;
+  unsigned char* px = nullptr;
+  int w = 0, h = 0;
+  io.Fonts->GetTexDataAsRGBA32(&px, &w, &h);
+  std::vector<ClippedContent> found;
+  for (int frame = 0; frame < 3; ++frame) {
+    io.DeltaTime = 1.0f / 60.0f;
+    ImGui::NewFrame();
+    ImGui::SetNextWindowPos(ImVec2(10, 10));
+    ImGui::SetNextWindowSize(ImVec2(200, 200));
+    ImGui::Begin("narrow", nullptr, ImGuiWindowFlags_NoSavedSettings);
+    ImGui::TextUnformatted("a line of text far wider than the two hundred pixels of this window");
+    ImGui::End();
+    ImGui::SetNextWindowPos(ImVec2(300, 10));
+    ImGui::SetNextWindowSize(ImVec2(300, 200));
+    ImGui::Begin("tabled", nullptr, ImGuiWindowFlags_NoSavedSettings);
+    if (ImGui::BeginTable("t", 3, ImGuiTableFlags_SizingStretchSame)) {
+      ImGui::TableSetupColumn("a");
+      ImGui::TableSetupColumn("b");
+      ImGui::TableSetupColumn("c");
+      ImGui::TableNextRow();
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted("x");
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted("a cell much wider than its column");
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted("y");
+      ImGui::EndTable();
+    }
+    ImGui::End();
+    ImGui::Render();
+    found = FindClippedContent();
+  }
+  bool window = false, column = false;
+  for (const ClippedContent& c : found) {
+    window = window || (c.where == "window narrow" && c.overflow_px > 100.0f);
+    column = column || (c.where.find("column 1 (b)") != std::string::npos && c.overflow_px > 20.0f);
+  }
+  EXPECT_TRUE(window) << found.size();
+  EXPECT_TRUE(column) << found.size();
+  ImGui::DestroyContext();
 }
 
 TEST(Screenshot, BadScriptExitsWith2NamingTheFileAndLine) {
