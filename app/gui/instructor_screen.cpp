@@ -173,6 +173,10 @@ class InstructorScreen final : public Screen {
   std::unique_ptr<LiveSession> preview_;
   std::string preview_force_text_;  // what the preview's force bar says (facts)
   std::string import_error_;        // the last mesh import's failure, shown in its form
+  bool form_occlusal_up_ = false;
+  float form_rotate_deg_[3] = {0.0f, 0.0f, 0.0f};
+  std::unique_ptr<MeshInspection> inspection_;  // the last "Check size and orientation"
+  std::string inspection_file_;
   const View3D* view_ = nullptr;  // the view the last frame drew into (annotations project with it)
   VirtualStylus stylus_;
   int highlight_object_ = -1;
@@ -317,8 +321,48 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     *out = args[key].get<std::string>();
     return Status::Ok();
   };
+  // The orientation arguments of new_scenario and inspect_mesh.
+  auto orientation_args = [&](MeshOrientation* o) -> Status {
+    if (args.contains("occlusal_up")) {
+      if (!args["occlusal_up"].is_boolean()) return ArgError(action, "occlusal_up", "must be true or false");
+      o->occlusal_up = args["occlusal_up"].get<bool>();
+    }
+    if (args.contains("rotate_deg")) {
+      double r[3];
+      if (!ReadPoint(args["rotate_deg"], 3, r)) return ArgError(action, "rotate_deg", "must be [x, y, z] (degrees)");
+      o->rotate_deg = Eigen::Vector3d(r[0], r[1], r[2]);
+    }
+    return Status::Ok();
+  };
+  if (action == "inspect_mesh") {
+    if (Status s = CheckKeys(action, args, {"mesh", "units", "occlusal_up", "rotate_deg"}); !s.ok()) return s;
+    std::string mesh, units;
+    for (Status s : {str("mesh", &mesh, true), str("units", &units, false)}) {
+      if (!s.ok()) return s;
+    }
+    MeshOrientation o;
+    if (Status s = orientation_args(&o); !s.ok()) return s;
+    auto result = std::make_shared<MeshInspection>();
+    return StartJob(
+        "inspecting", [mesh, units, o, result](Job&) { return InspectMesh(mesh, units, o, result.get()); },
+        [this, result, mesh](AppContext&, const Status& st) {
+          if (!st.ok()) {
+            import_error_ = st.message();
+            inspection_.reset();
+            return;
+          }
+          import_error_.clear();
+          inspection_ = std::make_unique<MeshInspection>(*result);
+          inspection_file_ = std::filesystem::path(mesh).filename().string();
+        });
+  }
   if (action == "new_scenario") {
-    if (Status s = CheckKeys(action, args, {"name", "mesh", "units", "instrument", "type"}); !s.ok()) return s;
+    if (Status s = CheckKeys(action, args, {"name", "mesh", "units", "instrument", "type", "occlusal_up", "rotate_deg"});
+        !s.ok()) {
+      return s;
+    }
+    MeshOrientation orientation;
+    if (Status s = orientation_args(&orientation); !s.ok()) return s;
     std::string name, mesh, units, instrument, type = "exploration";
     for (Status s : {str("name", &name, true), str("mesh", &mesh, true), str("units", &units, false),
                      str("instrument", &instrument, false), str("type", &type, false)}) {
@@ -345,12 +389,12 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     const auto kind = static_cast<curriculum::ExerciseType>(t);
     return StartJob(
         "baking",
-        [fresh, mesh, units, instrument, name, kind](Job& job) {
+        [fresh, mesh, units, instrument, name, kind, orientation](Job& job) {
           core::BakedMesh baked;
           if (Status s = ImportAndBakeMesh(mesh, units, [&job](double f, const char* stage) {
                 job.set_progress(0.9 * f);
                 job.set_stage(stage);
-              }, &baked); !s.ok()) {
+              }, &baked, orientation); !s.ok()) {
             return s;
           }
           if (Status s = (*fresh)->CreateNew(name, baked, instrument, kind); !s.ok()) return s;
@@ -595,7 +639,7 @@ Status InstructorScreen::Act(AppContext& ctx, const std::string& action, const n
     return StartValidate("validating");
   }
   return Status::Error("instructor: unknown action \"" + action +
-                       "\" (actions: new_scenario, open_scenario, add_zone, remove_zone, set, validate, "
+                       "\" (actions: new_scenario, inspect_mesh, open_scenario, add_zone, remove_zone, set, validate, "
                        "save, save_as, preview, stylus, stop_preview, measure, choose)");
 }
 
@@ -711,8 +755,31 @@ void InstructorScreen::DrawEditorBody(AppContext& ctx) {
       }
       ImGui::EndCombo();
     }
+    // Orientation, and the size it gives, before the bake (issue 15, item 9).
+    ImGui::Checkbox(_("Occlusal up (from the mesh's principal axes)"), &form_occlusal_up_);
+    ImGui::InputFloat3(_("Rotate (deg, x y z)"), form_rotate_deg_);
+    auto orientation_json = [&](nlohmann::json* a) {
+      (*a)["occlusal_up"] = form_occlusal_up_;
+      (*a)["rotate_deg"] = {form_rotate_deg_[0], form_rotate_deg_[1], form_rotate_deg_[2]};
+    };
+    if (ImGui::Button(_("Check size and orientation"))) {
+      nlohmann::json a = {{"mesh", form_mesh_}, {"units", units[form_units_]}};
+      orientation_json(&a);
+      if (Status s = Act(ctx, "inspect_mesh", a); !s.ok()) import_error_ = s.message();
+    }
+    if (inspection_ != nullptr) {
+      const Eigen::Vector3d e = inspection_->extent_m * 1e3;
+      ImGui::TextWrapped("%s: %s x %s x %s mm (x y z, z up), %d %s", inspection_file_.c_str(), LocalNumber(e.x(), 1).c_str(),
+                         LocalNumber(e.y(), 1).c_str(), LocalNumber(e.z(), 1).c_str(), inspection_->triangles, _("triangles"));
+      if (!inspection_->units_warning.empty()) {
+        ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.65f, 0.3f, 1));
+        ImGui::TextWrapped("%s (%s)", _("Check the units"), inspection_->units_warning.c_str());
+        ImGui::PopStyleColor();
+      }
+    }
     if (ImGui::Button(_("Import and bake"))) {
       nlohmann::json a = {{"name", form_name_}, {"mesh", form_mesh_}, {"units", units[form_units_]}};
+      orientation_json(&a);
       if (!presets.empty()) a["instrument"] = presets[static_cast<size_t>(form_instrument_)];
       if (Status s = Act(ctx, "new_scenario", a); !s.ok()) {
         import_error_ = s.message();
@@ -1145,6 +1212,11 @@ void InstructorScreen::Annotate(const AppContext& ctx, nlohmann::json* out) cons
     j["zone_list"] = zl;
   }
   j["import_error"] = import_error_;
+  if (inspection_ != nullptr) {
+    const Eigen::Vector3d e = inspection_->extent_m;
+    j["inspection"] = {{"extent_m", {e.x(), e.y(), e.z()}}, {"triangles", inspection_->triangles},
+                       {"units_warning", inspection_->units_warning}};
+  }
   if (editor_ && editor_->has_scenario()) {
     nlohmann::json fp = nlohmann::json::array();
     for (const ScenarioEditor::FormProblem& p : editor_->CheckForm()) fp.push_back({{"field", p.field}, {"text", Translate(p.msgid)}});

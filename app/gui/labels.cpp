@@ -28,7 +28,8 @@ std::string SafetyEventLabel(const std::string& name) {
 }
 
 bool SafetyEventIsShown(const std::string& name) {
-  return name != "ramp_in" && name != "fault_hold" && name != "stiffness_limited" && name != "damping_limited";
+  return name != "ramp_in" && name != "fault_hold" && name != "stiffness_limited" && name != "damping_limited" &&
+         name != "client_warning";
 }
 
 std::string ZoneLabel(const std::string& name) {

@@ -16,7 +16,8 @@ std::string SafetyEventLabel(const std::string& name);
 /// False for the safety events that are the program's own doing and not worth a trainee's
 /// attention in an event list: the force ramp at the start and after a fault, the fault's hold
 /// (the fault itself is listed), and a scene's stiffness or damping lowered to the device's
-/// passive limit when the scene loads.
+/// passive limit when the scene loads, and the simulation's own recovery from a hard step
+/// (client_warning: the force was kept; the tool tick's business, not the trainee's).
 bool SafetyEventIsShown(const std::string& name);
 
 /// A scoring zone's or the scorer's name in words: the names of the shipped scenarios ("floor",

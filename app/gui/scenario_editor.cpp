@@ -11,6 +11,9 @@
 
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -89,9 +92,106 @@ double MeshUnitScale(const std::string& units) {
   return 0.0;
 }
 
+Eigen::Matrix3d OrientationRotation(const core::TriangleMesh& mesh, const MeshOrientation& orientation) {
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  if (orientation.occlusal_up && mesh.vertices_m.size() >= 4) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero(), lo = mesh.vertices_m[0], hi = lo;
+    for (const Eigen::Vector3d& v : mesh.vertices_m) {
+      mean += v;
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    mean /= static_cast<double>(mesh.vertices_m.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Eigen::Vector3d& v : mesh.vertices_m) cov += (v - mean) * (v - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);  // ascending eigenvalues
+    Eigen::Vector3d up = eig.eigenvectors().col(0);
+    Eigen::Vector3d major = eig.eigenvectors().col(2);
+    if (up.dot(mean - 0.5 * (lo + hi)) < 0.0) up = -up;  // the centroid's side is up
+    const Eigen::Vector3d second = up.cross(major).normalized();
+    Eigen::Matrix3d frame;  // rows: the new x (major), y, z (up) in the old frame
+    frame.row(0) = second.cross(up).normalized().transpose();
+    frame.row(1) = second.transpose();
+    frame.row(2) = up.transpose();
+    r = frame;
+  }
+  const double k = 3.14159265358979323846 / 180.0;
+  const Eigen::Matrix3d turn = (Eigen::AngleAxisd(orientation.rotate_deg.z() * k, Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(orientation.rotate_deg.y() * k, Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(orientation.rotate_deg.x() * k, Eigen::Vector3d::UnitX()))
+                                   .toRotationMatrix();
+  return turn * r;
+}
+
+namespace {
+
+// Turns `mesh` by `r` about its bounding-box centre (normals are recomputed by the bake).
+void RotateAboutBoxCentre(const Eigen::Matrix3d& r, core::TriangleMesh* mesh) {
+  if (mesh->vertices_m.empty() || r.isIdentity(0.0)) return;
+  Eigen::Vector3d lo = mesh->vertices_m[0], hi = lo;
+  for (const Eigen::Vector3d& v : mesh->vertices_m) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  const Eigen::Vector3d c = 0.5 * (lo + hi);
+  for (Eigen::Vector3d& v : mesh->vertices_m) v = r * (v - c) + c;
+  for (Eigen::Vector3d& n : mesh->vertex_normals) n = r * n;
+  for (Eigen::Vector3d& n : mesh->face_normals) n = r * n;
+  for (Eigen::Vector3d& n : mesh->edge_normals) n = r * n;
+}
+
+// The import step of ImportAndBakeMesh and InspectMesh: one merged body in metres.
+Status ImportOneBody(const std::string& path, const std::string& units, core::TriangleMesh* out,
+                     core::MeshImportReport* report, double* scale_out) {
+  const std::string ext = Lower(fs::path(path).extension().string());
+  if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb") {
+    return Status::Error(path + ": unknown mesh format \"" + ext +
+                         "\" (the mesh must be .stl, .obj, .ply, .gltf or .glb)");
+  }
+  const std::string used = units.empty() ? (ext == ".gltf" || ext == ".glb" ? "m" : "mm") : units;
+  const double scale = MeshUnitScale(used);
+  if (scale <= 0.0) return Status::Error(path + ": units must be one of m, mm, cm, um, in (got \"" + used + "\")");
+  core::MeshImportOptions import_options;
+  import_options.unit_scale_m = scale;
+  import_options.bodies = core::MeshImportOptions::Bodies::kMerge;
+  std::vector<core::TriangleMesh> imported;
+  if (Status s = core::ImportMesh(path, import_options, &imported, report); !s.ok()) return s;
+  if (imported.size() != 1) return Status::Error(path + ": import gave no single body");
+  *out = std::move(imported[0]);
+  *scale_out = scale;
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status InspectMesh(const std::string& path, const std::string& units, const MeshOrientation& orientation,
+                   MeshInspection* out) {
+  try {
+    core::TriangleMesh mesh;
+    core::MeshImportReport report;
+    double scale = 1.0;
+    if (Status s = ImportOneBody(path, units, &mesh, &report, &scale); !s.ok()) return s;
+    MeshInspection m;
+    m.rotation = OrientationRotation(mesh, orientation);
+    RotateAboutBoxCentre(m.rotation, &mesh);
+    Eigen::Vector3d lo = mesh.vertices_m[0], hi = lo;
+    for (const Eigen::Vector3d& v : mesh.vertices_m) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+    m.extent_m = hi - lo;
+    m.triangles = mesh.num_triangles();
+    const double largest = m.extent_m.maxCoeff();
+    if (!(largest >= 1e-3 && largest <= 0.3)) {
+      char t[160];
+      std::snprintf(t, sizeof t, "the mesh is %.3g mm across in these units: check the units (anatomy is 1-300 mm)",
+                    largest * 1e3);
+      m.units_warning = t;
+    }
+    *out = m;
+    return Status::Ok();
+  } catch (const std::exception& e) {
+    return Status::Error(path + ": import failed: " + e.what());
+  }
+}
+
 Status ImportAndBakeMesh(const std::string& path, const std::string& units,
                          const std::function<void(double, const char*)>& progress,
-                         core::BakedMesh* out) {
+                         core::BakedMesh* out, const MeshOrientation& orientation) {
   try {
     const std::string ext = Lower(fs::path(path).extension().string());
     if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb") {
@@ -112,6 +212,7 @@ Status ImportAndBakeMesh(const std::string& path, const std::string& units,
     core::MeshImportReport report;
     if (Status s = core::ImportMesh(path, import_options, &imported, &report); !s.ok()) return s;
     if (imported.size() != 1) return Status::Error(path + ": import gave no single body");
+    RotateAboutBoxCentre(OrientationRotation(imported[0], orientation), &imported[0]);
     // 2. Bake (holes filled, debris removed), the rest of the bar.
     core::BakeOptions options;
     options.progress = [&](double f, const char* stage) {

@@ -42,9 +42,35 @@ namespace pliant::app::gui {
 /// Imports `path` (STL/OBJ/PLY/glTF; `units` "m", "mm", "cm", "um", "in", empty: mm, glTF m) and
 /// bakes it into one closed-or-open body, as `pliant bake` does (merged bodies, holes filled).
 /// `progress` (may be empty) gets (fraction in [0, 1], stage). Errors name the file. Never throws.
+/// How an imported scan is turned before it is baked (issue 15, item 9: a scan that lay
+/// sideways could not be re-oriented). First `occlusal_up`: the mesh's principal axes (vertex
+/// covariance) with the axis of least spread, a molar or premolar crown's height, turned to +z
+/// (the editor's up: it places the mesh's top under the device origin), its sign so that the
+/// vertices' centroid lies above the box centre (a scan is densest on its occlusal surface);
+/// then the rotations about x, y and z of `rotate_deg` (degrees, in that order). Both about the
+/// mesh's bounding-box centre.
+struct MeshOrientation {
+  bool occlusal_up = false;
+  Eigen::Vector3d rotate_deg = Eigen::Vector3d::Zero();
+};
+/// The rotation `orientation` gives `mesh` (identity for the default).
+Eigen::Matrix3d OrientationRotation(const core::TriangleMesh& mesh, const MeshOrientation& orientation);
+
+/// What an import would give, shown before the bake: the size after the orientation (m), the
+/// triangles, the rotation, and a units warning when the mesh is implausibly small or large for
+/// anatomy (largest extent outside 1 mm .. 300 mm in the chosen units).
+struct MeshInspection {
+  Eigen::Vector3d extent_m = Eigen::Vector3d::Zero();
+  int triangles = 0;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  std::string units_warning;  ///< empty when the size is plausible.
+};
+core::Status InspectMesh(const std::string& path, const std::string& units, const MeshOrientation& orientation,
+                         MeshInspection* out);
+
 core::Status ImportAndBakeMesh(const std::string& path, const std::string& units,
                                const std::function<void(double, const char*)>& progress,
-                               core::BakedMesh* out);
+                               core::BakedMesh* out, const MeshOrientation& orientation = MeshOrientation());
 
 /// Metres per unit for the unit names a scene accepts; 0 for an unknown name.
 double MeshUnitScale(const std::string& units);

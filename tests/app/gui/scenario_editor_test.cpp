@@ -487,6 +487,67 @@ TEST(InstructorScreenTest, TheFormListsEveryProblemInItsOwnWordsAndStartsFromThe
   fs::remove_all(dir);
 }
 
+TEST(InstructorScreenTest, AScanLyingSidewaysIsTurnedOcclusalUpAndItsSizeCheckedBeforeTheBake) {
+  // Issue 15 item 9. A crown-like block 12 x 11 x 7 mm lying on its side (its 7 mm height along
+  // x), denser on its "occlusal" face (a grid of extra vertices there, as a scan has).
+  const fs::path dir = TempDir("orient");
+  const std::string path = (dir / "sideways.obj").string();
+  {
+    std::ofstream o(path);
+    // Box: x in [0, 7] (height; occlusal face at x = 7), y in [0, 12], z in [0, 11] (mm).
+    const double X[2] = {0, 7}, Y[2] = {0, 12}, Z[2] = {0, 11};
+    for (int i = 0; i < 8; ++i) o << "v " << X[i & 1] << " " << Y[(i >> 1) & 1] << " " << Z[(i >> 2) & 1] << "\n";
+    // The occlusal face x = 7 (corners 2, 4, 6, 8 in 1-based indices) split as a 4 x 4 grid.
+    const int n = 4;
+    for (int a = 0; a <= n; ++a)
+      for (int b = 0; b <= n; ++b) o << "v 7 " << 12.0 * a / n << " " << 11.0 * b / n << "\n";
+    auto g = [&](int a, int b) { return 9 + a * (n + 1) + b; };
+    o << "f 1 3 2\nf 1 5 3\nf 3 5 7\nf 1 2 6\nf 1 6 5\nf 3 7 4\nf 4 7 8\nf 5 6 7\nf 6 8 7\nf 1 2 6\n";
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; b < n; ++b) o << "f " << g(a, b) << " " << g(a + 1, b) << " " << g(a + 1, b + 1) << "\nf " << g(a, b) << " " << g(a + 1, b + 1) << " " << g(a, b + 1) << "\n";
+  }
+  MeshOrientation up;
+  up.occlusal_up = true;
+  MeshInspection as_is, turned, metres;
+  ASSERT_TRUE(InspectMesh(path, "mm", MeshOrientation(), &as_is).ok());
+  ASSERT_TRUE(InspectMesh(path, "mm", up, &turned).ok());
+  EXPECT_NEAR(as_is.extent_m.x(), 7e-3, 1e-9);
+  // Occlusal up: the 7 mm height along z, the other two as before (in some order).
+  EXPECT_NEAR(turned.extent_m.z(), 7e-3, 1e-6) << turned.extent_m.transpose();
+  EXPECT_NEAR(turned.extent_m.x() + turned.extent_m.y(), 23e-3, 1e-6);
+  // ... pointing the dense face up: the old +x maps to +z.
+  EXPECT_GT((turned.rotation * Eigen::Vector3d::UnitX()).z(), 0.99);
+  EXPECT_NEAR(turned.rotation.determinant(), 1.0, 1e-12);
+  // A turn by hand: 90 degrees about y takes x (the height) to -z, i.e. along z too.
+  MeshOrientation by_hand;
+  by_hand.rotate_deg = Eigen::Vector3d(0, 90, 0);
+  MeshInspection h;
+  ASSERT_TRUE(InspectMesh(path, "mm", by_hand, &h).ok());
+  EXPECT_NEAR(h.extent_m.z(), 7e-3, 1e-9);
+  // The units check: read as metres it is 12 m across.
+  ASSERT_TRUE(InspectMesh(path, "m", MeshOrientation(), &metres).ok());
+  EXPECT_NE(metres.units_warning.find("check the units"), std::string::npos) << metres.units_warning;
+  EXPECT_EQ(as_is.units_warning, "");
+  // The instructor screen: inspect (shown before the bake), then import occlusal up.
+  AppContext ctx;
+  ctx.db_path = (dir / "trainees.sqlite").string();
+  ctx.content_w = 1280;
+  ctx.content_h = 760;
+  ReloadScenarios(ctx);
+  HeadlessImGui gui;
+  std::unique_ptr<Screen> screen = MakeInstructorScreen();
+  screen->Enter(ctx);
+  ASSERT_TRUE(screen->Act(ctx, "inspect_mesh", {{"mesh", path}, {"units", "mm"}, {"occlusal_up", true}}).ok());
+  gui.WaitIdle(*screen, ctx);
+  nlohmann::json j;
+  screen->Annotate(ctx, &j);
+  ASSERT_TRUE(j.contains("inspection")) << j.dump();
+  EXPECT_NEAR(j["inspection"]["extent_m"][2].get<double>(), 7e-3, 1e-6);
+  EXPECT_FALSE(screen->Act(ctx, "inspect_mesh", {{"mesh", path}, {"rotate_deg", {1, 2}}}).ok());
+  screen.reset();
+  fs::remove_all(dir);
+}
+
 TEST(InstructorScreenTest, ActionsAuthorMeasureChooseAndSave) {
   // A real scan from ../shared/meshes (MIT licence): not in a bare clone, where this test skips.
   if (!std::filesystem::exists(std::string(PLIANT_SHARED_MESH_DIR) + "/molar_crown_fdi36.obj"))
