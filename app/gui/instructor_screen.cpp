@@ -1058,9 +1058,9 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
         continue;
       }
       ImGui::TableNextColumn();
-      ImGui::Text("%.1f", 1e-3 * static_cast<double>(r.tick_cost_p50_ns));
+      ImGui::TextUnformatted(LocalNumber(1e-3 * static_cast<double>(r.tick_cost_p50_ns), 1).c_str());
       ImGui::TableNextColumn();
-      ImGui::Text("%.1f %%", 100.0 * r.fraction_of_tick);
+      ImGui::Text("%s %%", LocalNumber(100.0 * r.fraction_of_tick, 1).c_str());
       ImGui::TableNextColumn();
       // The error; the front in orange, the option meeting the target at the least cost in green,
       // a diverged one (non-finite or over the physical bound) in red.

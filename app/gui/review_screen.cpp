@@ -598,7 +598,7 @@ class ReviewScreen final : public Screen {
     ImGui::SetNextItemWidth(-ImGui::GetFontSize() * 7.0f);
     if (ImGui::SliderScalar("##timeline", ImGuiDataType_Double, &t, &t0, &t1, "%.3f s")) time_s_ = std::clamp(t, t0, t1);
     ImGui::SameLine();
-    ImGui::Text("/ %.2f s", t1);
+    ImGui::Text("/ %s s", LocalNumber(t1, 2).c_str());
     // 3. The force plot, synchronized; a click seeks.
     ForcePlotInput in = UniformForceInput(m.force_magnitude_n, m.rate_hz);
     in.band_min_n = m.band.min_n;

@@ -477,6 +477,80 @@ TEST_F(TraineeScreenTest, InstructorPicksEveryTriangleItDrawsAndShowsZonesAsThey
   instructor.reset();
 }
 
+TEST_F(TraineeScreenTest, TheStylusHeldStillInContactRendersASteadyForceAndAHandsApproachDoesNotOvershoot) {
+  // Issue 15 item 3: with the mouse stylus held still in contact the force swung between near 0
+  // and full scale, and moving onto the tooth gave a 4.0 N spike over the limit. The "stylus"
+  // action is what the UI script and the mouse feed the virtual stylus, once per frame.
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Steady"}}).ok());
+  ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
+  ASSERT_TRUE(FramesUntilIdle());
+  const curriculum::ScenarioSpec& spec = ctx_.FindScenario("cavity_exploration")->spec;
+  // Where the good script presses hardest, and the direction the surface pushes back.
+  curriculum::LoadedScenario loaded;
+  ASSERT_TRUE(curriculum::LoadScenario(spec, &loaded).ok());
+  haptics::StylusScript script;
+  ASSERT_TRUE(haptics::ParseStylusScriptFile(std::string(PLIANT_ASSET_DIR) + "/scripts/cavity_exploration-good.json", &script).ok());
+  curriculum::SessionRunOptions ro;
+  ro.run = haptics::DefaultRunOptions(spec.scene);
+  haptics::ServoSample press;
+  ro.run.consumer = [&](const haptics::ServoSample& x) {
+    if (x.contacts > 0 && x.force_n.norm() > press.force_n.norm()) press = x;
+  };
+  curriculum::SessionRunResult direct;
+  ASSERT_TRUE(curriculum::RunSession(loaded, script, ro, &direct).ok());
+  const Eigen::Vector3d n = press.force_n.normalized();
+  auto pos = [](const Eigen::Vector3d& p) { return json::array({p.x(), p.y(), p.z()}); };
+  auto row_major = [](const Eigen::Matrix3d& m) {
+    return json::array({m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2)});
+  };
+  ASSERT_TRUE(Act("start").ok());
+  // 3 mm above the press point, held until the start-up ramp is over.
+  ASSERT_TRUE(Act("stylus", {{"position_m", pos(press.pose.position_m + 3e-3 * n)},
+                             {"rotation", row_major(press.pose.rotation)}}).ok());
+  Frames(60, 16);
+  // A hand's approach: 0.25 mm a frame at 60 frames a second (15 mm/s) down to 0.6 mm into the
+  // surface, then held still for 2 s.
+  for (double d = 3e-3; d > -0.6e-3; d -= 0.25e-3) {
+    ASSERT_TRUE(Act("stylus", {{"position_m", pos(press.pose.position_m + std::max(d, -0.6e-3) * n)}}).ok());
+    Frame();
+    std::this_thread::sleep_for(std::chrono::milliseconds(16));
+  }
+  ASSERT_TRUE(Act("stylus", {{"position_m", pos(press.pose.position_m - 0.6e-3 * n)}}).ok());
+  Frames(125, 16);
+  ASSERT_TRUE(Act("finish").ok());
+  ASSERT_TRUE(FramesUntilIdle());
+  const json f = Facts();
+  ASSERT_EQ(f["phase"], "result") << f.dump();
+  std::vector<haptics::ServoSample> samples;
+  ASSERT_TRUE(ctx_.db->ReadRecording(f["session_id"].get<std::int64_t>(), &samples).ok());
+  ASSERT_GT(samples.size(), 2000u);
+  // The rendered force (after safety) over the last second held still, leaving out the ticks a
+  // safety fault, its hold or its ramp owned (a deadline miss on this shared machine zeroes the
+  // force by design; that is the safety layer, tested elsewhere, not chatter).
+  constexpr std::uint32_t kNotSteady = haptics::kSafetyFaultMask | haptics::kSafetyFaultHold | haptics::kSafetyRampIn;
+  const double t_end = samples.back().time_s;
+  double sum = 0.0, sum2 = 0.0, peak = 0.0;
+  int used = 0, left_out = 0;
+  for (const haptics::ServoSample& x : samples) {
+    if ((x.safety_events & kNotSteady) == 0) peak = std::max(peak, x.force_n.norm());
+    if (x.time_s < t_end - 1.0) continue;
+    if ((x.safety_events & kNotSteady) != 0 || x.force_scale < 1.0) {
+      ++left_out;
+      continue;
+    }
+    const double fn = x.force_n.norm();
+    sum += fn;
+    sum2 += fn * fn;
+    ++used;
+  }
+  ASSERT_GT(used, 500) << left_out << " ticks of the last second were owned by safety events";
+  const double mean = sum / used;
+  const double sd = std::sqrt(std::max(0.0, sum2 / used - mean * mean));
+  EXPECT_GT(mean, 0.05) << "in contact";
+  EXPECT_LE(sd, 0.05 * mean) << "held still: mean " << mean << " N, sd " << sd << " N (" << left_out << " ticks left out)";
+  EXPECT_LE(peak, spec.force.limit_n) << "the approach overshot the limit";
+}
+
 TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt) {
   ASSERT_TRUE(Act("select_trainee", {{"name", "Grace"}}).ok());
   ASSERT_TRUE(Act("select_scenario", {{"name", "cavity_exploration"}}).ok());
