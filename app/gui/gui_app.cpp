@@ -1,6 +1,7 @@
 #include "gui_app.h"
 
 #include <chrono>
+#include <thread>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -68,6 +69,35 @@ std::string LanguageFromEnvironment() {
     }
   }
   return "en";
+}
+
+// One frame's time by part (ms): the whole, the screens' drawing, ImGui's GL draw, the swap.
+struct FrameParts {
+  double total, draw, gl, swap;
+};
+
+// p50 / p95 of each part over the frames (nearest rank).
+nlohmann::json FrameTimesJson(const std::vector<FrameParts>& frames) {
+  nlohmann::json j = nlohmann::json::object();
+  if (frames.empty()) return j;
+  auto pct = [&](double FrameParts::*field, double p) {
+    std::vector<double> v;
+    v.reserve(frames.size());
+    for (const FrameParts& f : frames) v.push_back(f.*field);
+    std::sort(v.begin(), v.end());
+    const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())));
+    return v[k];
+  };
+  j["frames"] = frames.size();
+  j["p50"] = pct(&FrameParts::total, 0.5);
+  j["p95"] = pct(&FrameParts::total, 0.95);
+  j["draw_p50"] = pct(&FrameParts::draw, 0.5);
+  j["draw_p95"] = pct(&FrameParts::draw, 0.95);
+  j["gl_p50"] = pct(&FrameParts::gl, 0.5);
+  j["gl_p95"] = pct(&FrameParts::gl, 0.95);
+  j["swap_p50"] = pct(&FrameParts::swap, 0.5);
+  j["swap_p95"] = pct(&FrameParts::swap, 0.95);
+  return j;
 }
 
 class App {
@@ -289,7 +319,19 @@ int App::Run(const GuiOptions& options) {
 
   // 4. The frame loop.
   const auto start = std::chrono::steady_clock::now();
+  // Where each frame's time goes (issue 15, item 17): the screens' drawing (ImGui widgets and
+  // the 3D view's render), ImGui's GL draw, the swap (a software rasteriser finishes its work
+  // there), over the last kFrameWindow frames; in every capture's facts.
+  constexpr int kFrameWindow = 240;
+  std::vector<FrameParts> frame_ring;
+  frame_ring.reserve(kFrameWindow);
+  int frame_next = 0;
+  using FrameClock = std::chrono::steady_clock;
+  auto ms = [](FrameClock::time_point a, FrameClock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
   while (exit_code == kExitOk && !glfwWindowShouldClose(window)) {
+    const FrameClock::time_point f0 = FrameClock::now();
     glfwPollEvents();
     // Texts met since the last frame whose glyphs the atlas lacks (fonts.h): a new atlas, and
     // the renderer's texture made from it.
@@ -305,14 +347,17 @@ int App::Run(const GuiOptions& options) {
     if (runner) script_running = runner->BeginFrame(ctx_, hooks);
     DrawFrame();
     ImGui::Render();
+    const FrameClock::time_point f1 = FrameClock::now();
     int fb_w = 0, fb_h = 0;
     glfwGetFramebufferSize(window, &fb_w, &fb_h);
     glViewport(0, 0, fb_w, fb_h);
     glClearColor(0.08f, 0.09f, 0.10f, 1.0f);
     glClear(GL_COLOR_BUFFER_BIT);
     ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    const FrameClock::time_point f2 = FrameClock::now();
     if (runner) {
       nlohmann::json notes;
+      notes["frame_ms"] = FrameTimesJson(frame_ring);
       notes["frame"] = ctx_.frame;
       notes["screen"] = active_->id();
       notes["language"] = ctx_.language;
@@ -334,6 +379,22 @@ int App::Run(const GuiOptions& options) {
       }
     }
     glfwSwapBuffers(window);
+    // At most kMaxFps frames a second. Where the swap waits for the display (vsync) this never
+    // sleeps; without one (Xvfb, a compositor that does not throttle) the loop otherwise spins,
+    // and on two cores the software rasteriser's threads then take the CPU the servo thread
+    // wakes up to (measured: 5 deadline misses in 4.7 s of an interactive attempt spinning at
+    // 65 fps; see docs/GUI.md, "Frame time").
+    {
+      constexpr double kMaxFps = 60.0;
+      const FrameClock::time_point due = f0 + std::chrono::duration_cast<FrameClock::duration>(
+                                                  std::chrono::duration<double>(0.98 / kMaxFps));
+      if (FrameClock::now() < due) std::this_thread::sleep_until(due);
+    }
+    const FrameClock::time_point f3 = FrameClock::now();
+    const FrameParts parts{ms(f0, f3), ms(f0, f1), ms(f1, f2), ms(f2, f3)};
+    if (static_cast<int>(frame_ring.size()) < kFrameWindow) frame_ring.push_back(parts);
+    else frame_ring[static_cast<std::size_t>(frame_next)] = parts;
+    frame_next = (frame_next + 1) % kFrameWindow;
     ++ctx_.frame;
   }
 
