@@ -195,6 +195,8 @@ class TraineeScreen final : public Screen {
   };
   std::vector<GaugeLabel> gauge_labels_;  // drawn this frame
   double gauge_top_n_ = 0.0;              // the scale's top (N)
+  std::vector<std::string> panel_lines_;  // the instructions panel's numbers as drawn
+  bool empty_hint_shown_ = false;         // the pick screen's "no trainees yet"
 
   // The last result.
   bool has_result_ = false;
@@ -427,6 +429,7 @@ void TraineeScreen::DrawPick(AppContext& ctx) {
   ImGui::BeginChild("##trainees", ImVec2(left_w, 0), true);
   ImGui::TextUnformatted(_("Trainee"));
   ImGui::Separator();
+  empty_hint_shown_ = trainees_.empty();
   if (trainees_.empty()) {
     ImGui::TextWrapped("%s", _("No trainees yet. Type your name below and press Create."));
   } else if (ImGui::BeginListBox("##trainee_list", ImVec2(-1, ImGui::GetTextLineHeightWithSpacing() * 10))) {
@@ -565,15 +568,19 @@ void TraineeScreen::DrawInstructions(AppContext& ctx) {
     ImGui::TextWrapped("%s", it != spec->instructions.end() ? it->second.c_str() : "");
     ImGui::Spacing();
     // The numbers the gauge, the scorer and the instructions use, in one format (issue 15, item 6).
-    ImGui::TextWrapped("%s: %s - %s N  (%s %s N)", _("Force band"), LocalNumber(spec->force.band_min_n, 2).c_str(),
-                       LocalNumber(spec->force.band_max_n, 2).c_str(), _("limit"), LocalNumber(spec->force.limit_n, 2).c_str());
+    panel_lines_.clear();
+    panel_lines_.push_back(std::string(_("Force band")) + ": " + LocalNumber(spec->force.band_min_n, 2) + " - " +
+                           LocalNumber(spec->force.band_max_n, 2) + " N  (" + _("limit") + " " +
+                           LocalNumber(spec->force.limit_n, 2) + " N)");
     if (spec->force.apical_limit_n > 0.0)
-      ImGui::TextWrapped("%s: %s N", _("Apical force limit"), LocalNumber(spec->force.apical_limit_n, 2).c_str());
+      panel_lines_.push_back(std::string(_("Apical force limit")) + ": " + LocalNumber(spec->force.apical_limit_n, 2) + " N");
     if (spec->type == curriculum::ExerciseType::kCanal && spec->has_path)
-      ImGui::TextWrapped("%s: %s mm (%s %s mm)", _("Working length"), LocalNumber(spec->path.working_length_m * 1e3, 1).c_str(),
-                         _("reached from"), LocalNumber((spec->path.working_length_m - spec->path.working_length_tolerance_m) * 1e3, 1).c_str());
-    ImGui::TextWrapped("%s: %s s  (%s %s s)", _("Time target"), LocalNumber(spec->time.target_s, 0).c_str(), _("limit"),
-                       LocalNumber(spec->time.limit_s, 0).c_str());
+      panel_lines_.push_back(std::string(_("Working length")) + ": " + LocalNumber(spec->path.working_length_m * 1e3, 1) +
+                             " mm (" + _("reached from") + " " +
+                             LocalNumber((spec->path.working_length_m - spec->path.working_length_tolerance_m) * 1e3, 1) + " mm)");
+    panel_lines_.push_back(std::string(_("Time target")) + ": " + LocalNumber(spec->time.target_s, 0) + " s  (" + _("limit") +
+                           " " + LocalNumber(spec->time.limit_s, 0) + " s)");
+    for (const std::string& line : panel_lines_) ImGui::TextWrapped("%s", line.c_str());
     ImGui::TextWrapped("%s: %s", _("Instrument"), InstrumentDescriptionText(spec->scene.instrument.description).c_str());
     ImGui::Spacing();
     ImGui::Separator();
@@ -876,6 +883,7 @@ void TraineeScreen::Annotate(const AppContext& ctx, nlohmann::json* out) const {
   j["trainee"] = ctx.trainee;
   if (loaded_ != nullptr) j["title"] = curriculum::ScenarioTitle(loaded_->spec, ctx.language);
   j["busy"] = Busy(ctx);
+  j["empty_hint_shown"] = empty_hint_shown_;
   const curriculum::ScenarioSpec* spec = Spec();
   if (spec) {
     j["band_n"] = {spec->force.band_min_n, spec->force.band_max_n};
@@ -883,6 +891,7 @@ void TraineeScreen::Annotate(const AppContext& ctx, nlohmann::json* out) const {
     j["time_target_s"] = spec->time.target_s;
     j["time_limit_s"] = spec->time.limit_s;
     j["instructions_language"] = InstructionsLanguage(*spec, ctx.language);
+    j["panel_lines"] = panel_lines_;
   }
   if (ctx.view && (phase_ == Phase::kRunning || phase_ == Phase::kInstructions)) {
     const std::array<float, 4> r = ctx.view->image_rect();

@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "gui/app_context.h"
+#include "gui/i18n.h"
 #include "gui/screen.h"
 #include "gui/view3d.h"
 #include "pliant/curriculum/session_run.h"
@@ -549,6 +550,43 @@ TEST_F(TraineeScreenTest, TheStylusHeldStillInContactRendersASteadyForceAndAHand
   EXPECT_GT(mean, 0.05) << "in contact";
   EXPECT_LE(sd, 0.05 * mean) << "held still: mean " << mean << " N, sd " << sd << " N (" << left_out << " ticks left out)";
   EXPECT_LE(peak, spec.force.limit_n) << "the approach overshot the limit";
+}
+
+TEST_F(TraineeScreenTest, EmptyStatesAndTheNumbersOfThePanelAgreeWithTheGaugeInTheLanguagesFormat) {
+  // Item 16: an empty trainee list said nothing. Item 6: the instructions said one limit and the
+  // gauge another, the working length had no tolerance, German text wrote "1,5" and labels "2.00".
+  Frame();
+  EXPECT_TRUE(Facts()["empty_hint_shown"].get<bool>());
+  ASSERT_TRUE(Act("select_trainee", {{"name", "Numbers"}}).ok());
+  Frame();
+  ASSERT_TRUE(Act("select_scenario", {{"name", "canal_negotiation"}}).ok());
+  ASSERT_TRUE(FramesUntilIdle());
+  const curriculum::ScenarioSpec& spec = ctx_.FindScenario("canal_negotiation")->spec;
+  ASSERT_GT(spec.force.apical_limit_n, 0.0);
+  for (const std::string lang : {"en", "de"}) {
+    ctx_.language = lang;
+    SetLanguage(lang);
+    Frame();
+    const json lines = Facts()["panel_lines"];
+    const std::string all = lines.dump();
+    const char* limit = lang == "de" ? "2,00 N" : "2.00 N";
+    const char* apical = lang == "de" ? "1,20 N" : "1.20 N";
+    const char* wl = lang == "de" ? "20,5 mm" : "20.5 mm";
+    const char* from = lang == "de" ? "19,5 mm" : "19.5 mm";
+    for (const char* want : {limit, apical, wl, from}) EXPECT_NE(all.find(want), std::string::npos) << lang << ": " << all;
+    // The gauge labels the same limit, in the same format.
+    ASSERT_TRUE(Act("start", {{"script", "@scripts/canal_negotiation-good.json"}, {"speed", 1}}).ok());
+    Frames(3, 5);
+    const json f = Facts();
+    ASSERT_EQ(f["phase"], "running");
+    EXPECT_EQ(f["gauge_labels"][0]["text"], limit) << f["gauge_labels"];
+    ASSERT_TRUE(Act("finish").ok());
+    ASSERT_TRUE(FramesUntilIdle());
+    ASSERT_TRUE(Act("back").ok());
+    Frame();
+  }
+  ctx_.language = "en";
+  SetLanguage("en");
 }
 
 TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt) {
