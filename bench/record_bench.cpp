@@ -159,13 +159,13 @@ core::Status RawAppendRun(double seconds, double* ticks_per_s, double* encode_ti
     std::int64_t encoded = 0;
     std::size_t bytes = 0;
     while (Seconds(Clock::now() - t0) < seconds / 3) {
-      bytes += curriculum::EncodeChunk(samples.data(), curriculum::kMaxChunkTicks).size();
+      bytes += curriculum::EncodeChunkCompact(samples.data(), curriculum::kMaxChunkTicks).size();  // what the recorder writes
       encoded += curriculum::kMaxChunkTicks;
     }
     *encode_ticks_per_s = static_cast<double>(encoded) / Seconds(Clock::now() - t0);
     if (bytes == 0) return core::Status::Error("record bench: empty chunks");
   }
-  const std::vector<std::uint8_t> blob = curriculum::EncodeChunk(samples.data(), curriculum::kMaxChunkTicks);
+  const std::vector<std::uint8_t> blob = curriculum::EncodeChunkCompact(samples.data(), curriculum::kMaxChunkTicks);
   const auto t0 = Clock::now();
   std::int64_t chunk = 0;
   while (Seconds(Clock::now() - t0) < seconds) {
@@ -355,7 +355,7 @@ int RunRecordBench(bool json, bool quick, std::ostream& out) {
       << " ticks/s  (target >= " << kInsertTargetTicksPerS << ": " << (recorder_rate >= kInsertTargetTicksPerS ? "met" : "MISSED")
       << ")\n";
   out << "  Database::AppendChunk only     " << std::setw(12) << append_rate << " ticks/s\n";
-  out << "  EncodeChunk only               " << std::setw(12) << encode_rate << " ticks/s\n";
+  out << "  EncodeChunkCompact only        " << std::setw(12) << encode_rate << " ticks/s\n";
   out << "\n1 kHz real time for " << std::setprecision(1) << cpu_s << " s\n";
   out << "  recorder thread CPU            " << std::setw(12) << std::setprecision(3) << cpu.stats.thread_cpu_s << " s of "
       << cpu.wall_s << " s = " << std::setprecision(2) << 100.0 * cpu.cpu_share << " % of a core  (target <= "

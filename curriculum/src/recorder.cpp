@@ -76,7 +76,7 @@ void Recorder::Impl::Commit(const std::vector<haptics::ServoSample>& batch, int 
     write_errors.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  const std::vector<std::uint8_t> blob = EncodeChunk(batch.data(), count);
+  const std::vector<std::uint8_t> blob = EncodeChunkCompact(batch.data(), count);  // v2 (recording.h)
   const core::Status s = db->AppendChunk(session_id, *chunk, *first_tick, count, blob);
   if (s.ok()) {
     ++*chunk;

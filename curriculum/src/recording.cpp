@@ -1,5 +1,7 @@
 #include "pliant/curriculum/recording.h"
 
+#include <zstd.h>
+
 #include <cstring>
 #include <limits>
 
@@ -85,6 +87,13 @@ void WriteHeader(std::uint32_t count, std::vector<std::uint8_t>* blob) {
   w.U32(count);
 }
 
+// The same header written into 12 bytes at `p`.
+void WriteHeaderInto(std::uint32_t count, std::uint8_t* p) {
+  std::vector<std::uint8_t> h;
+  WriteHeader(count, &h);
+  std::memcpy(p, h.data(), h.size());
+}
+
 // Decodes one record; false when its full_update byte is neither 0 nor 1 (a corrupt record:
 // the encoder writes only those, so a decoded chunk encodes back to the same bytes).
 bool ReadRecord(const std::uint8_t* p, haptics::ServoSample* s, int* bad_flag) {
@@ -163,6 +172,158 @@ void AppendRecord(const haptics::ServoSample& s, std::vector<std::uint8_t>* blob
   }
 }
 
+namespace {
+
+constexpr std::uint8_t kMagicV2[4] = {'P', 'L', 'R', '2'};
+constexpr std::size_t kHeaderBytesV2 = 16;  // magic, record bytes, count, raw bytes
+constexpr int kZstdLevel = 3;
+
+// The v1 record's fields, their widths in bytes in layout order (recording.h).
+const std::vector<int>& FieldWidths() {
+  static const std::vector<int> widths = [] {
+    std::vector<int> w = {8, 8};                        // tick, time
+    for (int i = 0; i < 3 + 9 + 3 + 3; ++i) w.push_back(8);  // position, rotation, client force, force
+    for (int i = 0; i < 3; ++i) w.push_back(4);          // torque
+    for (int i = 0; i < 3; ++i) w.push_back(8);          // tip
+    for (int i = 0; i < 3; ++i) w.push_back(4);          // velocity
+    for (int x : {4, 2, 1, 1, 4, 4, 4, 4, 8, 8}) w.push_back(x);  // buttons .. period
+    for (int c = 0; c < haptics::kMaxSampleContacts; ++c)
+      for (int i = 0; i < 8; ++i) w.push_back(4);        // object, triangle, 3 floats, point
+    return w;
+  }();
+  return widths;
+}
+
+std::uint64_t ReadLe(const std::uint8_t* p, int w) {
+  std::uint64_t v = 0;
+  for (int k = 0; k < w; ++k) v |= static_cast<std::uint64_t>(p[k]) << (8 * k);
+  return v;
+}
+
+void WriteLe(std::uint64_t v, int w, std::uint8_t* p) {
+  for (int k = 0; k < w; ++k) p[k] = static_cast<std::uint8_t>(v >> (8 * k));
+}
+
+std::uint64_t Mask(int w) { return w >= 8 ? ~0ull : (1ull << (8 * w)) - 1; }
+
+// Zigzag of a w-byte two's-complement residual: small magnitudes, either sign, to small codes.
+std::uint64_t Zig(std::uint64_t r, int w) {
+  const int bits = 8 * w;
+  const std::uint64_t m = Mask(w);
+  r &= m;
+  const bool negative = ((r >> (bits - 1)) & 1u) != 0;
+  return ((r << 1) ^ (negative ? m : 0)) & m;
+}
+
+std::uint64_t Unzig(std::uint64_t z, int w) {
+  const std::uint64_t m = Mask(w);
+  return ((z >> 1) ^ ((z & 1u) != 0 ? m : 0)) & m;
+}
+
+// The prediction of value i from the previous two of the field, by order 0 (none), 1 (the last)
+// or 2 (the linear extrapolation of the last two), in w-byte wrapping arithmetic.
+std::uint64_t Predict(int order, const std::uint64_t* u, int i, int w) {
+  if (order == 0 || i == 0) return 0;
+  if (order == 1 || i == 1) return u[i - 1];
+  return (2 * u[i - 1] - u[i - 2]) & Mask(w);
+}
+
+int SignificantBytes(std::uint64_t z) {
+  int n = 0;
+  while (z != 0) ++n, z >>= 8;
+  return n;
+}
+
+// The v2 transform (recording.h): per field the predictor order (0, 1, 2) that leaves the fewest
+// significant residual bytes over the chunk; its zigzagged residuals written byte plane by byte
+// plane (byte j of field f for every record, then byte j + 1, ...). `out` gets one order byte per
+// field, then count x kRecordBytesV1 plane bytes.
+void PredictShuffle(const std::uint8_t* records, int count, std::vector<std::uint8_t>* out) {
+  const std::vector<int>& widths = FieldWidths();
+  const std::size_t r = kRecordBytesV1;
+  out->assign(widths.size() + static_cast<std::size_t>(count) * r, 0);
+  std::vector<std::uint64_t> u(static_cast<std::size_t>(count));
+  std::size_t offset = 0;
+  for (std::size_t f = 0; f < widths.size(); ++f) {
+    const int w = widths[f];
+    for (int i = 0; i < count; ++i) u[static_cast<std::size_t>(i)] = ReadLe(records + static_cast<std::size_t>(i) * r + offset, w);
+    int best = 0;
+    long best_cost = -1;
+    for (int order = 0; order <= 2; ++order) {
+      long cost = 0;
+      for (int i = 0; i < count; ++i) cost += SignificantBytes(Zig(u[static_cast<std::size_t>(i)] - Predict(order, u.data(), i, w), w));
+      if (best_cost < 0 || cost < best_cost) best_cost = cost, best = order;
+    }
+    (*out)[f] = static_cast<std::uint8_t>(best);
+    std::uint8_t* planes = out->data() + widths.size();
+    for (int i = 0; i < count; ++i) {
+      const std::uint64_t z = Zig(u[static_cast<std::size_t>(i)] - Predict(best, u.data(), i, w), w);
+      for (int j = 0; j < w; ++j)
+        planes[(offset + static_cast<std::size_t>(j)) * static_cast<std::size_t>(count) + static_cast<std::size_t>(i)] =
+            static_cast<std::uint8_t>(z >> (8 * j));
+    }
+    offset += static_cast<std::size_t>(w);
+  }
+}
+
+// The inverse of PredictShuffle; false on an order byte other than 0, 1, 2.
+bool UnpredictShuffle(const std::uint8_t* in, int count, std::uint8_t* records) {
+  const std::vector<int>& widths = FieldWidths();
+  const std::size_t r = kRecordBytesV1;
+  const std::uint8_t* planes = in + widths.size();
+  std::vector<std::uint64_t> u(static_cast<std::size_t>(count));
+  std::size_t offset = 0;
+  for (std::size_t f = 0; f < widths.size(); ++f) {
+    const int w = widths[f];
+    const int order = in[f];
+    if (order > 2) return false;
+    for (int i = 0; i < count; ++i) {
+      std::uint64_t z = 0;
+      for (int j = 0; j < w; ++j)
+        z |= static_cast<std::uint64_t>(
+                 planes[(offset + static_cast<std::size_t>(j)) * static_cast<std::size_t>(count) + static_cast<std::size_t>(i)])
+             << (8 * j);
+      u[static_cast<std::size_t>(i)] = (Unzig(z, w) + Predict(order, u.data(), i, w)) & Mask(w);
+      WriteLe(u[static_cast<std::size_t>(i)], w, records + static_cast<std::size_t>(i) * r + offset);
+    }
+    offset += static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> EncodeChunkCompact(const haptics::ServoSample* samples, int count) {
+  if (count < 0 || samples == nullptr) count = 0;
+  std::vector<std::uint8_t> records;
+  records.reserve(static_cast<std::size_t>(count) * kRecordBytesV1);
+  for (int i = 0; i < count; ++i) AppendRecord(samples[i], &records);
+  std::vector<std::uint8_t> planes;
+  PredictShuffle(records.data(), count, &planes);
+  std::vector<std::uint8_t> blob(kHeaderBytesV2 + ZSTD_compressBound(planes.size()));
+  std::memcpy(blob.data(), kMagicV2, 4);
+  auto put32 = [&](std::size_t at, std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) blob[at + static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(v >> (8 * k));
+  };
+  put32(4, static_cast<std::uint32_t>(kRecordBytesV1));
+  put32(8, static_cast<std::uint32_t>(count));
+  put32(12, static_cast<std::uint32_t>(planes.size()));
+  // Level 3 with the frame's content checksum (4 bytes a chunk): a corrupted chunk is refused
+  // rather than read back as other numbers.
+  ZSTD_CCtx* cctx = ZSTD_createCCtx();
+  std::size_t n = static_cast<std::size_t>(-1);
+  if (cctx != nullptr) {
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, kZstdLevel);
+    ZSTD_CCtx_setParameter(cctx, ZSTD_c_checksumFlag, 1);
+    n = ZSTD_compress2(cctx, blob.data() + kHeaderBytesV2, blob.size() - kHeaderBytesV2, planes.data(), planes.size());
+    ZSTD_freeCCtx(cctx);
+  }
+  // The bound holds by construction; a failure (memory) leaves an empty frame, which the decoder
+  // refuses, so a recording never holds a chunk that reads back wrong.
+  blob.resize(kHeaderBytesV2 + (cctx == nullptr || ZSTD_isError(n) ? 0 : n));
+  return blob;
+}
+
 std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int count) {
   if (count < 0 || samples == nullptr) count = 0;
   std::vector<std::uint8_t> blob;
@@ -172,6 +333,48 @@ std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int c
   return blob;
 }
 
+namespace {
+
+// A v2 chunk: the header's sizes checked against each other and the frame's own before a byte is
+// allocated, then the frame decompressed into exactly that many bytes and read back as v1.
+core::Status DecodeCompact(const std::uint8_t* data, std::size_t size, const std::string& source,
+                           std::vector<haptics::ServoSample>* out) {
+  if (size < kHeaderBytesV2)
+    return core::Status::Error(source + ": compact recording chunk of " + std::to_string(size) +
+                               " bytes is shorter than its 16-byte header");
+  ByteReader r(data + 4);
+  const std::uint32_t record_bytes = r.U32();
+  const std::uint32_t count = r.U32();
+  const std::uint32_t raw = r.U32();
+  if (record_bytes != static_cast<std::uint32_t>(kRecordBytesV1))
+    return core::Status::Error(source + ": compact recording chunk records are " + std::to_string(record_bytes) +
+                               " bytes, this build reads " + std::to_string(kRecordBytesV1) + "-byte records (layout v1)");
+  if (count < 1 || count > static_cast<std::uint32_t>(kMaxChunkTicks) * 100u)
+    return core::Status::Error(source + ": compact recording chunk holds " + std::to_string(count) +
+                               " records by its header (must be 1.." + std::to_string(kMaxChunkTicks * 100) + ")");
+  const std::uint64_t fields = FieldWidths().size();
+  if (fields + static_cast<std::uint64_t>(count) * record_bytes != raw)
+    return core::Status::Error(source + ": compact recording chunk says " + std::to_string(raw) + " raw bytes for " +
+                               std::to_string(count) + " records of " + std::to_string(record_bytes) + " bytes and " +
+                               std::to_string(fields) + " field orders");
+  const unsigned long long content = ZSTD_getFrameContentSize(data + kHeaderBytesV2, size - kHeaderBytesV2);
+  if (content != raw)
+    return core::Status::Error(source + ": compact recording chunk's zstd frame is not one frame of " +
+                               std::to_string(raw) + " bytes");
+  std::vector<std::uint8_t> planes(raw);
+  const std::size_t got = ZSTD_decompress(planes.data(), planes.size(), data + kHeaderBytesV2, size - kHeaderBytesV2);
+  if (ZSTD_isError(got) || got != raw)
+    return core::Status::Error(source + ": compact recording chunk does not decompress (" +
+                               std::string(ZSTD_isError(got) ? ZSTD_getErrorName(got) : "short") + ")");
+  std::vector<std::uint8_t> v1(kHeaderBytes + static_cast<std::size_t>(count) * record_bytes);
+  WriteHeaderInto(count, v1.data());
+  if (!UnpredictShuffle(planes.data(), static_cast<int>(count), v1.data() + kHeaderBytes))
+    return core::Status::Error(source + ": compact recording chunk has a predictor order other than 0, 1 or 2");
+  return DecodeChunk(v1.data(), v1.size(), source, out);
+}
+
+}  // namespace
+
 core::Status DecodeChunk(const std::uint8_t* data, std::size_t size, const std::string& source,
                          std::vector<haptics::ServoSample>* out) {
   // Header: magic, record size, count; then exactly count records.
@@ -179,8 +382,9 @@ core::Status DecodeChunk(const std::uint8_t* data, std::size_t size, const std::
     return core::Status::Error(source + ": recording chunk of " + std::to_string(size) +
                                " bytes is shorter than its " + std::to_string(kHeaderBytes) +
                                "-byte header");
+  if (size >= 4 && std::memcmp(data, kMagicV2, sizeof(kMagicV2)) == 0) return DecodeCompact(data, size, source, out);
   if (std::memcmp(data, kMagic, sizeof(kMagic)) != 0)
-    return core::Status::Error(source + ": recording chunk does not start with the magic \"PLR1\"");
+    return core::Status::Error(source + ": recording chunk does not start with the magic \"PLR1\" or \"PLR2\"");
   ByteReader r(data + 4);
   const std::uint32_t record_bytes = r.U32();
   const std::uint32_t count = r.U32();

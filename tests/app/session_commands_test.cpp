@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "pliant/curriculum/recording.h"
+
 #include "cli_test.h"
 
 namespace pliant::test {
@@ -127,9 +129,7 @@ TEST_F(SessionCommands, ReplayVerifyReproducesARealTimeSessionBeforeSafety) {
 
 TEST_F(SessionCommands, ReplayVerifyFailsWhenTheRecordedForcesDiffer) {
   RecordOne("t.db", "trainee");
-  // Change one recorded force of chunk 3 in place: the first record's force_n.x (layout in
-  // curriculum/recording.h: 12-byte header, then i64 tick, f64 time, 3 f64 position, 9 f64
-  // rotation, 3 f64 client force, then force_n) gets 1 N added.
+  // Change one recorded force of chunk 3: the first record's force_n.x gets 1 N added.
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open((dir_ / "t.db").c_str(), &h), SQLITE_OK);
   sqlite3_stmt* st = nullptr;
@@ -138,12 +138,12 @@ TEST_F(SessionCommands, ReplayVerifyFailsWhenTheRecordedForcesDiffer) {
   std::vector<unsigned char> blob(static_cast<const unsigned char*>(sqlite3_column_blob(st, 0)),
                                   static_cast<const unsigned char*>(sqlite3_column_blob(st, 0)) + sqlite3_column_bytes(st, 0));
   sqlite3_finalize(st);
-  const size_t offset = 12 + 8 + 8 + 3 * 8 + 9 * 8 + 3 * 8;
-  ASSERT_GT(blob.size(), offset + 8);
-  double fx = 0.0;
-  std::memcpy(&fx, blob.data() + offset, 8);
-  fx += 1.0;
-  std::memcpy(blob.data() + offset, &fx, 8);
+  // The recorder writes compact chunks (recording.h): decoded, changed, encoded again.
+  std::vector<pliant::haptics::ServoSample> samples;
+  ASSERT_TRUE(pliant::curriculum::DecodeChunk(blob.data(), blob.size(), "chunk 3", &samples).ok());
+  ASSERT_FALSE(samples.empty());
+  samples[0].force_n.x() += 1.0;
+  blob = pliant::curriculum::EncodeChunkCompact(samples.data(), static_cast<int>(samples.size()));
   ASSERT_EQ(sqlite3_prepare_v2(h, "UPDATE recordings SET data = ? WHERE session_id = 1 AND chunk = 3", -1, &st, nullptr), SQLITE_OK);
   sqlite3_bind_blob(st, 1, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
   ASSERT_EQ(sqlite3_step(st), SQLITE_DONE);

@@ -15,6 +15,17 @@
 ///   kMaxSampleContacts x { i32 object | i32 triangle | f32 normal_force_n | f32 penetration_m |
 ///                          f32 arc_length_m | f32 point_m[3] }
 /// A chunk blob is: u32 magic "PLR1" | u32 record_bytes | u32 count | count records.
+///
+/// Compact chunks (v2, what the recorder writes; issue 16, item 6): u32 magic "PLR2" |
+/// u32 record_bytes | u32 count | u32 raw_bytes (= count x record_bytes) | one zstd frame (level
+/// 3, its content size and checksum set) of the v1 records transformed: byte plane b of record i stored at
+/// b x count + i, each byte XORed with the same byte of record i - 1. Successive ticks differ in
+/// few bits (a pose moves micrometres, most contact slots stay empty, the tick counter steps by
+/// one), so the planes are mostly zeros and runs, which zstd packs small. Lossless by
+/// construction: the decoder undoes the XOR and the shuffle and reads the v1 records, so a replay
+/// of a compact recording is bit for bit that of a v1 one. v1 chunks stay readable. Rejected: a
+/// float-aware predictor (a second-order delta of the doubles, as FPC does), more code for a few
+/// bytes a tick; zstd's dictionary mode, a dictionary to ship and version.
 
 #include <cstdint>
 #include <string>
@@ -34,7 +45,11 @@ int RecordBytes();
 void AppendRecord(const haptics::ServoSample& sample, std::vector<std::uint8_t>* blob);
 /// Encodes `count` samples as one chunk blob (header + records). Allocates.
 std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int count);
-/// Decodes a chunk blob, appending its samples to `out` (nothing appended on an error). Errors
+/// Encodes `count` samples as one compact (v2) chunk blob. Allocates.
+std::vector<std::uint8_t> EncodeChunkCompact(const haptics::ServoSample* samples, int count);
+/// Decodes a chunk blob (v1 or compact v2), appending its samples to `out` (nothing appended on an
+/// error). A v2 chunk's sizes are checked against each other and its zstd frame's before anything
+/// is allocated, so a hostile blob cannot ask for more than 100 x kMaxChunkTicks records. Errors
 /// (bad magic, record size, length, no records, a full_update byte other than 0 or
 /// 1) name the rule; `source` names the chunk in messages ("session 12 chunk 7"). A
 /// decoded chunk encodes back to the same bytes, except that a signalling NaN stored in a 32-bit
