@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -82,6 +83,20 @@ PLIANT_FUZZ_TARGET(recording_chunk) {
   }
   pliant::fuzz::NoteAccepted();
   PLIANT_FUZZ_CHECK(!samples.empty(), "an accepted chunk holds records");
+  if (size >= 4 && std::memcmp(data, "PLR2", 4) == 0) {
+    // A compact chunk: its samples survive a compact round (the encoder may choose other
+    // predictors than the input did, so the bytes may differ, the v1 records may not).
+    const std::vector<std::uint8_t> v1 =
+        pliant::curriculum::EncodeChunk(samples.data(), static_cast<int>(samples.size()));
+    const std::vector<std::uint8_t> compact =
+        pliant::curriculum::EncodeChunkCompact(samples.data(), static_cast<int>(samples.size()));
+    std::vector<pliant::haptics::ServoSample> back;
+    const pliant::core::Status sc = pliant::curriculum::DecodeChunk(compact.data(), compact.size(), "fuzz chunk", &back);
+    PLIANT_FUZZ_CHECK(sc.ok(), sc.message());
+    PLIANT_FUZZ_CHECK(pliant::curriculum::EncodeChunk(back.data(), static_cast<int>(back.size())) == v1,
+                      "a compact round changed the records");
+    return 0;
+  }
   const std::vector<std::uint8_t> once =
       pliant::curriculum::EncodeChunk(samples.data(), static_cast<int>(samples.size()));
   PLIANT_FUZZ_CHECK(once.size() == size, "re-encoded " + std::to_string(once.size()) + " bytes of " +
