@@ -193,25 +193,12 @@ Status ImportAndBakeMesh(const std::string& path, const std::string& units,
                          const std::function<void(double, const char*)>& progress,
                          core::BakedMesh* out, const MeshOrientation& orientation) {
   try {
-    const std::string ext = Lower(fs::path(path).extension().string());
-    if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb") {
-      return Status::Error(path + ": unknown mesh format \"" + ext +
-                           "\" (the mesh must be .stl, .obj, .ply, .gltf or .glb)");
-    }
-    const std::string used = units.empty() ? (ext == ".gltf" || ext == ".glb" ? "m" : "mm") : units;
-    const double scale = MeshUnitScale(used);
-    if (scale <= 0.0) {
-      return Status::Error(path + ": units must be one of m, mm, cm, um, in (got \"" + used + "\")");
-    }
-    // 1. Import (one merged body), 5 % of the bar.
+    // 1. Import (one merged body), 5 % of the bar; turned as asked.
     if (progress) progress(0.0, "import");
-    core::MeshImportOptions import_options;
-    import_options.unit_scale_m = scale;
-    import_options.bodies = core::MeshImportOptions::Bodies::kMerge;
-    std::vector<core::TriangleMesh> imported;
+    std::vector<core::TriangleMesh> imported(1);
     core::MeshImportReport report;
-    if (Status s = core::ImportMesh(path, import_options, &imported, &report); !s.ok()) return s;
-    if (imported.size() != 1) return Status::Error(path + ": import gave no single body");
+    double scale = 1.0;
+    if (Status s = ImportOneBody(path, units, &imported[0], &report, &scale); !s.ok()) return s;
     RotateAboutBoxCentre(OrientationRotation(imported[0], orientation), &imported[0]);
     // 2. Bake (holes filled, debris removed), the rest of the bar.
     core::BakeOptions options;

@@ -568,6 +568,16 @@ struct View3D::Impl {
   }
 
   // Zones of the scenario: surface tints into triangle_colour, solids into `out`.
+  // The zone solids and every object's (re-tinted) triangles to the GPU, GL state kept.
+  void UploadZonesAndObjects(const std::vector<GlVertex>& solids) {
+    if (!initialised) return;
+    SavedGlState saved;
+    saved.Save();
+    zones.Upload(solids, GL_STATIC_DRAW);
+    UploadAll();
+    saved.Restore();
+  }
+
   void ApplyZones(const curriculum::LoadedScenario& sc, std::vector<GlVertex>* out) { ApplyZones(sc.spec, sc, out); }
   // The zones of `spec` on the scene and regions of `sc`.
   void ApplyZones(const curriculum::ScenarioSpec& spec, const curriculum::LoadedScenario& sc,
@@ -906,13 +916,7 @@ void View3D::SetScenario(const curriculum::LoadedScenario& scenario) {
   m.scenario = &scenario;
   std::vector<GlVertex> solids;
   m.ApplyZones(scenario, &solids);
-  if (m.initialised) {
-    SavedGlState saved;
-    saved.Save();
-    m.zones.Upload(solids, GL_STATIC_DRAW);
-    m.UploadAll();
-    saved.Restore();
-  }
+  m.UploadZonesAndObjects(solids);
   ResetCamera();
 }
 
@@ -930,13 +934,7 @@ void View3D::ShowZonesOf(const curriculum::ScenarioSpec& spec) {
   m.ApplyZones(spec, *scenario, &solids);
   m.highlight_object = highlight_object;
   m.highlight_triangles = highlight;
-  if (m.initialised) {
-    SavedGlState saved;
-    saved.Save();
-    m.zones.Upload(solids, GL_STATIC_DRAW);
-    m.UploadAll();
-    saved.Restore();
-  }
+  m.UploadZonesAndObjects(solids);
   m.camera = camera;
 }
 

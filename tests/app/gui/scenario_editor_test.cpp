@@ -408,20 +408,31 @@ class HeadlessImGui {
   }
 };
 
+// The instructor screen in a headless ImGui context over a fresh database in `dir`.
+struct HeadlessInstructor {
+  explicit HeadlessInstructor(const fs::path& dir) {
+    ctx.db_path = (dir / "trainees.sqlite").string();
+    ctx.content_w = 1280;
+    ctx.content_h = 760;
+    ReloadScenarios(ctx);
+    screen = MakeInstructorScreen();
+    screen->Enter(ctx);
+  }
+  AppContext ctx;
+  HeadlessImGui gui;
+  std::unique_ptr<Screen> screen;
+};
+
 TEST(InstructorScreenTest, ABrokenMeshIsReportedInTheImportFormWithTheFileAndTheReason) {
   // Issue 15 item 11: the error was only in the status bar, while the editor still said
   // "Import a mesh or open a scenario".
   const fs::path dir = TempDir("broken_import");
   const std::string path = (dir / "no_end.ply").string();
   std::ofstream(path, std::ios::binary) << "ply\nformat ascii 1.0\n";
-  AppContext ctx;
-  ctx.db_path = (dir / "trainees.sqlite").string();
-  ctx.content_w = 1280;
-  ctx.content_h = 760;
-  ReloadScenarios(ctx);
-  HeadlessImGui gui;
-  std::unique_ptr<Screen> screen = MakeInstructorScreen();
-  screen->Enter(ctx);
+  HeadlessInstructor instructor(dir);
+  AppContext& ctx = instructor.ctx;
+  HeadlessImGui& gui = instructor.gui;
+  std::unique_ptr<Screen>& screen = instructor.screen;
   ASSERT_TRUE(screen->Act(ctx, "new_scenario", {{"name", "broken"}, {"mesh", path}, {"units", "mm"}}).ok());
   gui.WaitIdle(*screen, ctx);
   nlohmann::json j;
@@ -447,14 +458,10 @@ TEST(InstructorScreenTest, TheFormListsEveryProblemInItsOwnWordsAndStartsFromThe
     for (int i = 0; i < 8; ++i) o << "v " << (i & 1) * 10 << " " << ((i >> 1) & 1) * 10 << " " << ((i >> 2) & 1) * 10 << "\n";
     o << "f 1 3 2\nf 2 3 4\nf 5 6 7\nf 6 8 7\nf 1 2 5\nf 2 6 5\nf 3 7 4\nf 4 7 8\nf 1 5 3\nf 3 5 7\nf 2 4 6\nf 4 8 6\n";
   }
-  AppContext ctx;
-  ctx.db_path = (dir / "trainees.sqlite").string();
-  ctx.content_w = 1280;
-  ctx.content_h = 760;
-  ReloadScenarios(ctx);
-  HeadlessImGui gui;
-  std::unique_ptr<Screen> screen = MakeInstructorScreen();
-  screen->Enter(ctx);
+  HeadlessInstructor instructor(dir);
+  AppContext& ctx = instructor.ctx;
+  HeadlessImGui& gui = instructor.gui;
+  std::unique_ptr<Screen>& screen = instructor.screen;
   ASSERT_TRUE(screen->Act(ctx, "new_scenario", {{"name", "cube_form"}, {"mesh", cube}, {"units", "mm"},
                                                 {"instrument", "periodontal_probe"}}).ok());
   gui.WaitIdle(*screen, ctx);
@@ -529,14 +536,10 @@ TEST(InstructorScreenTest, AScanLyingSidewaysIsTurnedOcclusalUpAndItsSizeChecked
   EXPECT_NE(metres.units_warning.find("check the units"), std::string::npos) << metres.units_warning;
   EXPECT_EQ(as_is.units_warning, "");
   // The instructor screen: inspect (shown before the bake), then import occlusal up.
-  AppContext ctx;
-  ctx.db_path = (dir / "trainees.sqlite").string();
-  ctx.content_w = 1280;
-  ctx.content_h = 760;
-  ReloadScenarios(ctx);
-  HeadlessImGui gui;
-  std::unique_ptr<Screen> screen = MakeInstructorScreen();
-  screen->Enter(ctx);
+  HeadlessInstructor instructor(dir);
+  AppContext& ctx = instructor.ctx;
+  HeadlessImGui& gui = instructor.gui;
+  std::unique_ptr<Screen>& screen = instructor.screen;
   ASSERT_TRUE(screen->Act(ctx, "inspect_mesh", {{"mesh", path}, {"units", "mm"}, {"occlusal_up", true}}).ok());
   gui.WaitIdle(*screen, ctx);
   nlohmann::json j;
