@@ -1,7 +1,6 @@
 #include "pliant/curriculum/database.h"
 
 #include <algorithm>
-#include <cstring>
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/types.h>
@@ -710,21 +709,7 @@ core::Status Database::AppendChunk(std::int64_t session_id, std::int64_t chunk, 
                                std::to_string(ticks) + ")");
   if (chunk < 0 || first_tick < 0)
     return core::Status::Error(where + ": chunk and first_tick must be >= 0");
-  const std::size_t expected = 12 + static_cast<std::size_t>(ticks) * static_cast<std::size_t>(RecordBytes());
-  const bool compact = blob.size() >= 4 && std::memcmp(blob.data(), "PLR2", 4) == 0;
-  if (compact) {
-    // A compact chunk is checked by decoding it (a few tens of microseconds for 100 ticks).
-    std::vector<haptics::ServoSample> check;
-    if (core::Status s = DecodeChunk(blob.data(), blob.size(), where, &check); !s.ok()) return s;
-    if (static_cast<int>(check.size()) != ticks)
-      return core::Status::Error(where + ": compact blob holds " + std::to_string(check.size()) + " ticks, not " +
-                                 std::to_string(ticks));
-  } else if (blob.size() != expected || blob.size() < 12 || blob[8] != static_cast<std::uint8_t>(ticks & 0xFF) ||
-             blob[9] != static_cast<std::uint8_t>((ticks >> 8) & 0xFF) || blob[10] != 0 || blob[11] != 0) {
-    return core::Status::Error(where + ": blob of " + std::to_string(blob.size()) +
-                               " bytes is not an EncodeChunk blob of " + std::to_string(ticks) + " ticks (" +
-                               std::to_string(expected) + " bytes)");
-  }
+  if (core::Status s = CheckChunkShape(blob.data(), blob.size(), ticks, where); !s.ok()) return s;
   Impl& m = *impl_;
   if (!m.append_chunk.prepared()) {
     core::Status s = m.append_chunk.Prepare(

@@ -3,6 +3,7 @@
 #include <zstd.h>
 
 #include <cstring>
+#include <iterator>
 #include <limits>
 
 namespace pliant::curriculum {
@@ -87,12 +88,6 @@ void WriteHeader(std::uint32_t count, std::vector<std::uint8_t>* blob) {
   w.U32(count);
 }
 
-// The same header written into 12 bytes at `p`.
-void WriteHeaderInto(std::uint32_t count, std::uint8_t* p) {
-  std::vector<std::uint8_t> h;
-  WriteHeader(count, &h);
-  std::memcpy(p, h.data(), h.size());
-}
 
 // Decodes one record; false when its full_update byte is neither 0 nor 1 (a corrupt record:
 // the encoder writes only those, so a decoded chunk encodes back to the same bytes).
@@ -178,20 +173,29 @@ constexpr std::uint8_t kMagicV2[4] = {'P', 'L', 'R', '2'};
 constexpr std::size_t kHeaderBytesV2 = 16;  // magic, record bytes, count, raw bytes
 constexpr int kZstdLevel = 3;
 
-// The v1 record's fields, their widths in bytes in layout order (recording.h).
-const std::vector<int>& FieldWidths() {
-  static const std::vector<int> widths = [] {
-    std::vector<int> w = {8, 8};                        // tick, time
-    for (int i = 0; i < 3 + 9 + 3 + 3; ++i) w.push_back(8);  // position, rotation, client force, force
-    for (int i = 0; i < 3; ++i) w.push_back(4);          // torque
-    for (int i = 0; i < 3; ++i) w.push_back(8);          // tip
-    for (int i = 0; i < 3; ++i) w.push_back(4);          // velocity
-    for (int x : {4, 2, 1, 1, 4, 4, 4, 4, 8, 8}) w.push_back(x);  // buttons .. period
-    for (int c = 0; c < haptics::kMaxSampleContacts; ++c)
-      for (int i = 0; i < 8; ++i) w.push_back(4);        // object, triangle, 3 floats, point
-    return w;
-  }();
-  return widths;
+// The v1 record's fields, their widths in bytes in layout order (recording.h, AppendRecord).
+constexpr int kTickFieldWidths[] = {8, 8,                          // tick, time
+                                    8, 8, 8,                       // position
+                                    8, 8, 8, 8, 8, 8, 8, 8, 8,     // rotation
+                                    8, 8, 8, 8, 8, 8,              // client force, force
+                                    4, 4, 4,                       // torque
+                                    8, 8, 8,                       // tip
+                                    4, 4, 4,                       // velocity
+                                    4, 2, 1, 1, 4, 4, 4, 4, 8, 8};  // buttons .. period
+constexpr int kContactFieldWidths[] = {4, 4, 4, 4, 4, 4, 4, 4};   // object .. point[3]
+constexpr int kFieldCount = static_cast<int>(std::size(kTickFieldWidths)) +
+                            haptics::kMaxSampleContacts * static_cast<int>(std::size(kContactFieldWidths));
+constexpr int SumOf(const int* w, std::size_t n) { return n == 0 ? 0 : w[0] + SumOf(w + 1, n - 1); }
+static_assert(SumOf(kTickFieldWidths, std::size(kTickFieldWidths)) +
+                      haptics::kMaxSampleContacts * SumOf(kContactFieldWidths, std::size(kContactFieldWidths)) ==
+                  kRecordBytesV1,
+              "the compact codec's field table must match the v1 record layout");
+static_assert(SumOf(kContactFieldWidths, std::size(kContactFieldWidths)) == kContactBytes);
+
+// Width of field f (0 .. kFieldCount - 1).
+int FieldWidth(int f) {
+  constexpr int kTick = static_cast<int>(std::size(kTickFieldWidths));
+  return f < kTick ? kTickFieldWidths[f] : kContactFieldWidths[(f - kTick) % static_cast<int>(std::size(kContactFieldWidths))];
 }
 
 std::uint64_t ReadLe(const std::uint8_t* p, int w) {
@@ -239,13 +243,12 @@ int SignificantBytes(std::uint64_t z) {
 // plane (byte j of field f for every record, then byte j + 1, ...). `out` gets one order byte per
 // field, then count x kRecordBytesV1 plane bytes.
 void PredictShuffle(const std::uint8_t* records, int count, std::vector<std::uint8_t>* out) {
-  const std::vector<int>& widths = FieldWidths();
   const std::size_t r = kRecordBytesV1;
-  out->assign(widths.size() + static_cast<std::size_t>(count) * r, 0);
+  out->assign(kFieldCount + static_cast<std::size_t>(count) * r, 0);
   std::vector<std::uint64_t> u(static_cast<std::size_t>(count));
   std::size_t offset = 0;
-  for (std::size_t f = 0; f < widths.size(); ++f) {
-    const int w = widths[f];
+  for (int f = 0; f < kFieldCount; ++f) {
+    const int w = FieldWidth(f);
     for (int i = 0; i < count; ++i) u[static_cast<std::size_t>(i)] = ReadLe(records + static_cast<std::size_t>(i) * r + offset, w);
     int best = 0;
     long best_cost = -1;
@@ -254,8 +257,8 @@ void PredictShuffle(const std::uint8_t* records, int count, std::vector<std::uin
       for (int i = 0; i < count; ++i) cost += SignificantBytes(Zig(u[static_cast<std::size_t>(i)] - Predict(order, u.data(), i, w), w));
       if (best_cost < 0 || cost < best_cost) best_cost = cost, best = order;
     }
-    (*out)[f] = static_cast<std::uint8_t>(best);
-    std::uint8_t* planes = out->data() + widths.size();
+    (*out)[static_cast<std::size_t>(f)] = static_cast<std::uint8_t>(best);
+    std::uint8_t* planes = out->data() + kFieldCount;
     for (int i = 0; i < count; ++i) {
       const std::uint64_t z = Zig(u[static_cast<std::size_t>(i)] - Predict(best, u.data(), i, w), w);
       for (int j = 0; j < w; ++j)
@@ -268,13 +271,12 @@ void PredictShuffle(const std::uint8_t* records, int count, std::vector<std::uin
 
 // The inverse of PredictShuffle; false on an order byte other than 0, 1, 2.
 bool UnpredictShuffle(const std::uint8_t* in, int count, std::uint8_t* records) {
-  const std::vector<int>& widths = FieldWidths();
   const std::size_t r = kRecordBytesV1;
-  const std::uint8_t* planes = in + widths.size();
+  const std::uint8_t* planes = in + kFieldCount;
   std::vector<std::uint64_t> u(static_cast<std::size_t>(count));
   std::size_t offset = 0;
-  for (std::size_t f = 0; f < widths.size(); ++f) {
-    const int w = widths[f];
+  for (int f = 0; f < kFieldCount; ++f) {
+    const int w = FieldWidth(f);
     const int order = in[f];
     if (order > 2) return false;
     for (int i = 0; i < count; ++i) {
@@ -300,14 +302,14 @@ std::vector<std::uint8_t> EncodeChunkCompact(const haptics::ServoSample* samples
   for (int i = 0; i < count; ++i) AppendRecord(samples[i], &records);
   std::vector<std::uint8_t> planes;
   PredictShuffle(records.data(), count, &planes);
-  std::vector<std::uint8_t> blob(kHeaderBytesV2 + ZSTD_compressBound(planes.size()));
-  std::memcpy(blob.data(), kMagicV2, 4);
-  auto put32 = [&](std::size_t at, std::uint32_t v) {
-    for (int k = 0; k < 4; ++k) blob[at + static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(v >> (8 * k));
-  };
-  put32(4, static_cast<std::uint32_t>(kRecordBytesV1));
-  put32(8, static_cast<std::uint32_t>(count));
-  put32(12, static_cast<std::uint32_t>(planes.size()));
+  std::vector<std::uint8_t> blob;
+  blob.reserve(kHeaderBytesV2 + ZSTD_compressBound(planes.size()));
+  ByteWriter w(&blob);
+  for (std::uint8_t b : kMagicV2) w.U8(b);
+  w.U32(static_cast<std::uint32_t>(kRecordBytesV1));
+  w.U32(static_cast<std::uint32_t>(count));
+  w.U32(static_cast<std::uint32_t>(planes.size()));
+  blob.resize(kHeaderBytesV2 + ZSTD_compressBound(planes.size()));
   // Level 3 with the frame's content checksum (4 bytes a chunk): a corrupted chunk is refused
   // rather than read back as other numbers.
   ZSTD_CCtx* cctx = ZSTD_createCCtx();
@@ -352,7 +354,7 @@ core::Status DecodeCompact(const std::uint8_t* data, std::size_t size, const std
   if (count < 1 || count > static_cast<std::uint32_t>(kMaxChunkTicks) * 100u)
     return core::Status::Error(source + ": compact recording chunk holds " + std::to_string(count) +
                                " records by its header (must be 1.." + std::to_string(kMaxChunkTicks * 100) + ")");
-  const std::uint64_t fields = FieldWidths().size();
+  const std::uint64_t fields = kFieldCount;
   if (fields + static_cast<std::uint64_t>(count) * record_bytes != raw)
     return core::Status::Error(source + ": compact recording chunk says " + std::to_string(raw) + " raw bytes for " +
                                std::to_string(count) + " records of " + std::to_string(record_bytes) + " bytes and " +
@@ -366,14 +368,43 @@ core::Status DecodeCompact(const std::uint8_t* data, std::size_t size, const std
   if (ZSTD_isError(got) || got != raw)
     return core::Status::Error(source + ": compact recording chunk does not decompress (" +
                                std::string(ZSTD_isError(got) ? ZSTD_getErrorName(got) : "short") + ")");
-  std::vector<std::uint8_t> v1(kHeaderBytes + static_cast<std::size_t>(count) * record_bytes);
-  WriteHeaderInto(count, v1.data());
+  std::vector<std::uint8_t> v1;
+  v1.reserve(kHeaderBytes + static_cast<std::size_t>(count) * record_bytes);
+  WriteHeader(count, &v1);
+  v1.resize(kHeaderBytes + static_cast<std::size_t>(count) * record_bytes);
   if (!UnpredictShuffle(planes.data(), static_cast<int>(count), v1.data() + kHeaderBytes))
     return core::Status::Error(source + ": compact recording chunk has a predictor order other than 0, 1 or 2");
   return DecodeChunk(v1.data(), v1.size(), source, out);
 }
 
 }  // namespace
+
+core::Status CheckChunkShape(const std::uint8_t* data, std::size_t size, int ticks, const std::string& source) {
+  const bool compact = size >= kHeaderBytesV2 && std::memcmp(data, kMagicV2, sizeof(kMagicV2)) == 0;
+  const bool plain = size >= kHeaderBytes && std::memcmp(data, kMagic, sizeof(kMagic)) == 0;
+  if (!compact && !plain)
+    return core::Status::Error(source + ": blob of " + std::to_string(size) + " bytes is not a recording chunk (no \"PLR1\" or \"PLR2\" header)");
+  ByteReader r(data + 4);
+  const std::uint32_t record_bytes = r.U32();
+  const std::uint32_t count = r.U32();
+  if (record_bytes != static_cast<std::uint32_t>(kRecordBytesV1) || count != static_cast<std::uint32_t>(ticks))
+    return core::Status::Error(source + ": chunk header says " + std::to_string(count) + " records of " +
+                               std::to_string(record_bytes) + " bytes, not " + std::to_string(ticks) + " of " +
+                               std::to_string(kRecordBytesV1));
+  if (plain) {
+    const std::uint64_t expected = kHeaderBytes + static_cast<std::uint64_t>(count) * record_bytes;
+    if (size != expected)
+      return core::Status::Error(source + ": blob of " + std::to_string(size) + " bytes is not a chunk of " +
+                                 std::to_string(ticks) + " ticks (" + std::to_string(expected) + " bytes)");
+    return core::Status::Ok();
+  }
+  const std::uint32_t raw = r.U32();
+  const std::uint64_t want = kFieldCount + static_cast<std::uint64_t>(count) * record_bytes;
+  if (raw != want || ZSTD_getFrameContentSize(data + kHeaderBytesV2, size - kHeaderBytesV2) != want)
+    return core::Status::Error(source + ": compact chunk's sizes disagree (header " + std::to_string(raw) +
+                               " raw bytes, " + std::to_string(want) + " expected for " + std::to_string(ticks) + " ticks)");
+  return core::Status::Ok();
+}
 
 core::Status DecodeChunk(const std::uint8_t* data, std::size_t size, const std::string& source,
                          std::vector<haptics::ServoSample>* out) {

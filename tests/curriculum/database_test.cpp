@@ -452,6 +452,28 @@ TEST_F(DatabaseTest, ForeignKeysAreEnforced) {
   EXPECT_NE(sqlite3_exec(h, "DELETE FROM trainees", nullptr, nullptr, nullptr), SQLITE_OK);
 }
 
+TEST_F(DatabaseTest, CompactChunksAreCheckedByTheirShapeAndReadBackLikeV1) {
+  auto db = OpenNew();
+  const std::int64_t id = AddSession(db.get());
+  const std::vector<haptics::ServoSample> a = Samples(0, 100), b = Samples(100, 37);
+  ASSERT_TRUE(db->AppendChunk(id, 0, 0, 100, EncodeChunkCompact(a.data(), 100)).ok());
+  ASSERT_TRUE(db->AppendChunk(id, 1, 100, 37, EncodeChunk(b.data(), 37)).ok());  // versions mix
+  // Refused without a row: a tick count the header does not say, a raw size that disagrees, a
+  // blob that is no chunk.
+  std::vector<std::uint8_t> c = EncodeChunkCompact(b.data(), 37);
+  EXPECT_FALSE(db->AppendChunk(id, 2, 137, 36, c).ok());
+  c[12] ^= 1;
+  const core::Status bad = db->AppendChunk(id, 2, 137, 37, c);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("session " + std::to_string(id) + " chunk 2"), std::string::npos) << bad.message();
+  EXPECT_FALSE(db->AppendChunk(id, 2, 137, 37, std::vector<std::uint8_t>(40, 7)).ok());
+  EXPECT_EQ(QueryInt(db->handle(), "SELECT count(*) FROM recordings"), 2);
+  std::vector<haptics::ServoSample> out;
+  ASSERT_TRUE(db->ReadRecording(id, &out).ok());
+  ASSERT_EQ(out.size(), 137u);
+  for (std::size_t i = 0; i < out.size(); ++i) EXPECT_EQ(out[i].tick, static_cast<std::int64_t>(i));
+}
+
 TEST_F(DatabaseTest, RecordingReadsBackInOrderAndBadChunksWriteNothing) {
   auto db = OpenNew();
   const std::int64_t id = AddSession(db.get());

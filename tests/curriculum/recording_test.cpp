@@ -329,7 +329,9 @@ TEST(RecordingCompact, MalformedCompactChunksAreRejectedNamingTheRule) {
   auto error = [&](std::vector<std::uint8_t> b) {
     out.clear();
     const core::Status s = DecodeChunk(b.data(), b.size(), "session 1 chunk 2", &out);
-    if (!s.ok()) EXPECT_TRUE(out.empty()) << "nothing appended on an error";
+    if (!s.ok()) {
+      EXPECT_TRUE(out.empty()) << "nothing appended on an error";
+    }
     return s.ok() ? std::string("ok") : s.message();
   };
   auto put32 = [](std::vector<std::uint8_t>* b, std::size_t at, std::uint32_t v) {

@@ -47,6 +47,11 @@ void AppendRecord(const haptics::ServoSample& sample, std::vector<std::uint8_t>*
 std::vector<std::uint8_t> EncodeChunk(const haptics::ServoSample* samples, int count);
 /// Encodes `count` samples as one compact (v2) chunk blob. Allocates.
 std::vector<std::uint8_t> EncodeChunkCompact(const haptics::ServoSample* samples, int count);
+/// Checks a chunk blob's shape without decoding it: a v1 or v2 header for `ticks` records of this
+/// build's layout, a v1 blob of exactly that size, a v2 blob whose raw size and zstd frame content
+/// size agree with it. What a writer checks before storing (Database::AppendChunk); the decoder
+/// checks the rest (frame checksum, record contents) on read.
+core::Status CheckChunkShape(const std::uint8_t* data, std::size_t size, int ticks, const std::string& source);
 /// Decodes a chunk blob (v1 or compact v2), appending its samples to `out` (nothing appended on an
 /// error). A v2 chunk's sizes are checked against each other and its zstd frame's before anything
 /// is allocated, so a hostile blob cannot ask for more than 100 x kMaxChunkTicks records. Errors
