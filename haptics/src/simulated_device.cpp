@@ -55,6 +55,7 @@ SimulatedDevice::SimulatedDevice(const SimulatedDeviceDef& def, const LatestValu
   live_from_m_ = start.pose.position_m;
   live_from_q_ = Eigen::Quaterniond(start.pose.rotation).normalized();
   live_to_ = start.pose;
+  live_to_q_ = live_from_q_;
 }
 
 double SimulatedDevice::duration_s() const noexcept {
@@ -80,13 +81,13 @@ void SimulatedDevice::Read(double time_s, DeviceSample* out) noexcept {
         live_from_m_ = target_m_;
         live_from_q_ = Eigen::Quaterniond(rotation_).normalized();
         live_to_ = live.pose;
+        live_to_q_ = Eigen::Quaterniond(live.pose.rotation).normalized();
         live_begin_s_ = t_s_;  // the segment starts at the previous Read: it moves during this one
       }
     }
     const double s = std::clamp((t1 - live_begin_s_) / live_interval_s_, 0.0, 1.0);
     target.position_m = live_from_m_ + s * (live_to_.position_m - live_from_m_);
-    const Eigen::Quaterniond to_q = Eigen::Quaterniond(live_to_.rotation).normalized();
-    target.rotation = s >= 1.0 ? live_to_.rotation : live_from_q_.slerp(s, to_q).toRotationMatrix();
+    target.rotation = s >= 1.0 ? live_to_.rotation : live_from_q_.slerp(s, live_to_q_).toRotationMatrix();
     fault_ = ScriptFault::kNone;
   } else {
     player_.Update(t1, force_n_, &target, &fault_);

@@ -279,7 +279,7 @@ TEST(RecordingCompact, RoundTripIsBitIdenticalAndRandomDataStillDecodes) {
   }
 }
 
-TEST(RecordingCompact, ShippedScenariosRecordInAtMost47BytesATickAndReplayBitForBit) {
+TEST(RecordingCompact, ShippedScenariosRecordCompactlyAndReplayBitForBit) {
   // Every shipped scenario with its good and its bad script, in virtual time, in 100-tick chunks
   // as the recorder writes them. 376 bytes a tick in v1; the issue asks >= 8x smaller.
   const std::string assets = PLIANT_ASSET_DIR;

@@ -37,9 +37,9 @@
 /// Everything is deterministic (fixed substeps, no clocks or random numbers) and Read/Write
 /// allocate nothing.
 
-#include "pliant/haptics/device.h"
 #include <Eigen/Geometry>
 
+#include "pliant/haptics/device.h"
 #include "pliant/haptics/live_run.h"
 #include "pliant/haptics/stylus_script.h"
 
@@ -83,6 +83,9 @@ class SimulatedDevice final : public HapticDevice {
   /// Rejected: a low-pass filter on the target (smooth, but a lag that grows with its time
   /// constant at every speed, and no exact arrival at a target held still).
   SimulatedDevice(const SimulatedDeviceDef& def, const LatestValue<LiveTarget>* live_target);
+  /// Bounds of the interval over which the live hand moves to a new target (s).
+  static constexpr double kLiveMinIntervalS = 1e-3;
+  static constexpr double kLiveMaxIntervalS = 0.1;
 
   const DeviceLimits& limits() const override { return def_.limits; }
   DeviceKind kind() const override { return DeviceKind::kSimulated; }
@@ -122,21 +125,16 @@ class SimulatedDevice final : public HapticDevice {
   StylusScriptPlayer player_;
   const LatestValue<LiveTarget>* live_ = nullptr;
   std::uint32_t live_buttons_ = 0;
-  // The live hand's current segment (design note above): from -> to, begun at live_begin_s_,
-  // lasting live_interval_s_.
+  // The live hand's current segment (design note above): from -> to (the target as the GUI wrote
+  // it, and its quaternion, made once per segment), begun at live_begin_s_, lasting
+  // live_interval_s_.
   Eigen::Vector3d live_from_m_ = Eigen::Vector3d::Zero();
   Eigen::Quaterniond live_from_q_ = Eigen::Quaterniond::Identity();
   core::Pose live_to_;
+  Eigen::Quaterniond live_to_q_ = Eigen::Quaterniond::Identity();
   double live_begin_s_ = 0.0;
   double live_interval_s_ = kLiveMinIntervalS;
   double live_last_update_s_ = -1.0;
-
- public:
-  /// Bounds of the interval over which the live hand moves to a new target (s).
-  static constexpr double kLiveMinIntervalS = 1e-3;
-  static constexpr double kLiveMaxIntervalS = 0.1;
-
- private:
   double t_s_ = 0.0;
   Eigen::Vector3d x_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_ = Eigen::Vector3d::Zero();
