@@ -103,6 +103,33 @@ CREATE TABLE recordings(
   PRIMARY KEY(session_id, chunk));
 )sql";
 
+// A random (version 4) UUID in SQLite's own randomness (sqlite3_randomness: the OS's entropy).
+#define PLIANT_SQL_UUID4                                                                        \
+  "lower(hex(randomblob(4))) || '-' || lower(hex(randomblob(2))) || '-4' || "                  \
+  "substr(lower(hex(randomblob(2))), 2) || '-' || substr('89ab', 1 + (abs(random()) % 4), 1) || " \
+  "substr(lower(hex(randomblob(2))), 2) || '-' || lower(hex(randomblob(6)))"
+
+// Schema v2 (issue 16, the classroom): every session gets a globally unique id (so a push to the
+// classroom server is idempotent), the station its own id, and `pushes` remembers which sessions
+// reached which server (by the server's id) with the recording's SHA-256.
+constexpr const char* kSchemaV2 =
+    "ALTER TABLE sessions ADD COLUMN uuid TEXT;\n"
+    "UPDATE sessions SET uuid = " PLIANT_SQL_UUID4 ";\n"
+    "CREATE UNIQUE INDEX sessions_uuid ON sessions(uuid);\n"
+    "CREATE TABLE station(id TEXT NOT NULL);\n"
+    "INSERT INTO station(id) VALUES (" PLIANT_SQL_UUID4 ");\n"
+    "CREATE TABLE pushes(\n"
+    "  session_id INTEGER NOT NULL REFERENCES sessions(id),\n"
+    "  server TEXT NOT NULL,\n"
+    "  pushed TEXT NOT NULL,\n"
+    "  sha256 TEXT NOT NULL,\n"
+    "  PRIMARY KEY(session_id, server));\n";
+
+// The migrations: kMigrations[v] takes schema v to v + 1.
+constexpr const char* kMigrations[] = {kSchemaV1, kSchemaV2};
+static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kDatabaseSchemaVersion,
+              "one migration per schema version");
+
 // UTC now as ISO 8601 with milliseconds: "2026-12-14T05:01:02.123Z".
 std::string NowIso8601() {
   const auto now = std::chrono::system_clock::now();
@@ -329,16 +356,17 @@ core::Status Database::Impl::Migrate() {
       return Error("schema version " + std::to_string(version) + " is newer than this build's " +
                    std::to_string(kDatabaseSchemaVersion));
     if (version == kDatabaseSchemaVersion) continue;  // another process migrated meanwhile
-    if (version == 0) {
-      // 0 -> 1: everything.
-      s = Exec(db, kSchemaV1, path + ": creating schema v1");
-      if (!s.ok()) return s;
-      s = Exec(db, "PRAGMA application_id = " + std::to_string(kApplicationId) + "; PRAGMA user_version = 1",
-               path + ": stamping schema v1");
-      if (!s.ok()) return s;
-    } else {
+    if (version < 0 || version >= kDatabaseSchemaVersion)
       return Error("no migration from schema version " + std::to_string(version));
-    }
+    // v -> v + 1 (0 -> 1 creates everything and stamps the application id).
+    const std::string next = std::to_string(version + 1);
+    s = Exec(db, kMigrations[version], path + ": migrating to schema v" + next);
+    if (!s.ok()) return s;
+    s = Exec(db,
+             (version == 0 ? "PRAGMA application_id = " + std::to_string(kApplicationId) + "; " : std::string()) +
+                 "PRAGMA user_version = " + next,
+             path + ": stamping schema v" + next);
+    if (!s.ok()) return s;
     s = tx.Commit(path + ": migrating");
     if (!s.ok()) return s;
   }
@@ -359,8 +387,11 @@ core::Status Database::Impl::CheckSchema() {
     sqlite3* db;
     ~Closer() { sqlite3_close(db); }
   } closer{ref};
-  core::Status s = Exec(ref, kSchemaV1, "checking the schema");
-  if (!s.ok()) return Error(s.message());
+  core::Status s;
+  for (const char* migration : kMigrations) {
+    s = Exec(ref, migration, "checking the schema");
+    if (!s.ok()) return Error(s.message());
+  }
   auto columns = [](sqlite3* db, const std::string& table, std::vector<std::string>* out) {
     out->clear();
     Statement st;
@@ -682,7 +713,8 @@ core::Status Database::BeginSession(const SessionStart& start, std::int64_t* id)
   Statement ins;
   s = ins.Prepare(impl_->db,
                   "INSERT INTO sessions(trainee_id, scenario_id, started, status, device, realtime, rate_hz, script, "
-                  "pid, pid_start, settings) VALUES (?1, ?2, ?3, 'recording', ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
+                  "pid, pid_start, settings, uuid) VALUES (?1, ?2, ?3, 'recording', ?4, ?5, ?6, ?7, ?8, ?9, ?10, "
+                  PLIANT_SQL_UUID4 ")");
   if (!s.ok()) return s;
   ins.Bind(1, start.trainee_id);
   ins.Bind(2, start.scenario_id);
@@ -826,7 +858,8 @@ core::Status Database::Impl::ReadSessions(const std::string& where, const std::v
       "(SELECT coalesce(sum(r.ticks), 0) FROM recordings r WHERE r.session_id = s.id), "
       "(SELECT count(*) FROM recordings r WHERE r.session_id = s.id), "
       "sc.session_id IS NOT NULL, coalesce(sc.total, 0), coalesce(sc.trustworthy, 1), "
-      "coalesce(sc.breakdown_json, ''), coalesce(sc.quality_json, ''), s.run_json, s.settings "
+      "coalesce(sc.breakdown_json, ''), coalesce(sc.quality_json, ''), s.run_json, s.settings, "
+      "coalesce(s.uuid, '') "
       "FROM sessions s LEFT JOIN trainees t ON t.id = s.trainee_id "
       "LEFT JOIN scenarios c ON c.id = s.scenario_id "
       "LEFT JOIN scores sc ON sc.session_id = s.id " +
@@ -864,6 +897,7 @@ core::Status Database::Impl::ReadSessions(const std::string& where, const std::v
     r.quality_json = st.Text(21);
     r.run_json = st.Text(22);
     r.settings_json = st.Text(23);
+    r.uuid = st.Text(24);
     out->push_back(std::move(r));
   }
   if (rc != SQLITE_DONE) return Sql("reading sessions");
@@ -909,7 +943,7 @@ core::Status Database::ListEvents(std::int64_t session_id, std::vector<EventRow>
   return core::Status::Ok();
 }
 
-core::Status Database::ReadRecording(std::int64_t session_id, std::vector<haptics::ServoSample>* out) {
+core::Status Database::ReadChunks(std::int64_t session_id, std::vector<ChunkRow>* out) {
   out->clear();
   Statement st;
   core::Status s = st.Prepare(impl_->db,
@@ -917,29 +951,115 @@ core::Status Database::ReadRecording(std::int64_t session_id, std::vector<haptic
                               "ORDER BY chunk");
   if (!s.ok()) return s;
   st.Bind(1, session_id);
-  std::int64_t expected_chunk = 0, expected_tick = 0;
   int rc;
   while ((rc = st.Step()) == SQLITE_ROW) {
-    const std::int64_t chunk = st.Int64(0), first_tick = st.Int64(1), ticks = st.Int64(2);
-    const std::string source = "session " + std::to_string(session_id) + " chunk " + std::to_string(chunk);
-    // Contiguity: chunks 0..n-1, each starting where the previous one ended.
-    if (chunk != expected_chunk)
-      return impl_->Error(source + ": expected chunk " + std::to_string(expected_chunk) + " (chunks must be 0..n-1)");
-    if (first_tick != expected_tick)
-      return impl_->Error(source + ": first_tick " + std::to_string(first_tick) + ", expected " +
-                          std::to_string(expected_tick) + " (chunks must be contiguous)");
+    ChunkRow c;
+    c.chunk = st.Int64(0);
+    c.first_tick = st.Int64(1);
+    c.ticks = st.Int64(2);
     std::size_t size = 0;
     const std::uint8_t* data = st.Blob(3, &size);
-    const std::size_t before = out->size();
-    s = DecodeChunk(data, size, impl_->path + ": " + source, out);
-    if (!s.ok()) return s;
-    if (static_cast<std::int64_t>(out->size() - before) != ticks)
-      return impl_->Error(source + ": holds " + std::to_string(out->size() - before) + " records, its row says " +
-                          std::to_string(ticks));
-    ++expected_chunk;
-    expected_tick += ticks;
+    c.data.assign(data, data + size);
+    out->push_back(std::move(c));
   }
   if (rc != SQLITE_DONE) return impl_->Sql("reading the recording of session " + std::to_string(session_id));
+  return core::Status::Ok();
+}
+
+core::Status DecodeRecording(const std::vector<ChunkRow>& chunks, const std::string& source,
+                             std::vector<haptics::ServoSample>* out) {
+  out->clear();
+  std::int64_t expected_chunk = 0, expected_tick = 0;
+  for (const ChunkRow& c : chunks) {
+    const std::string where = source + " chunk " + std::to_string(c.chunk);
+    // Contiguity: chunks 0..n-1, each starting where the previous one ended.
+    if (c.chunk != expected_chunk)
+      return core::Status::Error(where + ": expected chunk " + std::to_string(expected_chunk) +
+                                 " (chunks must be 0..n-1)");
+    if (c.first_tick != expected_tick)
+      return core::Status::Error(where + ": first_tick " + std::to_string(c.first_tick) + ", expected " +
+                                 std::to_string(expected_tick) + " (chunks must be contiguous)");
+    const std::size_t before = out->size();
+    core::Status s = DecodeChunk(c.data.data(), c.data.size(), where, out);
+    if (!s.ok()) return s;
+    if (static_cast<std::int64_t>(out->size() - before) != c.ticks)
+      return core::Status::Error(where + ": holds " + std::to_string(out->size() - before) +
+                                 " records, its row says " + std::to_string(c.ticks));
+    ++expected_chunk;
+    expected_tick += c.ticks;
+  }
+  return core::Status::Ok();
+}
+
+core::Status Database::ReadRecording(std::int64_t session_id, std::vector<haptics::ServoSample>* out) {
+  std::vector<ChunkRow> chunks;
+  core::Status s = ReadChunks(session_id, &chunks);
+  if (!s.ok()) return s;
+  return DecodeRecording(chunks, impl_->path + ": session " + std::to_string(session_id), out);
+}
+
+// ---- The classroom: station id, pushes -------------------------------------------------
+
+core::Status Database::StationId(std::string* out) {
+  Statement st;
+  core::Status s = st.Prepare(impl_->db, "SELECT id FROM station LIMIT 1");
+  if (!s.ok()) return s;
+  if (st.Step() != SQLITE_ROW) return impl_->Error("the station table is empty (the file is damaged)");
+  *out = st.Text(0);
+  return core::Status::Ok();
+}
+
+core::Status Database::ListUnpushed(const std::string& server_id, std::vector<std::int64_t>* out) {
+  out->clear();
+  Statement st;
+  core::Status s = st.Prepare(impl_->db,
+                              "SELECT s.id FROM sessions s WHERE s.status <> 'recording' AND NOT EXISTS "
+                              "(SELECT 1 FROM pushes p WHERE p.session_id = s.id AND p.server = ?1) "
+                              "ORDER BY s.started, s.id");
+  if (!s.ok()) return s;
+  st.Bind(1, server_id);
+  int rc;
+  while ((rc = st.Step()) == SQLITE_ROW) out->push_back(st.Int64(0));
+  if (rc != SQLITE_DONE) return impl_->Sql("listing sessions not pushed");
+  return core::Status::Ok();
+}
+
+core::Status Database::MarkPushed(std::int64_t session_id, const std::string& server_id,
+                                  const std::string& sha256) {
+  Statement st;
+  core::Status s = st.Prepare(impl_->db,
+                              "INSERT INTO pushes(session_id, server, pushed, sha256) VALUES (?1, ?2, ?3, ?4) "
+                              "ON CONFLICT(session_id, server) DO UPDATE SET pushed = excluded.pushed, "
+                              "sha256 = excluded.sha256");
+  if (!s.ok()) return s;
+  st.Bind(1, session_id);
+  st.Bind(2, server_id);
+  st.Bind(3, NowIso8601());
+  st.Bind(4, sha256);
+  return st.Run(impl_->path + ": marking session " + std::to_string(session_id) + " pushed");
+}
+
+core::Status Database::ListScenarios(std::vector<ScenarioRow>* out) {
+  out->clear();
+  Statement st;
+  core::Status s = st.Prepare(impl_->db,
+                              "SELECT id, name, hash, title, type, content, scene_content, source FROM scenarios "
+                              "ORDER BY id");
+  if (!s.ok()) return s;
+  int rc;
+  while ((rc = st.Step()) == SQLITE_ROW) {
+    ScenarioRow r;
+    r.id = st.Int64(0);
+    r.name = st.Text(1);
+    r.hash = st.Text(2);
+    r.title = st.Text(3);
+    r.type = st.Text(4);
+    r.content = st.Text(5);
+    r.scene_content = st.Text(6);
+    r.source = st.Text(7);
+    out->push_back(std::move(r));
+  }
+  if (rc != SQLITE_DONE) return impl_->Sql("listing scenarios");
   return core::Status::Ok();
 }
 

@@ -25,3 +25,14 @@ gtest_discover_tests(pliant_curriculum_tests DISCOVERY_TIMEOUT 60)
 add_executable(pliant_record_child record_child_main.cpp)
 target_link_libraries(pliant_record_child PRIVATE pliant_curriculum)
 pliant_target_defaults(pliant_record_child)
+
+# The classroom server against a real PostgreSQL: the cluster of the fixture classroom_server
+# (tests/CMakeLists.txt), and private ones for the tests that crash a server (scripts/pg-cluster).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+add_executable(pliant_classroom_tests classroom_test.cpp)
+target_link_libraries(pliant_classroom_tests PRIVATE pliant_curriculum PkgConfig::LIBPQ SQLite::SQLite3 GTest::gtest_main)
+target_compile_definitions(pliant_classroom_tests PRIVATE PLIANT_PG_CLUSTER="${PROJECT_SOURCE_DIR}/scripts/pg-cluster")
+pliant_target_defaults(pliant_classroom_tests)
+gtest_discover_tests(pliant_classroom_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES FIXTURES_REQUIRED classroom_server ENVIRONMENT "PLIANT_TEST_PG_DIR=${PLIANT_TEST_PG_DIR}")

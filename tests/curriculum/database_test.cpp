@@ -14,6 +14,7 @@
 #include <fstream>
 #include <iterator>
 #include <random>
+#include <regex>
 
 #include "pliant/curriculum/recording.h"
 
@@ -134,7 +135,7 @@ TEST_F(DatabaseTest, OpenCreatesSchemaAndSetsPragmas) {
   sqlite3* h = db->handle();
   EXPECT_EQ(QueryText(h, "PRAGMA journal_mode"), "wal");
   EXPECT_EQ(QueryInt(h, "PRAGMA foreign_keys"), 1);
-  EXPECT_EQ(QueryInt(h, "PRAGMA user_version"), 1);
+  EXPECT_EQ(QueryInt(h, "PRAGMA user_version"), kDatabaseSchemaVersion);
   EXPECT_EQ(QueryInt(h, "PRAGMA synchronous"), 1);  // NORMAL
   EXPECT_EQ(QueryInt(h, "PRAGMA busy_timeout"), 5000);
   EXPECT_EQ(QueryInt(h, "PRAGMA application_id"), 0x504C4E54);
@@ -161,7 +162,7 @@ TEST_F(DatabaseTest, ReopenIsIdempotent) {
     std::unique_ptr<Database> db;
     const core::Status s = Database::Open(path_, create, &db);
     ASSERT_TRUE(s.ok()) << s.message();
-    EXPECT_EQ(db->schema_version(), 1);
+    EXPECT_EQ(db->schema_version(), kDatabaseSchemaVersion);
     EXPECT_EQ(QueryInt(db->handle(), "SELECT count(*) FROM sqlite_master"), schema_objects);
     std::vector<TraineeRow> trainees;
     ASSERT_TRUE(db->ListTrainees(&trainees).ok());
@@ -188,7 +189,51 @@ TEST_F(DatabaseTest, NewerSchemaVersionIsRejected) {
   const core::Status s = Database::Open(path_, true, &db);
   EXPECT_FALSE(s.ok());
   EXPECT_FALSE(db);
-  EXPECT_NE(s.message().find("schema version 7 is newer than this build's 1"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("schema version 7 is newer than this build's " + std::to_string(kDatabaseSchemaVersion)), std::string::npos) << s.message();
+}
+
+TEST_F(DatabaseTest, AVersion1FileMigratesAndItsSessionsGetDistinctUuids) {
+  // Issue 16: schema v2 gives every session a globally unique id and the station its own. A v1 file
+  // (made here by undoing v2 on a new file, then adding sessions as v1 had them) migrates on open.
+  std::string station_before;
+  {
+    auto db = OpenNew();
+    sqlite3* h = db->handle();
+    ASSERT_EQ(sqlite3_exec(h,
+                           "DROP INDEX sessions_uuid; ALTER TABLE sessions DROP COLUMN uuid; DROP TABLE station; "
+                           "DROP TABLE pushes; PRAGMA user_version = 1",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(h,
+                           "INSERT INTO trainees(name, created) VALUES ('Ada', 'x'); "
+                           "INSERT INTO scenarios(name, hash, content, added) VALUES ('s', 'h', '{}', 'x'); "
+                           "INSERT INTO sessions(trainee_id, scenario_id, started, status, rate_hz) VALUES "
+                           "(1, 1, '2026-01-01', 'completed', 1000), (1, 1, '2026-01-02', 'completed', 1000)",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+  }
+  std::unique_ptr<Database> db;
+  const core::Status s = Database::Open(path_, false, &db);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(db->schema_version(), kDatabaseSchemaVersion);
+  std::vector<SessionRow> rows;
+  ASSERT_TRUE(db->ListSessions({}, &rows).ok());
+  ASSERT_EQ(rows.size(), 2u);
+  const std::regex uuid4("[0-9a-f]{8}-[0-9a-f]{4}-4[0-9a-f]{3}-[89ab][0-9a-f]{3}-[0-9a-f]{12}");
+  for (const SessionRow& r : rows) EXPECT_TRUE(std::regex_match(r.uuid, uuid4)) << r.uuid;
+  EXPECT_NE(rows[0].uuid, rows[1].uuid);
+  std::string station;
+  ASSERT_TRUE(db->StationId(&station).ok());
+  EXPECT_TRUE(std::regex_match(station, uuid4)) << station;
+  // Both sessions are finished and not pushed anywhere; a push to one server is remembered per server.
+  std::vector<std::int64_t> unpushed;
+  ASSERT_TRUE(db->ListUnpushed("server-a", &unpushed).ok());
+  EXPECT_EQ(unpushed, (std::vector<std::int64_t>{rows[0].id, rows[1].id}));
+  ASSERT_TRUE(db->MarkPushed(rows[0].id, "server-a", "00").ok());
+  ASSERT_TRUE(db->ListUnpushed("server-a", &unpushed).ok());
+  EXPECT_EQ(unpushed, (std::vector<std::int64_t>{rows[1].id}));
+  ASSERT_TRUE(db->ListUnpushed("server-b", &unpushed).ok());
+  EXPECT_EQ(unpushed.size(), 2u);
 }
 
 TEST_F(DatabaseTest, AMissingTableOrColumnIsNamedAtOpen) {

@@ -22,7 +22,9 @@
 /// scores(session_id PRIMARY KEY -> sessions, total, breakdown_json, quality_json, trustworthy),
 /// events(id, session_id -> sessions, kind, time_s, duration_s, value, detail),
 /// recordings(session_id -> sessions, chunk INTEGER, first_tick, ticks, data BLOB,
-/// PRIMARY KEY(session_id, chunk)). Times are UTC ISO 8601 text ("2026-12-14T05:01:02.123Z").
+/// PRIMARY KEY(session_id, chunk)). Schema v2 adds sessions.uuid (globally unique), station(id) and
+/// pushes(session_id, server, pushed, sha256) for the classroom server (classroom.h). Times are UTC
+/// ISO 8601 text ("2026-12-14T05:01:02.123Z").
 
 #include <cstdint>
 #include <memory>
@@ -37,7 +39,7 @@ struct sqlite3;
 namespace pliant::curriculum {
 
 /// Schema version Open() migrates to.
-constexpr int kDatabaseSchemaVersion = 1;
+constexpr int kDatabaseSchemaVersion = 2;
 
 /// Status of a session.
 enum class SessionStatus { kRecording, kCompleted, kAborted, kInterrupted };
@@ -126,7 +128,22 @@ struct SessionRow {
   std::string quality_json;
   std::string run_json;
   std::string settings_json;  ///< SessionStart::settings_json.
+  std::string uuid;           ///< globally unique id (schema v2; the classroom server's key).
+  std::string station;        ///< the server's rows: the station account that pushed it.
 };
+
+/// One stored recording chunk (an EncodeChunk / EncodeChunkCompact blob) as a row.
+struct ChunkRow {
+  std::int64_t chunk = 0;       ///< 0..n-1
+  std::int64_t first_tick = 0;  ///< position of its first record in the recording
+  std::int64_t ticks = 0;       ///< records in `data`
+  std::vector<std::uint8_t> data;
+};
+
+/// Decodes a session's chunks in order, checking that they are 0..n-1 and contiguous and that each
+/// holds the records its row says; errors start with `source`.
+core::Status DecodeRecording(const std::vector<ChunkRow>& chunks, const std::string& source,
+                             std::vector<haptics::ServoSample>* out);
 
 /// Filter of ListSessions (empty / 0: any).
 struct SessionFilter {
@@ -193,6 +210,18 @@ class Database {
   core::Status ListEvents(std::int64_t session_id, std::vector<EventRow>* out);
   /// Every recorded tick of a session, in order (decoded chunks). Chunks must be contiguous.
   core::Status ReadRecording(std::int64_t session_id, std::vector<haptics::ServoSample>* out);
+  /// The raw chunks of a session's recording, in order (not decoded).
+  core::Status ReadChunks(std::int64_t session_id, std::vector<ChunkRow>* out);
+
+  /// The station's globally unique id (schema v2, made at migration).
+  core::Status StationId(std::string* out);
+  /// Finished sessions (any status but recording) not yet pushed to the server `server_id`.
+  core::Status ListUnpushed(const std::string& server_id, std::vector<std::int64_t>* out);
+  /// Remembers that session `session_id` is complete on the server `server_id`.
+  core::Status MarkPushed(std::int64_t session_id, const std::string& server_id, const std::string& sha256);
+  /// Every scenario row, oldest first.
+  core::Status ListScenarios(std::vector<ScenarioRow>* out);
+
   /// Scored sessions of a trainee on a scenario (by name), oldest first.
   core::Status LearningCurve(std::int64_t trainee_id, const std::string& scenario,
                              std::vector<LearningPoint>* out);
