@@ -9,6 +9,7 @@ find_package(OpenGL REQUIRED)
 # The training app (Dear ImGui + GLFW + OpenGL 3.3 core), a library so its tests link it.
 add_library(pliant_gui STATIC
   app_paths.cpp
+  classroom_config.cpp
   plot.cpp
   tune.cpp
   gui/app_context.cpp
@@ -50,6 +51,7 @@ add_executable(pliant
   report_command.cpp
   rod_command.cpp
   run_command.cpp
+  server_command.cpp
   tune_command.cpp
 )
 target_link_libraries(pliant PRIVATE pliant_gui pliant_curriculum pliant_haptics pliant_core nlohmann_json::nlohmann_json

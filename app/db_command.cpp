@@ -12,11 +12,13 @@
 #include <string>
 #include <vector>
 
+#include "classroom_config.h"
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "json_print.h"
 #include "number_text.h"
 #include "pliant/core/json_nesting.h"
+#include "pliant/curriculum/classroom.h"
 #include "pliant/curriculum/database.h"
 
 namespace pliant::app {
@@ -34,6 +36,7 @@ constexpr const char* kDbUsage =
     "       pliant db [--db FILE] sessions [--trainee NAME] [--scenario NAME] [--since DATE]\n"
     "                                      [--until DATE] [--json]\n"
     "       pliant db [--db FILE] show SESSION [--json]\n"
+    "       pliant db --server URL [--user LOGIN] trainees|sessions [--cohort C] ...|show UUID\n"
     "\n"
     "Reads the trainee database (opening it only marks sessions whose recording process died\n"
     "as interrupted).\n"
@@ -48,6 +51,14 @@ constexpr const char* kDbUsage =
     "  --scenario NAME  sessions of this scenario (its name, e.g. cavity_exploration) only\n"
     "  --since DATE     sessions started at or after DATE (UTC, YYYY-MM-DD[THH:MM[:SS]])\n"
     "  --until DATE     sessions started before DATE (exclusive)\n"
+    "  --server URL     read the classroom server instead (docs/DATABASE.md): the sessions of\n"
+    "                   every station that the signed-in account may read (a trainee their own,\n"
+    "                   an instructor the cohorts assigned to them); SESSION is then a UUID or\n"
+    "                   its first 8+ hex digits. --user alone uses the classroom config's server.\n"
+    "  --user LOGIN     sign in as LOGIN (password: --password-file F, $PLIANT_PASSWORD,\n"
+    "                   PGPASSWORD or ~/.pgpass)\n"
+    "  --password-file F  the password is F's first line\n"
+    "  --cohort C       with --server: sessions of trainees of cohort C only\n"
     "  --json           one JSON object instead of the text\n"
     "  -h, --help       this help\n"
     "\n"
@@ -69,6 +80,8 @@ struct DbArgs {
   std::string db;
   curriculum::SessionFilter filter;
   bool json = false;
+  std::string server, user, password_file, cohort;
+  bool remote = false;
 };
 
 
@@ -113,12 +126,17 @@ int ParseArgs(const std::vector<std::string>& args, DbArgs* a) {
     }
     std::string name, value;
     if (const std::string error = TakeValuedOption(
-            args, &i, {"--db", "--trainee", "--scenario", "--since", "--until"}, &seen, &name, &value);
+            args, &i, {"--db", "--trainee", "--scenario", "--since", "--until", "--server", "--user",
+                       "--password-file", "--cohort"}, &seen, &name, &value);
         !error.empty()) {
       return Usage(error);
     }
     if (value.empty()) return Usage(name + " needs a non-empty value");
     if (name == "--db") a->db = value;
+    else if (name == "--server") a->server = value;
+    else if (name == "--user") a->user = value;
+    else if (name == "--password-file") a->password_file = value;
+    else if (name == "--cohort") a->cohort = value;
     else if (name == "--trainee") a->filter.trainee = value;
     else if (name == "--scenario") a->filter.scenario = value;
     else if (name == "--since" || name == "--until") {
@@ -131,8 +149,12 @@ int ParseArgs(const std::vector<std::string>& args, DbArgs* a) {
   if (a->command != "trainees" && a->command != "sessions" && a->command != "show")
     return Usage("unknown subcommand \"" + a->command + "\" (trainees, sessions or show)");
   if (a->command == "show" && a->session.empty()) return Usage("show needs a SESSION id");
+  auto given = [&](const char* f) { return std::find(seen.begin(), seen.end(), f) != seen.end(); };
+  a->remote = given("--server") || given("--user");
+  if (a->remote && given("--db")) return Usage("--db and --server name two different databases: give one");
+  if (given("--cohort") && !a->remote) return Usage("--cohort applies with --server only (the station's file has no accounts)");
   if (a->command != "sessions") {
-    for (const char* f : {"--trainee", "--scenario", "--since", "--until"})
+    for (const char* f : {"--trainee", "--scenario", "--since", "--until", "--cohort"})
       if (std::find(seen.begin(), seen.end(), f) != seen.end())
         return Usage(std::string(f) + " applies to db sessions only");
   }
@@ -185,7 +207,14 @@ json SessionJson(const SessionRow& s) {
             {"chunks", s.chunks},
             {"has_score", s.has_score},
             {"total", s.has_score ? json(s.total) : json()},
-            {"trustworthy", s.trustworthy}};
+            {"trustworthy", s.trustworthy},
+            {"uuid", s.uuid},
+            {"station", s.station}};
+  if (s.id == 0) {  // a row of the server: no station-local ids
+    j.erase("id");
+    j.erase("trainee_id");
+    j.erase("scenario_id");
+  }
   return j;
 }
 
@@ -274,6 +303,9 @@ int RunTrainees(Database* db, const std::string& path, bool as_json) {
   return kExitOk;
 }
 
+int PrintSessions(const std::vector<SessionRow>& sessions, const std::string& path,
+                  const curriculum::SessionFilter& filter, bool as_json);
+
 int RunSessions(Database* db, const std::string& path, const curriculum::SessionFilter& filter, bool as_json) {
   if (!filter.trainee.empty()) {
     TraineeRow t;
@@ -283,6 +315,12 @@ int RunSessions(Database* db, const std::string& path, const curriculum::Session
   }
   std::vector<SessionRow> sessions;
   if (core::Status st = db->ListSessions(filter, &sessions); !st.ok()) return Fail(st.message());
+  return PrintSessions(sessions, path, filter, as_json);
+}
+
+int PrintSessions(const std::vector<SessionRow>& sessions, const std::string& path,
+                  const curriculum::SessionFilter& filter, bool as_json) {
+  const bool remote = !sessions.empty() && sessions[0].id == 0;
   if (as_json) {
     json list = json::array();
     for (const SessionRow& s : sessions) list.push_back(SessionJson(s));
@@ -297,6 +335,7 @@ int RunSessions(Database* db, const std::string& path, const curriculum::Session
   }
   std::vector<std::vector<std::string>> rows = {
       {"ID", "STARTED (UTC)", "TRAINEE", "SCENARIO", "STATUS", "DURATION", "TOTAL"}};
+  if (remote) rows[0].push_back("STATION");
   bool untrusted = false;
   for (const SessionRow& s : sessions) {
     std::string total = "-";
@@ -307,13 +346,17 @@ int RunSessions(Database* db, const std::string& path, const curriculum::Session
         untrusted = true;
       }
     }
-    rows.push_back({std::to_string(s.id), ShortTime(s.started), s.trainee, s.scenario,
+    rows.push_back({remote ? s.uuid.substr(0, 8) : std::to_string(s.id), ShortTime(s.started), s.trainee, s.scenario,
                     curriculum::SessionStatusName(s.status), Fixed(s.duration_s, 1) + " s", total});
+    if (remote) rows.back().push_back(s.station);
   }
   PrintTable(rows, "");
   if (untrusted) std::cout << "! not trustworthy (see pliant db show SESSION)\n";
+  if (remote) std::cout << "(IDs are the first 8 digits of each session's UUID: pliant db --server ... show ID)\n";
   return kExitOk;
 }
+
+int PrintShow(const SessionRow& s, const std::vector<EventRow>& events, const std::string& path, bool as_json);
 
 int RunShow(Database* db, const std::string& path, const std::string& id_text, bool as_json) {
   std::int64_t id = 0;
@@ -323,6 +366,14 @@ int RunShow(Database* db, const std::string& path, const std::string& id_text, b
     return Fail("session " + std::to_string(id) + ": " + st.message() + " (in " + path + ")");
   std::vector<EventRow> events;
   if (core::Status st = db->ListEvents(id, &events); !st.ok()) return Fail(st.message());
+  return PrintShow(s, events, path, as_json);
+}
+
+// The session's name in messages and titles: its id on the station, its UUID on the server.
+std::string SessionName(const SessionRow& s) { return s.id > 0 ? std::to_string(s.id) : s.uuid; }
+
+int PrintShow(const SessionRow& s, const std::vector<EventRow>& events, const std::string& path, bool as_json) {
+  const std::string id = SessionName(s);
   std::vector<std::string> warnings;
   std::string error;
   const json breakdown = ParseStored(s.breakdown_json, "the stored score breakdown", &error);
@@ -346,7 +397,7 @@ int RunShow(Database* db, const std::string& path, const std::string& id_text, b
   }
   for (const std::string& w : warnings) std::cerr << "pliant db: warning: session " << id << ": " << w << "\n";
   // The session row.
-  std::cout << "session " << s.id << ": " << s.scenario << " by " << s.trainee << "\n";
+  std::cout << "session " << id << ": " << s.scenario << " by " << s.trainee << "\n";
   PrintTable({{"status", curriculum::SessionStatusName(s.status)},
               {"started", ShortTime(s.started) + " UTC"},
               {"ended", s.ended.empty() ? "-" : ShortTime(s.ended) + " UTC"},
@@ -354,7 +405,9 @@ int RunShow(Database* db, const std::string& path, const std::string& id_text, b
                              Fixed(s.rate_hz, 0) + " Hz"},
               {"script", s.script.empty() ? "- (live device)" : s.script},
               {"run", std::to_string(s.ticks) + " ticks, " + Fixed(s.duration_s, 3) + " s"},
-              {"scenario hash", s.scenario_hash}},
+              {"scenario hash", s.scenario_hash},
+              {"uuid", s.uuid.empty() ? "-" : s.uuid},
+              {"station", s.station.empty() ? "this one" : s.station}},
              "  ");
   // Score.
   if (!s.has_score) {
@@ -421,9 +474,54 @@ int RunShow(Database* db, const std::string& path, const std::string& id_text, b
 
 }  // namespace
 
+// The same three commands against the classroom server, for the signed-in account.
+int RunRemote(const DbArgs& a) {
+  curriculum::ServerAddress address;
+  bool configured = false;
+  if (core::Status s = ResolveServer(a.server, a.user, a.password_file, &address, &configured); !s.ok())
+    return Fail(s.message());
+  if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
+  std::unique_ptr<curriculum::ClassroomServer> server;
+  curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
+  if (core::Status s = ConnectToServer(address, &server, &failure); !s.ok()) {
+    std::cerr << "pliant db: " << s.message() << "\n";
+    return ConnectExitCode(failure);
+  }
+  const std::string where = "server " + server->describe();
+  if (a.command == "trainees") {
+    std::vector<TraineeRow> trainees;
+    if (core::Status s = server->ListTrainees(&trainees); !s.ok()) return Fail(s.message());
+    if (a.json) {
+      json list = json::array();
+      for (const TraineeRow& t : trainees) list.push_back({{"name", t.name}, {"cohort", t.cohort}, {"created", t.created}});
+      std::cout << JsonText(json{{"server", server->describe()}, {"trainees", list}}, 2) << "\n";
+      return kExitOk;
+    }
+    if (trainees.empty()) {
+      std::cout << "no trainees this account may see on " << where << "\n";
+      return kExitOk;
+    }
+    std::vector<std::vector<std::string>> rows = {{"NAME", "COHORT"}};
+    for (const TraineeRow& t : trainees) rows.push_back({t.name, t.cohort.empty() ? "-" : t.cohort});
+    PrintTable(rows, "");
+    return kExitOk;
+  }
+  if (a.command == "sessions") {
+    std::vector<SessionRow> sessions;
+    if (core::Status s = server->ListSessions(a.filter, a.cohort, &sessions); !s.ok()) return Fail(s.message());
+    return PrintSessions(sessions, where, a.filter, a.json);
+  }
+  SessionRow s;
+  if (core::Status st = server->GetSession(a.session, &s, nullptr); !st.ok()) return Fail(st.message());
+  std::vector<EventRow> events;
+  if (core::Status st = server->ListEvents(s.uuid, &events); !st.ok()) return Fail(st.message());
+  return PrintShow(s, events, where, a.json);
+}
+
 int RunDbCommand(const std::vector<std::string>& args) {
   DbArgs a;
   if (const int code = ParseArgs(args, &a); code >= 0) return code;
+  if (a.remote) return RunRemote(a);
   std::unique_ptr<Database> db;
   std::string path;
   if (const int code = OpenExisting(a.db, &db, &path); code >= 0) return code;

@@ -15,6 +15,7 @@
 #include "report_command.h"
 #include "rod_command.h"
 #include "run_command.h"
+#include "server_command.h"
 #include "tune_command.h"
 
 namespace {
@@ -42,9 +43,13 @@ constexpr const char* kUsage =
     "  tune     speed against accuracy against a converged reference: pliant tune SCENE\n"
     "           [--stylus S] [--max-ticks N] [--json] [--plot F.png] [--write]\n"
     "  bench    run benchmarks: pliant bench rod|contact|tick|record [--json]\n"
+    "  server   the classroom server (PostgreSQL): pliant server init|status|add-user|assign [URL]\n"
+    "  sync     push this station's sessions to the classroom server, pull trainees and scenarios:\n"
+    "           pliant sync [--server URL] [--user LOGIN]\n"
     "\n"
     "The trainee database is $XDG_DATA_HOME/pliant/pliant.db (or ~/.local/share/pliant/pliant.db)\n"
-    "unless --db FILE names another.\n"
+    "unless --db FILE names another. A classroom server is opt-in: --server URL, or\n"
+    "$XDG_CONFIG_HOME/pliant/classroom.json (docs/DATABASE.md).\n"
     "Every command has --help. Exit codes: 0 ok, 2 bad input, 3 solve, bake or run failed,\n"
     "4 device not available.\n";
 
@@ -77,6 +82,8 @@ int Run(const std::vector<std::string>& args) {
   if (command == "replay") return RunReplayCommand(rest);
   if (command == "db") return RunDbCommand(rest);
   if (command == "report") return RunReportCommand(rest);
+  if (command == "server") return RunServerCommand(rest);
+  if (command == "sync") return RunSyncCommand(rest);
   std::cerr << "pliant: unknown " << (command.rfind('-', 0) == 0 ? "option" : "command") << " \""
             << command << "\" (see pliant --help)\n";
   return kExitBadInput;

@@ -5,11 +5,13 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "classroom_config.h"
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "json_print.h"
 #include "number_text.h"
 #include "pliant/core/instrument_preset.h"
+#include "pliant/curriculum/classroom.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scoring.h"
 #include "pliant/curriculum/session_run.h"
@@ -21,6 +23,7 @@ namespace fs = std::filesystem;
 
 constexpr const char* kReplayUsage =
     "usage: pliant replay SESSION [--db FILE] [--verify] [--instrument PRESET] [--csv FILE] [--json]\n"
+    "       pliant replay UUID --server URL [--user LOGIN] [--password-file F] [--verify] ...\n"
     "\n"
     "Re-simulates a recorded session of the trainee database from its recorded stylus poses, with\n"
     "the scenario and scene exactly as they were recorded (their text is stored with the session),\n"
@@ -37,6 +40,10 @@ constexpr const char* kReplayUsage =
     "                       another file\"); presets: dental_explorer, periodontal_probe,\n"
     "                       niti_file_25_02, surgical_probe\n"
     "  --csv FILE           per-tick CSV of the replay (the `pliant run --trace` columns)\n"
+    "  --server URL         fetch the session from the classroom server (its UUID, or its first\n"
+    "                       8+ hex digits, as `pliant db --server URL sessions` lists them); the\n"
+    "                       recording's checksum is checked, and the replay is the same as a\n"
+    "                       local one. --user LOGIN / --password-file F sign in (docs/DATABASE.md)\n"
     "  --json               print one JSON object\n"
     "  -h, --help           this help\n"
     "\n"
@@ -58,7 +65,7 @@ int Usage(const std::string& message) {
 }  // namespace
 
 int RunReplayCommand(const std::vector<std::string>& args) {
-  std::string session_arg, db_path, instrument, csv;
+  std::string session_arg, db_path, instrument, csv, server_url, user, password_file;
   bool verify = false, json = false;
   std::vector<std::string> seen;
   for (size_t i = 0; i < args.size(); ++i) {
@@ -75,7 +82,9 @@ int RunReplayCommand(const std::vector<std::string>& args) {
       continue;
     }
     std::string name, value;
-    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--instrument", "--csv"}, &seen, &name, &value);
+    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--instrument", "--csv", "--server", "--user",
+                                                               "--password-file"},
+                                                        &seen, &name, &value);
         !error.empty()) {
       return Usage(error);
     }
@@ -83,10 +92,15 @@ int RunReplayCommand(const std::vector<std::string>& args) {
     if (name == "--db") db_path = value;
     else if (name == "--instrument") instrument = value;
     else if (name == "--csv") csv = value;
+    else if (name == "--server") server_url = value;
+    else if (name == "--user") user = value;
+    else if (name == "--password-file") password_file = value;
   }
+  const bool remote = !server_url.empty() || !user.empty();
+  if (remote && !db_path.empty()) return Usage("--db and --server name two different databases: give one");
   if (session_arg.empty()) return Usage("missing SESSION (an id from `pliant db sessions`)");
   long long session_id = 0;
-  if (!ParseInteger(session_arg, &session_id) || session_id < 1)
+  if (!remote && (!ParseInteger(session_arg, &session_id) || session_id < 1))
     return Usage("SESSION must be a positive integer id (got \"" + session_arg + "\")");
   if (!instrument.empty()) {
     core::InstrumentPreset preset;
@@ -97,23 +111,52 @@ int RunReplayCommand(const std::vector<std::string>& args) {
     if (!fs::is_directory(parent))
       return Usage("--csv " + csv + ": cannot write (no directory " + parent.string() + ")");
   }
-  if (db_path.empty()) db_path = curriculum::Database::DefaultPath();
-
-  std::unique_ptr<curriculum::Database> db;
-  if (core::Status s = curriculum::Database::Open(db_path, /*create=*/false, &db); !s.ok()) {
-    std::cerr << "pliant replay: " << s.message() << "\n";
-    return kExitBadInput;
+  // The recorded session: from the station's file, or from the classroom server.
+  curriculum::RecordedSession recorded;
+  if (remote) {
+    curriculum::ServerAddress address;
+    bool configured = false;
+    if (core::Status s = ResolveServer(server_url, user, password_file, &address, &configured); !s.ok())
+      return Usage(s.message());
+    if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
+      std::unique_ptr<curriculum::ClassroomServer> server;
+    curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
+    if (core::Status s = ConnectToServer(address, &server, &failure); !s.ok()) {
+      std::cerr << "pliant replay: " << s.message() << "\n";
+      return ConnectExitCode(failure);
+    }
+    db_path = "server " + server->describe();
+    if (core::Status s = server->GetSession(session_arg, &recorded.session, &recorded.scenario); !s.ok()) {
+      std::cerr << "pliant replay: " << s.message() << "\n";
+      return kExitBadInput;
+    }
+    if (core::Status s = server->ReadRecording(recorded.session.uuid, &recorded.samples); !s.ok()) {
+      std::cerr << "pliant replay: " << s.message() << "\n";
+      return kExitBadInput;
+    }
+  } else {
+    if (db_path.empty()) db_path = curriculum::Database::DefaultPath();
+    std::unique_ptr<curriculum::Database> db;
+    if (core::Status s = curriculum::Database::Open(db_path, /*create=*/false, &db); !s.ok()) {
+      std::cerr << "pliant replay: " << s.message() << "\n";
+      return kExitBadInput;
+    }
+    if (core::Status s = db->GetSession(session_id, &recorded.session); !s.ok()) {
+      std::cerr << "pliant replay: " << db_path << ": " << s.message() << "\n";
+      return kExitBadInput;
+    }
+    if (core::Status s = curriculum::ReadRecordedSession(db.get(), session_id, &recorded); !s.ok()) {
+      std::cerr << "pliant replay: " << s.message() << "\n";
+      return kExitSolveFailed;
+    }
   }
-  curriculum::SessionRow session;
-  if (core::Status s = db->GetSession(session_id, &session); !s.ok()) {
-    std::cerr << "pliant replay: " << db_path << ": " << s.message() << "\n";
-    return kExitBadInput;
-  }
+  const curriculum::SessionRow& session = recorded.session;
+  const std::string session_name = remote ? session.uuid : std::to_string(session_id);
   curriculum::ReplayOptions options;
   options.instrument_preset = instrument;
   options.csv_path = csv;
   curriculum::ReplayResult r;
-  if (core::Status s = curriculum::ReplaySession(db.get(), session_id, options, &r); !s.ok()) {
+  if (core::Status s = curriculum::ReplaySession(recorded, options, &r); !s.ok()) {
     std::cerr << "pliant replay: " << s.message() << "\n";
     return kExitSolveFailed;
   }
@@ -141,7 +184,8 @@ int RunReplayCommand(const std::vector<std::string>& args) {
   const curriculum::ScoreBreakdown& b = r.score;
   if (json) {
     nlohmann::json out = {
-        {"session", session_id},
+        {"session", remote ? nlohmann::json(session.uuid) : nlohmann::json(session_id)},
+        {"uuid", session.uuid},
         {"db", db_path},
         {"trainee", session.trainee},
         {"scenario", session.scenario},
@@ -162,7 +206,7 @@ int RunReplayCommand(const std::vector<std::string>& args) {
     if (verify) out["verify"] = {{"ok", verified}, {"verdict", verdict}};
     std::cout << JsonText(out, 2) << "\n";
   } else {
-    std::cout << "session " << session_id << " (" << session.trainee << ", " << session.scenario << ", "
+    std::cout << "session " << session_name << " (" << session.trainee << ", " << session.scenario << ", "
               << curriculum::SessionStatusName(session.status) << ", "
               << (session.realtime ? "real time" : "virtual time") << ")"
               << (instrument.empty() ? "" : " replayed with " + instrument) << "\n"

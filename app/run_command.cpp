@@ -17,6 +17,7 @@
 #include <string>
 
 #include "app_paths.h"
+#include "classroom_config.h"
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "json_print.h"
@@ -488,6 +489,11 @@ int RunRunCommand(const std::vector<std::string>& argv) {
       out["session"] = nullptr;
     }
   }
+  // A classroom station pushes the session it just recorded (opt-in by its classroom config;
+  // a failure leaves it for `pliant sync`, the session is recorded here either way).
+  std::string pushed;
+  if (is_scenario && session.session_id > 0) PushAfterSession(db_path, session.session_id, &pushed);
+  if (!pushed.empty()) std::cerr << "pliant run: " << pushed << "\n";
   if (a.json) {
     std::cout << JsonText(out, 2) << "\n";
     return kExitOk;

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "../classroom_config.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
 
@@ -40,6 +41,9 @@ struct ServoStatus {
 struct AppContext {
   std::string db_path;                              ///< the trainee database file.
   std::unique_ptr<curriculum::Database> db;         ///< the UI thread's connection.
+  /// Pushes each recorded attempt to the classroom server in the background (only when the
+  /// station has a classroom config; docs/DATABASE.md).
+  std::unique_ptr<BackgroundPusher> pusher = std::make_unique<BackgroundPusher>();
   std::vector<ScenarioEntry> scenarios;             ///< the catalogue, shipped first, by name.
   std::string scenario_load_errors;                 ///< files that failed to parse (shown, not fatal).
   std::int64_t trainee_id = 0;                      ///< 0: none chosen yet.

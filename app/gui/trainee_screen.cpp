@@ -321,6 +321,7 @@ void TraineeScreen::Poll(AppContext& ctx, bool wait_for_load) {
       }
       phase_ = Phase::kResult;
       ctx.Say(N_("Attempt recorded as session"), std::to_string(result_.session_id));
+      if (result_.session_id > 0 && ctx.pusher) ctx.pusher->Push(ctx.db_path, result_.session_id);
     } else {
       phase_ = Phase::kInstructions;
       ctx.Error(s.message());

@@ -407,6 +407,7 @@ ClassroomServer::ClassroomServer() : impl_(std::make_unique<Impl>()) {}
 ClassroomServer::~ClassroomServer() = default;
 const std::string& ClassroomServer::describe() const { return impl_->describe; }
 pg_conn* ClassroomServer::handle() { return impl_->conn; }
+bool ClassroomServer::connected() const { return impl_->conn != nullptr && PQstatus(impl_->conn) == CONNECTION_OK; }
 void ClassroomServer::set_clock_offset_s(double offset_s) { impl_->clock_offset_s = offset_s; }
 
 core::Status ClassroomServer::Connect(const ServerAddress& address, std::unique_ptr<ClassroomServer>* out,
@@ -921,6 +922,24 @@ core::Status ReadSessionRows(const PGresult* r, std::vector<SessionRow>* out) {
 
 }  // namespace
 
+core::Status ClassroomServer::ListTrainees(std::vector<TraineeRow>* out) {
+  out->clear();
+  Result r;
+  core::Status s = impl_->Exec("listing trainees",
+                               "SELECT name, cohort, to_char(created AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"') "
+                               "FROM trainees ORDER BY name",
+                               {}, &r);
+  if (!s.ok()) return s;
+  for (int i = 0; i < PQntuples(r.get()); ++i) {
+    TraineeRow t;
+    t.name = PQgetvalue(r.get(), i, 0);
+    t.cohort = PQgetvalue(r.get(), i, 1);
+    t.created = PQgetvalue(r.get(), i, 2);
+    out->push_back(std::move(t));
+  }
+  return core::Status::Ok();
+}
+
 core::Status ClassroomServer::ListSessions(const SessionFilter& filter, const std::string& cohort,
                                            std::vector<SessionRow>* out) {
   out->clear();
@@ -1013,6 +1032,15 @@ core::Status ClassroomServer::ReadRecording(const std::string& uuid, std::vector
     c.data.assign(reinterpret_cast<const std::uint8_t*>(data),
                   reinterpret_cast<const std::uint8_t*>(data) + PQgetlength(r.get(), i, 3));
   }
+  // The copy must be the one the station checked in when it completed the push.
+  Result sr;
+  core::Status s = m.Exec("reading the checksum of session " + uuid,
+                          "SELECT recording_sha256 FROM sessions WHERE uuid = $1::uuid AND complete", {Text(uuid)}, &sr);
+  if (!s.ok()) return s;
+  if (PQntuples(sr.get()) != 1) return m.Error("no session " + uuid + " (or not one this account may read)");
+  const std::string want = PQgetvalue(sr.get(), 0, 0), have = RecordingSha256(chunks);
+  if (want != have)
+    return m.Error("session " + uuid + ": the recording's sha256 is " + have + ", the session row says " + want);
   return DecodeRecording(chunks, "server " + describe() + ": session " + uuid, out);
 }
 

@@ -200,19 +200,32 @@ Status RunSession(const LoadedScenario& scenario, const haptics::StylusScript& s
   return run_status;
 }
 
+Status ReadRecordedSession(Database* db, std::int64_t session_id, RecordedSession* out) {
+  if (db == nullptr || out == nullptr) return Status::Error("ReadRecordedSession: null argument");
+  *out = RecordedSession();
+  if (Status s = db->GetSession(session_id, &out->session); !s.ok()) return s;
+  if (Status s = db->GetScenario(out->session.scenario_id, &out->scenario); !s.ok()) return s;
+  return db->ReadRecording(session_id, &out->samples);
+}
+
 Status PrepareReplay(Database* db, std::int64_t session_id, const std::string& instrument_preset,
                      LoadedScenario* loaded, ReplaySetup* setup) {
   if (db == nullptr || loaded == nullptr || setup == nullptr) return Status::Error("PrepareReplay: null argument");
-  *setup = ReplaySetup();
-  SessionRow& session = setup->session;
-  std::vector<haptics::ServoSample>& samples = setup->samples;
-  const std::string what = "session " + std::to_string(session_id);
+  RecordedSession recorded;
+  if (Status s = ReadRecordedSession(db, session_id, &recorded); !s.ok()) return s;
+  return PrepareReplay(recorded, instrument_preset, loaded, setup);
+}
 
-  // 1. The session, its scenario as it was recorded, its ticks.
-  if (Status s = db->GetSession(session_id, &session); !s.ok()) return s;
-  ScenarioRow stored;
-  if (Status s = db->GetScenario(session.scenario_id, &stored); !s.ok()) return s;
-  if (Status s = db->ReadRecording(session_id, &samples); !s.ok()) return s;
+Status PrepareReplay(const RecordedSession& recorded, const std::string& instrument_preset, LoadedScenario* loaded,
+                     ReplaySetup* setup) {
+  if (loaded == nullptr || setup == nullptr) return Status::Error("PrepareReplay: null argument");
+  *setup = ReplaySetup();
+  setup->session = recorded.session;
+  setup->samples = recorded.samples;
+  const SessionRow& session = setup->session;
+  const std::vector<haptics::ServoSample>& samples = setup->samples;
+  const ScenarioRow& stored = recorded.scenario;
+  const std::string what = "session " + (session.id > 0 ? std::to_string(session.id) : session.uuid);
   if (samples.empty()) return Status::Error(what + ": nothing was recorded");
 
   // The scene file is resolved as the scenario named it, relative to where the scenario was read.
@@ -307,10 +320,17 @@ Status PrepareReplay(Database* db, std::int64_t session_id, const std::string& i
 Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions& options,
                      ReplayResult* result) {
   if (db == nullptr || result == nullptr) return Status::Error("ReplaySession: null argument");
+  RecordedSession recorded;
+  if (Status s = ReadRecordedSession(db, session_id, &recorded); !s.ok()) return s;
+  return ReplaySession(recorded, options, result);
+}
+
+Status ReplaySession(const RecordedSession& recorded, const ReplayOptions& options, ReplayResult* result) {
+  if (result == nullptr) return Status::Error("ReplaySession: null argument");
   *result = ReplayResult();
   LoadedScenario scenario;
   ReplaySetup setup;
-  if (Status s = PrepareReplay(db, session_id, options.instrument_preset, &scenario, &setup); !s.ok()) return s;
+  if (Status s = PrepareReplay(recorded, options.instrument_preset, &scenario, &setup); !s.ok()) return s;
   const SessionRow& session = setup.session;
   const std::vector<haptics::ServoSample>& samples = setup.samples;
   haptics::SceneRunOptions& run = setup.run;
@@ -358,9 +378,9 @@ Status ReplaySession(Database* db, std::int64_t session_id, const ReplayOptions&
   result->rms_force_error_n = compared > 0 ? std::sqrt(sum_sq / static_cast<double>(compared)) : 0.0;
   result->score = scorer->Score();
   result->trace_hash = haptics::HashHex(r.summary.trace_hash());
-  haptics::RunSummary recorded;
-  for (const haptics::ServoSample& s : samples) recorded.Add(s);
-  result->recorded_trace_hash = haptics::HashHex(recorded.trace_hash());
+  haptics::RunSummary recorded_summary;
+  for (const haptics::ServoSample& s : samples) recorded_summary.Add(s);
+  result->recorded_trace_hash = haptics::HashHex(recorded_summary.trace_hash());
   return Status::Ok();
 }
 

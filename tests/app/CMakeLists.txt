@@ -31,3 +31,14 @@ endif()
 pliant_target_defaults(pliant_app_tests)
 gtest_discover_tests(pliant_app_tests DISCOVERY_TIMEOUT 60)
 add_subdirectory(gui)
+
+# The classroom commands against the real PostgreSQL of the fixture classroom_server.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+add_executable(pliant_classroom_cli_tests classroom_command_test.cpp)
+target_link_libraries(pliant_classroom_cli_tests PRIVATE nlohmann_json::nlohmann_json PkgConfig::LIBPQ GTest::gtest_main)
+target_compile_definitions(pliant_classroom_cli_tests PRIVATE PLIANT_EXE="$<TARGET_FILE:pliant>")
+add_dependencies(pliant_classroom_cli_tests pliant)
+pliant_target_defaults(pliant_classroom_cli_tests)
+gtest_discover_tests(pliant_classroom_cli_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES FIXTURES_REQUIRED classroom_server ENVIRONMENT "PLIANT_TEST_PG_DIR=${PLIANT_TEST_PG_DIR}")

@@ -111,6 +111,8 @@ class ClassroomServer {
 
   /// "user@host:port/dbname" (never the password).
   const std::string& describe() const;
+  /// False once the connection is lost (a server restart, a network cut): connect again.
+  bool connected() const;
 
   // ---- Administration (the database owner, a superuser, or an admin account) ----
   /// Creates or migrates the schema (group roles, tables, policies, functions), each migration in
@@ -137,6 +139,8 @@ class ClassroomServer {
   core::Status Sync(Database& db, const PushProgressFn& progress, SyncReport* report);
 
   // ---- Review (what the signed-in account's rules let it read) ----
+  /// Trainees (name, cohort), by name.
+  core::Status ListTrainees(std::vector<TraineeRow>* out);
   /// Complete sessions, filtered as Database::ListSessions, and by cohort when not empty.
   core::Status ListSessions(const SessionFilter& filter, const std::string& cohort, std::vector<SessionRow>* out);
   /// One session by UUID (or a unique prefix of at least 8 hex digits), with its scenario row.

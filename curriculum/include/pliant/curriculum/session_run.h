@@ -97,6 +97,21 @@ struct ReplaySetup {
   std::vector<haptics::ServoSample> samples;  ///< every recorded tick, in order (non-empty).
 };
 
+/// A recorded session as a replay needs it: its row, its scenario row as recorded, every tick. Read
+/// from the station's database (ReadRecordedSession) or from the classroom server (classroom.h).
+struct RecordedSession {
+  SessionRow session;
+  ScenarioRow scenario;
+  std::vector<haptics::ServoSample> samples;
+};
+core::Status ReadRecordedSession(Database* db, std::int64_t session_id, RecordedSession* out);
+
+/// PrepareReplay and ReplaySession of a session read from anywhere (a replay of a session fetched
+/// from the classroom server runs exactly these, as a local one does).
+core::Status PrepareReplay(const RecordedSession& recorded, const std::string& instrument_preset,
+                           LoadedScenario* scenario, ReplaySetup* setup);
+core::Status ReplaySession(const RecordedSession& recorded, const ReplayOptions& options, ReplayResult* result);
+
 /// Reads session `session_id` of `db` and loads its stored scenario and scene text into
 /// `*scenario`; `instrument_preset` (empty: the recorded one) swaps the instrument. ReplaySession
 /// and the app's replay view both run from this, so both replay the same ticks.
