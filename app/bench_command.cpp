@@ -14,7 +14,7 @@ namespace pliant::app {
 namespace {
 
 constexpr const char* kBenchUsage =
-    "usage: pliant bench rod|contact|tick|record [--json] [--quick] [benchmark options]\n"
+    "usage: pliant bench rod|contact|tick|record|sync [--json] [--quick] [benchmark options]\n"
     "\n"
     "rod: the rod solver benchmarks (the seed's Table 3: seed band LU, dense LU, LAPACK dgbsv and\n"
     "dpbsv, Eigen SimplicialLDLT, block-tridiagonal Cholesky, factor-once tick, one co-rotational\n"
@@ -30,6 +30,10 @@ constexpr const char* kBenchUsage =
     "record: the trainee database's recording: sustained chunk insert rate (ticks/s against the\n"
     "100 000 target), the recorder thread's CPU share at 1 kHz and the servo jitter with and\n"
     "without recording.\n"
+    "sync: a classroom: 40 stations (threads, each its own file and connection) pushing 3 sessions\n"
+    "of 60 s at 1 kHz each to one PostgreSQL server at once (a private cluster, or --server URL of\n"
+    "a superuser): sessions/s, MB/s, push latency p50/p99, server CPU, and a school of 40 stations\n"
+    "x 8 h/day on paper; --stations N --sessions N --seconds S change the load.\n"
     "Each prints the median time of each case and the targets; other options go to pliant_bench.\n"
     "\n"
     "The benchmarks are the separate program pliant_bench next to pliant; it is built when the\n"
@@ -48,9 +52,9 @@ int RunBenchCommand(const std::vector<std::string>& args) {
     std::cout << kBenchUsage;
     return kExitOk;
   }
-  if (args[0] != "rod" && args[0] != "contact" && args[0] != "tick" && args[0] != "record") {
+  if (args[0] != "rod" && args[0] != "contact" && args[0] != "tick" && args[0] != "record" && args[0] != "sync") {
     std::cerr << "pliant bench: unknown benchmark \"" << args[0]
-              << "\" (available: rod, contact, tick, record; see pliant bench --help)\n";
+              << "\" (available: rod, contact, tick, record, sync; see pliant bench --help)\n";
     return kExitBadInput;
   }
   // 2. Find the sibling binary.

@@ -22,11 +22,17 @@ add_executable(pliant_bench
   rod_cases.cpp
   rod_reporter.cpp
   rod_scene.cpp
+  sync_bench.cpp
   tick_bench.cpp
 )
 target_link_libraries(pliant_bench PRIVATE pliant_curriculum pliant_haptics pliant_core benchmark::benchmark LAPACK::LAPACK fcl
                                            nlohmann_json::nlohmann_json $<LINK_ONLY:CGAL::CGAL>
                                            ${CMAKE_DL_LIBS})
+# The classroom sync benchmark talks to its PostgreSQL directly (libpq) and starts it with scripts/pg-cluster.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+target_link_libraries(pliant_bench PRIVATE PkgConfig::LIBPQ)
+target_compile_definitions(pliant_bench PRIVATE PLIANT_PG_CLUSTER="${PROJECT_SOURCE_DIR}/scripts/pg-cluster")
 target_compile_definitions(pliant_bench PRIVATE PLIANT_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
                                                 PLIANT_BENCH_LOCALE_DIR="${PROJECT_BINARY_DIR}/locale")
 # MuJoCo (Debian libmujoco-dev 2.2) as a peer of the tick, only where it is installed
@@ -68,6 +74,9 @@ if(PLIANT_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:pliant_bench>
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_tick_json.cmake)
   add_test(NAME BenchRecordSmoke COMMAND pliant_bench record --quick --json)
+  # A private PostgreSQL cluster of its own: 4 stations pushing at once; every session arrives once.
+  add_test(NAME BenchSyncSmoke COMMAND pliant_bench sync --quick --json)
+  set_tests_properties(BenchSyncSmoke PROPERTIES TIMEOUT 180)
   # Needs a display: the one there is, or a private Xvfb (the GUI tests' wrapper).
   add_test(NAME BenchFrameSmoke COMMAND ${PROJECT_SOURCE_DIR}/tests/app/gui/with_display.sh
                                         $<TARGET_FILE:pliant_bench> frame --quick --json)

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <ctime>
 #include <fstream>
@@ -23,12 +24,16 @@
 #include "rod_bench.h"
 #include "rod_reporter.h"
 #include "record_bench.h"
+#include "sync_bench.h"
 #include "tick_bench.h"
 
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pliant_bench rod|contact|tick|record|frame|mujoco [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "usage: pliant_bench rod|contact|tick|record|frame|mujoco|sync [--json] [--quick] [--benchmark_<flag>=<value> ...]\n"
+    "sync [--stations N] [--sessions N] [--seconds S] [--server URL]:\n"
+    "  40 stations push 3 sessions of 60 s at 1 kHz each to one PostgreSQL server at once\n"
+    "  (sync_bench.h); sessions/s, MB/s, push latency, server CPU, a school on paper.\n"
     "rod:\n"
     "  Times the seed's per-tick procedure, its peers and Pliant's solvers on one cantilever\n"
     "  for 4..18, 50, 100, 200 nodes (6 DOF per node) and one co-rotational Newton iteration at\n"
@@ -97,10 +102,37 @@ int main(int argc, char** argv) {
   }
   const std::string which = argv[1];
   if (which != "rod" && which != "contact" && which != "tick" && which != "record" &&
-      which != "frame" && which != "mujoco") {
+      which != "frame" && which != "mujoco" && which != "sync") {
     std::cerr << "pliant_bench: unknown benchmark \"" << which
-              << "\" (expected rod, contact, tick, record, frame or mujoco)\n";
+              << "\" (expected rod, contact, tick, record, frame, mujoco or sync)\n";
     return 2;
+  }
+  if (which == "sync") {
+    pliant::bench::SyncBenchOptions sync;
+    for (int i = 2; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--json") { sync.json = true; continue; }
+      if (a == "--quick") { sync.quick = true; continue; }
+      if ((a == "--stations" || a == "--sessions" || a == "--seconds" || a == "--server") && i + 1 < argc) {
+        const std::string v = argv[++i];
+        if (a == "--server") { sync.server_url = v; continue; }
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (v.empty() || *end != '\0' || !(x >= 1 && x <= 10000) || (a != "--seconds" && x != std::floor(x))) {
+          std::cerr << "pliant_bench sync: " << a << " \"" << v << "\": expected "
+                    << (a == "--seconds" ? "a number" : "an integer") << " from 1 to 10000\n";
+          return 2;
+        }
+        if (a == "--stations") sync.stations = static_cast<int>(x);
+        else if (a == "--sessions") sync.sessions = static_cast<int>(x);
+        else sync.seconds = x;
+        continue;
+      }
+      std::cerr << "pliant_bench sync: unknown or incomplete argument \"" << a
+                << "\" (--stations N --sessions N --seconds S --server URL --quick --json)\n";
+      return 2;
+    }
+    return pliant::bench::RunSyncBench(sync, std::cout);
   }
   bool json = false, quick = false, long_phases = false;
   pliant::bench::TickBenchOptions tick;
