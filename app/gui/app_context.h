@@ -44,6 +44,13 @@ struct AppContext {
   /// Pushes each recorded attempt to the classroom server in the background (only when the
   /// station has a classroom config; docs/DATABASE.md).
   std::unique_ptr<BackgroundPusher> pusher = std::make_unique<BackgroundPusher>();
+  /// The classroom server (docs/DATABASE.md): its URL from `pliant gui --server` or the
+  /// station's classroom config (empty: none configured); the signed-in account's connection and
+  /// address (user and password as typed at sign-in), and its kind ("trainee", "instructor", ...).
+  std::string classroom_url;
+  std::unique_ptr<curriculum::ClassroomServer> classroom;
+  curriculum::ServerAddress classroom_account;
+  std::string classroom_kind;
   std::vector<ScenarioEntry> scenarios;             ///< the catalogue, shipped first, by name.
   std::string scenario_load_errors;                 ///< files that failed to parse (shown, not fatal).
   std::int64_t trainee_id = 0;                      ///< 0: none chosen yet.

@@ -234,6 +234,21 @@ int App::Run(const GuiOptions& options) {
     return kExitBadInput;
   }
   ReloadScenarios(ctx_);
+  // The classroom server, when one is configured (opt-in; a bad config is an error to fix, not a
+  // reason to refuse a station its training).
+  {
+    curriculum::ServerAddress address;
+    bool configured = false;
+    if (core::Status s = ResolveServer(options.server_url, "", "", &address, &configured); !s.ok()) {
+      if (!options.server_url.empty()) {
+        std::cerr << "pliant: " << s.message() << "\n";
+        return kExitBadInput;
+      }
+      std::cerr << "pliant: warning: " << s.message() << " (no classroom server this time)\n";
+    } else if (configured) {
+      ctx_.classroom_url = address.url;
+    }
+  }
   const std::string locale_dir = LocaleDir(options);
   std::string i18n_error;
   if (!InitI18n(locale_dir, &i18n_error)) std::cerr << "pliant: warning: " << i18n_error << "\n";
@@ -437,10 +452,12 @@ int RunGuiCommand(const std::vector<std::string>& args, bool screenshot_mode) {
     };
     std::string v;
     if (a == "--help" || a == "-h") {
-      std::cout << "usage: pliant [gui] [--db FILE] [--lang en|de|es|fr|zh_CN] [--size WxH]\n"
+      std::cout << "usage: pliant [gui] [--db FILE] [--lang en|de|es|fr|zh_CN] [--size WxH] [--server URL]\n"
                    "       pliant --screenshot DIR [--frames N] [--script FILE] [--db FILE] [--lang L]\n"
                    "Opens the training app. --screenshot runs a UI script (default: every screen),\n"
-                   "writes a PNG and a JSON of facts per capture into DIR and exits.\n";
+                   "writes a PNG and a JSON of facts per capture into DIR and exits.\n"
+                   "--server URL: the classroom server to sign in to on the Review screen (default:\n"
+                   "the classroom config's, $XDG_CONFIG_HOME/pliant/classroom.json; docs/DATABASE.md).\n";
       return kExitOk;
     } else if (a == "--screenshot" && screenshot_mode) {
       if (!value(&o.screenshot_dir)) return kExitBadInput;
@@ -448,6 +465,12 @@ int RunGuiCommand(const std::vector<std::string>& args, bool screenshot_mode) {
       if (!value(&o.script_path)) return kExitBadInput;
     } else if (a == "--db") {
       if (!value(&o.db_path)) return kExitBadInput;
+    } else if (a == "--server") {
+      if (!value(&o.server_url)) return kExitBadInput;
+      if (o.server_url.empty()) {
+        std::cerr << "pliant: --server needs a non-empty URL\n";
+        return kExitBadInput;
+      }
     } else if (a == "--lang") {
       if (!value(&v)) return kExitBadInput;
       bool known = false;

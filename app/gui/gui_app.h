@@ -19,6 +19,7 @@ struct GuiOptions {
   std::string language;         ///< empty: from the environment (LANGUAGE / LANG), else "en".
   std::string locale_dir;       ///< empty: the build's locale folder.
   bool vsync = true;
+  std::string server_url;       ///< the classroom server (empty: the classroom config's, if any).
 };
 
 /// True when a display is there to open a window on (DISPLAY or WAYLAND_DISPLAY set).

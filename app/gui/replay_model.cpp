@@ -94,17 +94,29 @@ bool SameBits(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 Status LoadReplay(curriculum::Database* db, std::int64_t session_id, const ReplayLoadOptions& options,
                   ReplayModel* out, std::atomic<double>* progress, const std::atomic<bool>* cancel) {
   if (db == nullptr || out == nullptr) return Status::Error("LoadReplay: null argument");
-  const std::string what = "session " + std::to_string(session_id);
+  curriculum::RecordedSession recorded;
+  if (Status s = curriculum::ReadRecordedSession(db, session_id, &recorded); !s.ok()) return s;
+  std::vector<curriculum::EventRow> events;
+  if (Status s = db->ListEvents(session_id, &events); !s.ok()) return s;
+  return LoadReplay(recorded, events, options, out, progress, cancel);
+}
+
+Status LoadReplay(const curriculum::RecordedSession& recorded_session, const std::vector<curriculum::EventRow>& events,
+                  const ReplayLoadOptions& options, ReplayModel* out, std::atomic<double>* progress,
+                  const std::atomic<bool>* cancel) {
+  if (out == nullptr) return Status::Error("LoadReplay: null argument");
+  const curriculum::SessionRow& row = recorded_session.session;
+  const std::string what = "session " + (row.id > 0 ? std::to_string(row.id) : row.uuid);
   // 1. The recorded session, its scenario as recorded, the replay's run options.
   auto model = std::make_unique<ReplayModel>();
   model->scenario = std::make_unique<curriculum::LoadedScenario>();
   curriculum::ReplaySetup setup;
-  if (Status s = curriculum::PrepareReplay(db, session_id, "", model->scenario.get(), &setup); !s.ok()) return s;
+  if (Status s = curriculum::PrepareReplay(recorded_session, "", model->scenario.get(), &setup); !s.ok()) return s;
   model->session = setup.session;
   model->rate_hz = setup.run.rate_hz;
   const curriculum::ForceSpec& force = model->scenario->spec.force;
   model->band = {force.band_min_n, force.band_max_n, force.limit_n};
-  if (Status s = db->ListEvents(session_id, &model->events); !s.ok()) return s;
+  model->events = events;
 
   // 2. Re-simulate in virtual time. The consumer runs on this thread right after each tick, so the
   // shape slot holds that tick's rod.
@@ -194,6 +206,29 @@ ReplayLoader::ReplayLoader(std::string db_path, std::int64_t session_id, ReplayL
     if (s.ok()) {
       auto model = std::make_unique<ReplayModel>();
       s = LoadReplay(db.get(), session_id_, options, model.get(), &progress_, &cancel_);
+      if (s.ok()) model_ = std::move(model);
+    }
+    status_ = s;
+    done_.store(true, std::memory_order_release);
+  });
+}
+
+ReplayLoader::ReplayLoader(curriculum::ServerAddress server, std::string uuid, ReplayLoadOptions options)
+    : session_id_(0), uuid_(uuid) {
+  thread_ = std::thread([this, server = std::move(server), uuid = std::move(uuid), options]() {
+    // The session from the classroom server, on this thread's own connection: its row, scenario,
+    // events and recording (checksum checked), then the same re-simulation as a local one.
+    std::unique_ptr<curriculum::ClassroomServer> connection;
+    Status s = curriculum::ClassroomServer::Connect(server, &connection);
+    curriculum::RecordedSession recorded;
+    std::vector<curriculum::EventRow> events;
+    if (s.ok()) s = connection->GetSession(uuid, &recorded.session, &recorded.scenario);
+    if (s.ok()) s = connection->ListEvents(recorded.session.uuid, &events);
+    if (s.ok()) s = connection->ReadRecording(recorded.session.uuid, &recorded.samples);
+    connection.reset();
+    if (s.ok()) {
+      auto model = std::make_unique<ReplayModel>();
+      s = LoadReplay(recorded, events, options, model.get(), &progress_, &cancel_);
       if (s.ok()) model_ = std::move(model);
     }
     status_ = s;

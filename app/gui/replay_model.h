@@ -36,8 +36,10 @@
 #include <Eigen/Geometry>
 
 #include "pliant/core/status.h"
+#include "pliant/curriculum/classroom.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
+#include "pliant/curriculum/session_run.h"
 #include "pliant/haptics/live_run.h"
 #include "pliant/haptics/servo_client.h"
 
@@ -126,15 +128,23 @@ core::Status LoadReplay(curriculum::Database* db, std::int64_t session_id, const
                         ReplayModel* out, std::atomic<double>* progress = nullptr,
                         const std::atomic<bool>* cancel = nullptr);
 
-/// LoadReplay on a worker thread with its own connection to `db_path`.
+/// The same from a session read anywhere (the station's file, the classroom server) and its events.
+core::Status LoadReplay(const curriculum::RecordedSession& recorded, const std::vector<curriculum::EventRow>& events,
+                        const ReplayLoadOptions& options, ReplayModel* out, std::atomic<double>* progress = nullptr,
+                        const std::atomic<bool>* cancel = nullptr);
+
+/// LoadReplay on a worker thread with its own connection to `db_path`, or to the classroom server.
 class ReplayLoader {
  public:
   ReplayLoader(std::string db_path, std::int64_t session_id, ReplayLoadOptions options = {});
+  /// Session `uuid` (or a unique prefix) fetched from the classroom server as `server`'s account.
+  ReplayLoader(curriculum::ServerAddress server, std::string uuid, ReplayLoadOptions options = {});
   ~ReplayLoader();  ///< cancels and joins.
   ReplayLoader(const ReplayLoader&) = delete;
   ReplayLoader& operator=(const ReplayLoader&) = delete;
 
-  std::int64_t session_id() const { return session_id_; }
+  std::int64_t session_id() const { return session_id_; }  ///< 0 for a session of the server
+  const std::string& uuid() const { return uuid_; }         ///< the server's session ("" for a local one)
   bool done() const { return done_.load(std::memory_order_acquire); }
   double progress() const { return progress_.load(std::memory_order_relaxed); }
   /// After done(): the load's status, and the model (moved out once; null on failure).
@@ -145,6 +155,7 @@ class ReplayLoader {
 
  private:
   std::int64_t session_id_;
+  std::string uuid_;
   std::atomic<bool> done_{false};
   std::atomic<bool> cancel_{false};
   std::atomic<double> progress_{0.0};

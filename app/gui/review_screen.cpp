@@ -11,6 +11,7 @@
 
 #include <imgui.h>
 
+#include "../classroom_config.h"
 #include "app_context.h"
 #include "force_plot.h"
 #include "fonts.h"
@@ -60,10 +61,16 @@ std::string NextDay(const std::string& day) {
   return buf;
 }
 
+// A session as the screen names it: its id on this station, the first 8 digits of its UUID for a
+// session of the classroom server.
+std::string SessionLabel(const curriculum::SessionRow& session) {
+  return session.id > 0 ? std::to_string(session.id) : session.uuid.substr(0, 8);
+}
+
 // Where a session's export goes unless the user names a file: exports/ beside the database.
-std::string DefaultExportPath(const AppContext& ctx, std::int64_t session_id) {
+std::string DefaultExportPath(const AppContext& ctx, const curriculum::SessionRow& session) {
   const std::filesystem::path dir = std::filesystem::path(ctx.db_path).parent_path() / "exports";
-  return (dir / ("session-" + std::to_string(session_id) + ".mp4")).string();
+  return (dir / ("session-" + SessionLabel(session) + ".mp4")).string();
 }
 
 // "2026-12-18T15:22:00.123Z" -> "2026-12-18 15:22".
@@ -216,14 +223,42 @@ class ReviewScreen final : public Screen {
     }
     if (action == "export_video") return ActExportVideo(ctx, args);
     if (action == "export_png") return ActExportPng(ctx, args);
+    if (action == "sign_in") {
+      if (Status s = CheckKeys(action, args, {"login", "password"}); !s.ok()) return s;
+      std::string login, password;
+      if (Status s = GetString(action, args, "login", true, &login); !s.ok()) return s;
+      if (Status s = GetString(action, args, "password", true, &password); !s.ok()) return s;
+      return SignIn(ctx, login, password);
+    }
+    if (action == "sign_out") {
+      if (Status s = CheckKeys(action, args, {}); !s.ok()) return s;
+      SignOut(ctx);
+      return Status::Ok();
+    }
+    if (action == "source") {
+      if (Status s = CheckKeys(action, args, {"source"}); !s.ok()) return s;
+      std::string source;
+      if (Status s = GetString(action, args, "source", true, &source); !s.ok()) return s;
+      if (source != "station" && source != "classroom")
+        return Status::Error(kAction + std::string("source: \"source\" must be \"station\" or \"classroom\" (got \"") + source + "\")");
+      if (source == "classroom" && !ctx.classroom) return Status::Error(kAction + std::string("source: sign in to the classroom server first"));
+      classroom_source_ = source == "classroom";
+      RefreshLists(ctx);
+      return Status::Ok();
+    }
     return Status::Error(kAction + std::string("unknown action \"") + action +
-                         "\" (filter, open, seek, play, pause, export_video, export_png)");
+                         "\" (filter, open, seek, play, pause, export_video, export_png, sign_in, sign_out, source)");
   }
 
-  void Annotate(const AppContext&, json* out) const override {
+  void Annotate(const AppContext& ctx, json* out) const override {
     json& o = *out;
     o["sessions"] = sessions_.size();
     o["session_id"] = model_ ? model_->session.id : 0;
+    o["session_uuid"] = model_ ? model_->session.uuid : "";
+    o["replay_bit_identical"] = model_ ? model_->first_mismatch_tick < 0 : false;
+    o["classroom"] = {{"configured", !ctx.classroom_url.empty()}, {"signed_in", ctx.classroom != nullptr},
+                      {"user", ctx.classroom ? ctx.classroom_account.user : std::string()}, {"kind", ctx.classroom_kind},
+                      {"source", classroom_source_ ? "classroom" : "station"}};
     o["time_s"] = time_s_;
     o["duration_s"] = model_ ? model_->duration_s() : 0.0;
     o["playing"] = playing_;
@@ -259,9 +294,18 @@ class ReviewScreen final : public Screen {
   void RefreshLists(AppContext& ctx) {
     sessions_.clear();
     trainees_.clear();
-    if (ctx.db == nullptr) return;
     curriculum::SessionFilter f = filter_;
     if (!f.until.empty()) f.until = NextDay(f.until);  // inclusive day
+    if (classroom_source_ && ctx.classroom) {
+      // Every station's sessions that the signed-in account may read (the server's rules).
+      if (Status s = ctx.classroom->ListSessions(f, cohort_, &sessions_); !s.ok()) ctx.Error(s.message());
+      std::reverse(sessions_.begin(), sessions_.end());
+      if (Status s = ctx.classroom->ListTrainees(&trainees_); !s.ok()) ctx.Error(s.message());
+      for (const curriculum::SessionRow& r : sessions_) RequestGlyphs(r.trainee + r.scenario + r.station);
+      for (const curriculum::TraineeRow& t : trainees_) RequestGlyphs(t.name + t.cohort);
+      return;
+    }
+    if (ctx.db == nullptr) return;
     if (Status s = ctx.db->ListSessions(f, &sessions_); !s.ok()) ctx.Error(s.message());
     std::reverse(sessions_.begin(), sessions_.end());  // newest first
     if (Status s = ctx.db->ListTrainees(&trainees_); !s.ok()) ctx.Error(s.message());
@@ -287,8 +331,54 @@ class ReviewScreen final : public Screen {
     loader_ = std::make_unique<ReplayLoader>(ctx.db_path, id);
     load_error_.clear();
     selected_ = id;
+    selected_uuid_.clear();
     playing_ = false;
     return Status::Ok();
+  }
+
+  Status OpenRemote(AppContext& ctx, const std::string& uuid) {
+    if (exporter_) return Status::Error(kAction + std::string("open: a video export is running; wait for it to end"));
+    if (!ctx.classroom) return Status::Error(kAction + std::string("open: not signed in to the classroom server"));
+    loader_ = std::make_unique<ReplayLoader>(ctx.classroom_account, uuid);
+    load_error_.clear();
+    selected_ = 0;
+    selected_uuid_ = uuid;
+    playing_ = false;
+    return Status::Ok();
+  }
+
+  // Signs in to the classroom server as `login` (a refused password is counted on the server
+  // through the station's account); the list then shows the classroom's sessions.
+  Status SignIn(AppContext& ctx, const std::string& login, const std::string& password) {
+    if (ctx.classroom_url.empty())
+      return Status::Error(kAction + std::string("sign_in: no classroom server is configured (pliant gui --server URL, "
+                                                 "or the classroom config)"));
+    if (login.empty()) return Status::Error(kAction + std::string("sign_in: the login is empty"));
+    curriculum::ServerAddress a;
+    a.url = ctx.classroom_url;
+    a.user = login;
+    a.password = password;
+    a.connect_timeout_s = 3;
+    std::unique_ptr<curriculum::ClassroomServer> server;
+    if (Status s = ConnectToServer(a, &server); !s.ok()) return s;
+    curriculum::ServerStatus st;
+    if (Status s = server->Status(&st); !s.ok()) return s;
+    if (st.schema_version == 0) return Status::Error(server->describe() + ": not a Pliant classroom server (pliant server init)");
+    ctx.classroom = std::move(server);
+    ctx.classroom_account = a;
+    ctx.classroom_kind = st.kind;
+    classroom_source_ = true;
+    std::memset(password_buf_, 0, sizeof password_buf_);
+    RefreshLists(ctx);
+    return Status::Ok();
+  }
+
+  void SignOut(AppContext& ctx) {
+    ctx.classroom.reset();
+    ctx.classroom_account = curriculum::ServerAddress();
+    ctx.classroom_kind.clear();
+    classroom_source_ = false;
+    RefreshLists(ctx);
   }
 
   void Play(double speed) {
@@ -315,11 +405,11 @@ class ReviewScreen final : public Screen {
         // The export's default: a named file in an exports folder beside the database, shown
         // with its folder (a bare "replay.mp4" went to whatever the working directory was).
         if (!path_edited_) {
-          const std::string def = DefaultExportPath(ctx, model_->session.id);
+          const std::string def = DefaultExportPath(ctx, model_->session);
           std::snprintf(path_buf_, sizeof path_buf_, "%s", def.c_str());
         }
         playing_ = false;
-        ctx.Say(N_("Replay loaded: session"), std::to_string(model_->session.id));
+        ctx.Say(N_("Replay loaded: session"), SessionLabel(model_->session));
       } else {
         load_error_ = loader_->status().message();
         ctx.Error(load_error_);
@@ -357,7 +447,9 @@ class ReviewScreen final : public Screen {
 
   Status ActFilter(AppContext& ctx, const json& args) {
     const std::string a = "filter";
-    if (Status s = CheckKeys(a, args, {"trainee", "scenario", "since", "until"}); !s.ok()) return s;
+    if (Status s = CheckKeys(a, args, {"trainee", "scenario", "since", "until", "cohort"}); !s.ok()) return s;
+    std::string cohort;
+    if (Status s = GetString(a, args, "cohort", false, &cohort); !s.ok()) return s;
     curriculum::SessionFilter f;
     if (Status s = GetString(a, args, "trainee", false, &f.trainee); !s.ok()) return s;
     if (Status s = GetString(a, args, "scenario", false, &f.scenario); !s.ok()) return s;
@@ -369,6 +461,8 @@ class ReviewScreen final : public Screen {
         return Status::Error(kAction + a + ": \"" + key + "\" must be a date YYYY-MM-DD (got \"" + value + "\")");
     }
     filter_ = f;
+    cohort_ = cohort;
+    std::snprintf(cohort_buf_, sizeof cohort_buf_, "%s", cohort_.c_str());
     SyncFilterInputs();
     RefreshLists(ctx);
     return Status::Ok();
@@ -383,7 +477,10 @@ class ReviewScreen final : public Screen {
     if (v.is_string() && v.get<std::string>() == "latest") {
       RefreshLists(ctx);
       if (sessions_.empty()) return Status::Error(kAction + a + ": \"latest\": no session matches the filter");
+      if (sessions_.front().id == 0) return OpenRemote(ctx, sessions_.front().uuid);
       id = sessions_.front().id;
+    } else if (v.is_string() && classroom_source_) {
+      return OpenRemote(ctx, v.get<std::string>());  // a UUID or its first 8+ digits
     } else if (v.is_number_integer() && v.get<long long>() > 0) {
       id = v.get<std::int64_t>();
     } else {
@@ -453,8 +550,49 @@ class ReviewScreen final : public Screen {
     std::snprintf(until_buf_, sizeof until_buf_, "%s", filter_.until.c_str());
   }
 
+  // The classroom server: sign in, and choose whose sessions the list shows.
+  void DrawClassroom(AppContext& ctx, bool* changed) {
+    if (ctx.classroom_url.empty()) return;
+    if (!ImGui::CollapsingHeader(_("Classroom server"), ImGuiTreeNodeFlags_DefaultOpen)) return;
+    if (!ctx.classroom) {
+      ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x * 0.5f);
+      ImGui::InputText(_("Login"), login_buf_, sizeof login_buf_);
+      ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x * 0.5f);
+      const bool enter = ImGui::InputText(_("Password"), password_buf_, sizeof password_buf_,
+                                          ImGuiInputTextFlags_Password | ImGuiInputTextFlags_EnterReturnsTrue);
+      ImGui::SameLine();
+      if (ImGui::Button(_("Sign in")) || enter) {
+        if (Status s = SignIn(ctx, login_buf_, password_buf_); !s.ok()) ctx.Error(s.message());
+        else ctx.Say(N_("Signed in as"), ctx.classroom_account.user);
+      }
+      return;
+    }
+    ImGui::TextWrapped("%s %s (%s)", _("Signed in as"), ctx.classroom_account.user.c_str(), KindLabel(ctx.classroom_kind));
+    ImGui::SameLine();
+    if (ImGui::SmallButton(_("Sign out"))) SignOut(ctx);
+    if (!ctx.classroom) return;
+    if (ImGui::RadioButton(_("This station"), !classroom_source_)) classroom_source_ = false, *changed = true;
+    ImGui::SameLine();
+    if (ImGui::RadioButton(_("Classroom"), classroom_source_)) classroom_source_ = true, *changed = true;
+    if (classroom_source_) {
+      ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x * 0.4f);
+      if (ImGui::InputText(_("Cohort"), cohort_buf_, sizeof cohort_buf_)) cohort_ = cohort_buf_, *changed = true;
+    }
+    ImGui::Separator();
+  }
+
+  static const char* KindLabel(const std::string& kind) {
+    if (kind == "trainee") return _("trainee");
+    if (kind == "instructor") return _("instructor");
+    if (kind == "admin") return _("administrator");
+    if (kind == "station") return _("station");
+    if (kind == "owner") return _("owner");
+    return _("no account");
+  }
+
   void DrawList(AppContext& ctx) {
     bool changed = false;
+    DrawClassroom(ctx, &changed);
     // Filters: trainee and scenario from what exists, dates typed.
     const std::string any = _("(any)");
     ImGui::SetNextItemWidth(ImGui::GetContentRegionAvail().x * 0.6f);
@@ -493,6 +631,7 @@ class ReviewScreen final : public Screen {
     // The list, newest first; a click opens the replay.
     const ImGuiTableFlags tf = ImGuiTableFlags_RowBg | ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_ScrollY |
                                ImGuiTableFlags_SizingStretchProp;
+    const bool remote = classroom_source_ && ctx.classroom;
     if (ImGui::BeginTable("sessions", 5, tf, ImVec2(0, 0))) {
       ImGui::TableSetupScrollFreeze(0, 1);
       // Weights by what the columns hold (a date, names, a number, a status word), so that no
@@ -506,13 +645,17 @@ class ReviewScreen final : public Screen {
       for (const curriculum::SessionRow& r : sessions_) {
         ImGui::TableNextRow();
         ImGui::TableNextColumn();
-        ImGui::PushID(static_cast<int>(r.id));
+        if (r.id > 0) ImGui::PushID(static_cast<int>(r.id));
+        else ImGui::PushID(r.uuid.c_str());
         const std::string when = ShortTime(r.started);
-        if (ImGui::Selectable(when.c_str(), selected_ == r.id,
+        const bool selected = r.id > 0 ? selected_ == r.id : (!selected_uuid_.empty() && selected_uuid_ == r.uuid);
+        if (ImGui::Selectable(when.c_str(), selected,
                               ImGuiSelectableFlags_SpanAllColumns | ImGuiSelectableFlags_AllowItemOverlap) &&
             !exporter_) {
-          if (Status s = Open(ctx, r.id); !s.ok()) ctx.Error(s.message());
+          if (Status s = r.id > 0 ? Open(ctx, r.id) : OpenRemote(ctx, r.uuid); !s.ok()) ctx.Error(s.message());
         }
+        // A classroom session's station, on hover (a sixth column would cut the date at 1280x800).
+        if (remote && ImGui::IsItemHovered()) ImGui::SetTooltip("%s: %s", _("Station"), r.station.c_str());
         ImGui::PopID();
         ImGui::TableNextColumn();
         ImGui::TextWrapped("%s", r.trainee.c_str());  // a long name wraps in its column
@@ -534,7 +677,8 @@ class ReviewScreen final : public Screen {
 
   void DrawReplay(AppContext& ctx) {
     if (loader_) {
-      ImGui::Text("%s %lld ...", _("Loading session"), static_cast<long long>(loader_->session_id()));
+      ImGui::Text("%s %s ...", _("Loading session"),
+                  loader_->session_id() > 0 ? std::to_string(loader_->session_id()).c_str() : loader_->uuid().substr(0, 8).c_str());
       ImGui::ProgressBar(static_cast<float>(loader_->progress()), ImVec2(-1, 0));
     }
     if (!load_error_.empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.3f, 1), "%s", load_error_.c_str());
@@ -546,8 +690,9 @@ class ReviewScreen final : public Screen {
       return;
     }
     const ReplayModel& m = *model_;
-    ImGui::Text("%s %lld: %s, %s, %s", _("Session"), static_cast<long long>(m.session.id), m.session.trainee.c_str(),
-                m.session.scenario.c_str(), ShortTime(m.session.started).c_str());
+    ImGui::Text("%s %s: %s, %s, %s%s", _("Session"), SessionLabel(m.session).c_str(), m.session.trainee.c_str(),
+                m.session.scenario.c_str(), ShortTime(m.session.started).c_str(),
+                m.session.station.empty() ? "" : (std::string(" (") + _("Station") + ": " + m.session.station + ")").c_str());
     const float avail_w = ImGui::GetContentRegionAvail().x;
     const float avail_h = ImGui::GetContentRegionAvail().y;
     const float plot_h = std::max(120.0f, avail_h * 0.22f);
@@ -701,6 +846,12 @@ class ReviewScreen final : public Screen {
   std::vector<curriculum::SessionRow> sessions_;
   std::vector<curriculum::TraineeRow> trainees_;
   std::int64_t selected_ = 0;
+  std::string selected_uuid_;           // a session of the classroom server
+  bool classroom_source_ = false;       // the list shows the classroom server's sessions
+  std::string cohort_;
+  char login_buf_[64] = "";
+  char password_buf_[128] = "";
+  char cohort_buf_[101] = "";
   std::unique_ptr<ReplayLoader> loader_;
   std::string load_error_;
   std::unique_ptr<ReplayModel> model_;

@@ -73,12 +73,15 @@ CREATE TABLE scenarios(
   added timestamptz NOT NULL DEFAULT now());
 CREATE INDEX scenarios_name ON scenarios(name, added);
 
+-- A station is its file's id and the account it pushes with: a station installed from a copied
+-- disk image has its original's file id, under its own account.
 CREATE TABLE stations(
-  id uuid PRIMARY KEY,
+  id uuid NOT NULL,
   login text NOT NULL DEFAULT current_user,
   first_seen timestamptz NOT NULL DEFAULT now(),
   last_seen timestamptz NOT NULL DEFAULT now(),
-  clock_skew_s double precision NOT NULL DEFAULT 0);
+  clock_skew_s double precision NOT NULL DEFAULT 0,
+  PRIMARY KEY (id, login));
 
 CREATE TABLE sessions(
   uuid uuid PRIMARY KEY,
@@ -698,7 +701,7 @@ core::Status ClassroomServer::PushSession(Database& db, std::int64_t session_id,
     // The station's clock against the server's: a station whose clock is off still sorts right.
     s = m.Exec(what + ": station heartbeat",
                "INSERT INTO stations(id, clock_skew_s) VALUES ($1, extract(epoch FROM now()) - $2::double precision) "
-               "ON CONFLICT (id) DO UPDATE SET last_seen = now(), clock_skew_s = excluded.clock_skew_s",
+               "ON CONFLICT (id, login) DO UPDATE SET last_seen = now(), clock_skew_s = excluded.clock_skew_s",
                {Text(station_id),
                 Real(std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count() +
                      m.clock_offset_s)});
@@ -710,7 +713,7 @@ core::Status ClassroomServer::PushSession(Database& db, std::int64_t session_id,
                "SELECT $1, $2, $3, $4, $5, $6, "
                "  CASE WHEN $6 ~ '^\\d{4}-\\d\\d-\\d\\dT' THEN $6::timestamptz + make_interval(secs => st.clock_skew_s) END, "
                "  $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17, $18, $19, $20, $21, $22, $23, $24, st.clock_skew_s "
-               "FROM stations st WHERE st.id = $2 ON CONFLICT (uuid) DO NOTHING",
+               "FROM stations st WHERE st.id = $2 AND st.login = current_user ON CONFLICT (uuid) DO NOTHING",
                {Text(row.uuid), Text(station_id), Int(row.id), Text(row.trainee), Text(scenario.hash), Text(row.started),
                 Text(row.ended), Text(SessionStatusName(row.status)), Text(row.device), Bool(row.realtime),
                 Real(row.rate_hz), Text(row.script), Int(row.ticks), Real(row.duration_s), Text(row.settings_json),
@@ -719,6 +722,11 @@ core::Status ClassroomServer::PushSession(Database& db, std::int64_t session_id,
                 Text(row.quality_json), Bool(row.trustworthy), Int(static_cast<std::int64_t>(chunks.size())),
                 Int(recorded_ticks), Text(result->sha256)});
     if (!s.ok()) return s;
+    // Ours? Another station's row (it won the race to insert it) is not visible to this one.
+    s = m.Exec(what + ": checking its row", "SELECT 1 FROM sessions WHERE uuid = $1", {Text(row.uuid)}, &r);
+    if (!s.ok()) return s;
+    if (PQntuples(r.get()) != 1)
+      return m.Error(what + " is being pushed by another station account (not complete yet); it will finish it");
     s = tx.Commit(what);
     if (!s.ok()) return s;
   }

@@ -8,10 +8,15 @@
 #include <libpq-fe.h>
 #include <sqlite3.h>
 #include <signal.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <mutex>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -134,6 +139,87 @@ struct Cluster {
   ~Cluster() {
     if (own) Run("stop");
   }
+};
+
+// A TCP relay between the station and the server, whose connections can be cut: the network
+// between a station and the server, as a test can break it (every relayed connection is reset).
+class Relay {
+ public:
+  explicit Relay(int server_port) : server_port_(server_port) {
+    listen_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = 0;
+    bind(listen_, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+    listen(listen_, 16);
+    socklen_t len = sizeof(a);
+    getsockname(listen_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+    accept_thread_ = std::thread([this] { AcceptLoop(); });
+  }
+  ~Relay() {
+    stop_ = true;
+    shutdown(listen_, SHUT_RDWR);
+    close(listen_);
+    Cut();
+    accept_thread_.join();
+    for (std::thread& t : pumps_) t.join();
+  }
+  int port() const { return port_; }
+  /// Resets every relayed connection (the relay keeps accepting new ones: the network is back).
+  void Cut() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (int fd : fds_) shutdown(fd, SHUT_RDWR);
+  }
+
+ private:
+  void AcceptLoop() {
+    while (!stop_) {
+      const int client = accept(listen_, nullptr, nullptr);
+      if (client < 0) return;
+      const int upstream = socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in a{};
+      a.sin_family = AF_INET;
+      a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      a.sin_port = htons(static_cast<std::uint16_t>(server_port_));
+      if (connect(upstream, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+        close(client);
+        close(upstream);
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      fds_.push_back(client);
+      fds_.push_back(upstream);
+      pumps_.emplace_back([client, upstream] {
+        char buffer[65536];
+        pollfd p[2] = {{client, POLLIN, 0}, {upstream, POLLIN, 0}};
+        for (;;) {
+          if (poll(p, 2, 200) < 0) break;
+          bool done = false;
+          for (int k = 0; k < 2 && !done; ++k) {
+            if ((p[k].revents & (POLLIN | POLLHUP | POLLERR)) == 0) continue;
+            const ssize_t n = read(p[k].fd, buffer, sizeof(buffer));
+            if (n <= 0) done = true;
+            for (ssize_t off = 0; !done && off < n;) {
+              const ssize_t w = write(p[1 - k].fd, buffer + off, static_cast<std::size_t>(n - off));
+              if (w <= 0) done = true;
+              else off += w;
+            }
+          }
+          if (done) break;
+        }
+        close(client);
+        close(upstream);
+      });
+    }
+  }
+  int server_port_ = 0, port_ = 0, listen_ = -1;
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;
+  std::vector<int> fds_;
+  std::vector<std::thread> pumps_;
+  std::thread accept_thread_;
 };
 
 class ClassroomTest : public ::testing::Test {
@@ -393,6 +479,8 @@ TEST_F(ClassroomTest, TheSameSessionFromTwoStationsAtOnceIsStoredOnce) {
   ASSERT_TRUE(r2.ok()) << r2.message();
   // One of them stored it; the other found it there, or found it being pushed and left it.
   EXPECT_EQ(rep1.sessions_pushed + rep2.sessions_pushed, 1) << rep1.sessions_pushed << " " << rep2.sessions_pushed;
+  for (const SyncReport* rep : {&rep1, &rep2})
+    for (const std::string& e : rep->errors) EXPECT_NE(e.find("being pushed by"), std::string::npos) << e;
   // A second round: the station that left it now finds it complete with its own checksum.
   for (const auto& [name, address] : {std::pair{"s1", a1}, std::pair{"s2", a2}}) {
     auto db = Station(name);
@@ -464,6 +552,48 @@ TEST_F(ClassroomTest, AServerCrashMidPushLosesNothingAndThePushResumes) {
   ASSERT_TRUE(db->GetSession(id, &row).ok());
   EXPECT_EQ(Query(check->handle(), "SELECT recording_sha256 FROM sessions WHERE uuid = '" + row.uuid + "'"),
             RecordingSha256(chunks));
+}
+
+TEST_F(ClassroomTest, ANetworkCutMidPushEndsTheSyncAndTheNextSyncResumes) {
+  auto admin = InitAsOwner();
+  ASSERT_TRUE(admin);
+  ServerAddress station_account = Account(*admin, "station1", AccountKind::kStation);
+  // The station reaches the server through a relay that the test cuts mid-push.
+  Relay relay(std::stoi(ReadLine(fs::path(cluster_.dir) / "port")));
+  station_account.url = "postgresql://127.0.0.1:" + std::to_string(relay.port()) + "/" + dbname_;
+  auto db = Station("s1");
+  const std::int64_t id = AddSession(*db, "Ada", "", 12000);
+  auto station = Connect(station_account);
+  ASSERT_TRUE(station);
+  bool cut = false;
+  SyncReport report;
+  const auto t0 = std::chrono::steady_clock::now();
+  core::Status s = station->Sync(*db, [&](const PushProgress& p) {
+    if (!cut && p.chunks_done >= 50) {
+      cut = true;
+      relay.Cut();
+    }
+  }, &report);
+  EXPECT_FALSE(s.ok());
+  EXPECT_TRUE(cut);
+  EXPECT_FALSE(station->connected());
+  // Ended by the cut, not by a timeout (a hang guard, not a speed assertion).
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 60.0);
+  std::string server_id;
+  ASSERT_TRUE(admin->ServerId(&server_id).ok());
+  std::vector<std::int64_t> unpushed;
+  ASSERT_TRUE(db->ListUnpushed(server_id, &unpushed).ok());
+  EXPECT_EQ(unpushed, std::vector<std::int64_t>{id});
+  EXPECT_EQ(Count(admin->handle(), "chunks"), "50");
+  // The network is back: the next sync sends the other 70 chunks.
+  station = Connect(station_account);
+  ASSERT_TRUE(station);
+  s = station->Sync(*db, nullptr, &report);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(report.sessions_pushed, 1);
+  EXPECT_EQ(report.chunks_sent, 70);
+  EXPECT_EQ(Count(admin->handle(), "sessions", "complete"), "1");
+  EXPECT_EQ(Count(admin->handle(), "chunks"), "120");
 }
 
 TEST_F(ClassroomTest, AnUnreachableServerIsAClearErrorAndNothingIsMarkedPushed) {

@@ -15,7 +15,9 @@ add_executable(pliant_gui_tests
   view3d_test.cpp
   virtual_stylus_test.cpp
 )
-target_link_libraries(pliant_gui_tests PRIVATE pliant_gui GTest::gtest_main)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+target_link_libraries(pliant_gui_tests PRIVATE pliant_gui PkgConfig::LIBPQ GTest::gtest_main)
 target_compile_definitions(pliant_gui_tests PRIVATE
   PLIANT_EXE="$<TARGET_FILE:pliant>"
   PLIANT_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
@@ -29,4 +31,7 @@ pliant_target_defaults(pliant_gui_tests)
 # Every test process gets a display (discovery needs none, but the emulator is used for both).
 set_target_properties(pliant_gui_tests PROPERTIES
   CROSSCOMPILING_EMULATOR "${CMAKE_CURRENT_SOURCE_DIR}/with_display.sh")
-gtest_discover_tests(pliant_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The classroom review test needs the real PostgreSQL of the fixture classroom_server (the others
+# do not use it; the cluster is shared and started once).
+gtest_discover_tests(pliant_gui_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+  FIXTURES_REQUIRED classroom_server ENVIRONMENT "PLIANT_TEST_PG_DIR=${PLIANT_TEST_PG_DIR}")

@@ -20,7 +20,12 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <fstream>
+#include <libpq-fe.h>
+#include <random>
+
 #include "gui/app_context.h"
+#include "pliant/curriculum/classroom.h"
 #include "gui/screen.h"
 #include "gui/view3d.h"
 #include "recorded_session.h"
@@ -290,6 +295,92 @@ TEST_F(ReviewScreenTest, ExportsWriteFilesThatReadBack) {
   const core::Status no_path = Act("export_png", json::object());
   ASSERT_FALSE(no_path.ok());
   EXPECT_NE(no_path.message().find("\"path\""), std::string::npos);
+}
+
+
+// Issue 16, item 5: the Review screen against the classroom server. The recorded session is pushed
+// by a station account; an instructor signs in on the screen, the list shows the classroom's
+// session (with its station), and its replay, fetched from the server, re-simulates bit for bit.
+TEST_F(ReviewScreenTest, AnInstructorSignsInAndReplaysASessionFromTheClassroomServer) {
+  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
+  if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
+    GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
+  std::string su;
+  std::getline(std::ifstream(fs::path(pg) / "url"), su);
+  const std::string tag = "r" + std::to_string(std::random_device{}() % 100000000);
+  PGconn* c = PQconnectdb(su.c_str());
+  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+  PQclear(PQexec(c, ("CREATE DATABASE review_" + tag).c_str()));
+  PQfinish(c);
+  curriculum::ServerAddress owner;
+  owner.url = su.substr(0, su.rfind('/') + 1) + "review_" + tag;
+  std::unique_ptr<curriculum::ClassroomServer> admin;
+  ASSERT_TRUE(curriculum::ClassroomServer::Connect(owner, &admin).ok());
+  ASSERT_TRUE(admin->Init(nullptr, nullptr).ok());
+  // The recorded session's trainee and cohort, as the instructor is assigned to review.
+  std::vector<curriculum::TraineeRow> trainees;
+  ASSERT_TRUE(ctx_.db->ListTrainees(&trainees).ok());
+  ASSERT_FALSE(trainees.empty());
+  ASSERT_TRUE(admin->AddAccount(tag + "_station", curriculum::AccountKind::kStation, "station-password", "", "").ok());
+  ASSERT_TRUE(admin->AddAccount(tag + "_ines", curriculum::AccountKind::kInstructor, "ines-password", "", "").ok());
+  ASSERT_TRUE(admin->AssignCohort(tag + "_ines", trainees[0].cohort).ok());
+  {
+    // Push from a copy of the station's file (the recorded one stays as the other tests read it).
+    const fs::path copy = fs::path(ctx_.db_path).parent_path() / ("classroom_" + tag + ".db");
+    fs::copy_file(ctx_.db_path, copy, fs::copy_options::overwrite_existing);
+    std::unique_ptr<curriculum::Database> db;
+    ASSERT_TRUE(curriculum::Database::Open(copy.string(), false, &db).ok());
+    curriculum::ServerAddress station = owner;
+    station.user = tag + "_station";
+    station.password = "station-password";
+    std::unique_ptr<curriculum::ClassroomServer> s;
+    ASSERT_TRUE(curriculum::ClassroomServer::Connect(station, &s).ok());
+    curriculum::SyncReport report;
+    const core::Status st = s->Sync(*db, nullptr, &report);
+    ASSERT_TRUE(st.ok()) << st.message();
+    ASSERT_EQ(report.sessions_pushed, 1);
+  }
+  // The screen, with the server configured but nobody signed in: the station's own list.
+  ctx_.classroom_url = owner.url;
+  screen_->Enter(ctx_);
+  Frame();
+  json f = Facts();
+  EXPECT_TRUE(f["classroom"]["configured"].get<bool>());
+  EXPECT_FALSE(f["classroom"]["signed_in"].get<bool>());
+  EXPECT_EQ(f["classroom"]["source"], "station");
+  // A wrong password is refused, by the server.
+  const core::Status wrong = Act("sign_in", {{"login", tag + "_ines"}, {"password", "not-her-password"}});
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.message().find("password authentication failed"), std::string::npos) << wrong.message();
+  EXPECT_FALSE(Facts()["classroom"]["signed_in"].get<bool>());
+  EXPECT_FALSE(Act("source", {{"source", "classroom"}}).ok());
+  // Signed in: the classroom's sessions, this one with its station.
+  const core::Status in = Act("sign_in", {{"login", tag + "_ines"}, {"password", "ines-password"}});
+  ASSERT_TRUE(in.ok()) << in.message();
+  Frame();
+  f = Facts();
+  EXPECT_TRUE(f["classroom"]["signed_in"].get<bool>());
+  EXPECT_EQ(f["classroom"]["kind"], "instructor");
+  EXPECT_EQ(f["classroom"]["source"], "classroom");
+  EXPECT_EQ(f["sessions"], 1);
+  ASSERT_TRUE(Act("filter", {{"cohort", trainees[0].cohort + "-other"}}).ok());
+  EXPECT_EQ(Facts()["sessions"], 0);
+  ASSERT_TRUE(Act("filter", {{"cohort", trainees[0].cohort}}).ok());
+  EXPECT_EQ(Facts()["sessions"], 1);
+  ASSERT_TRUE(Act("open", {{"session", "latest"}}).ok());
+  WaitIdle();
+  f = Facts();
+  EXPECT_EQ(f["load_error"], "");
+  EXPECT_EQ(f["session_id"], 0);
+  EXPECT_EQ(f["session_uuid"].get<std::string>().size(), 36u);
+  EXPECT_TRUE(f["replay_bit_identical"].get<bool>()) << "the replay fetched from the server must match its recording";
+  EXPECT_GT(f["ticks"].get<std::int64_t>(), 1000);
+  cv::imwrite((out_ / "classroom_replay.png").string(), Pixels());
+  // Back to this station's own list; signing out forgets the connection.
+  ASSERT_TRUE(Act("source", {{"source", "station"}}).ok());
+  EXPECT_EQ(Facts()["classroom"]["source"], "station");
+  ASSERT_TRUE(Act("sign_out").ok());
+  EXPECT_FALSE(Facts()["classroom"]["signed_in"].get<bool>());
 }
 
 }  // namespace
