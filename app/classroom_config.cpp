@@ -3,10 +3,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "pliant/core/json_nesting.h"
 
 namespace pliant::app {
 namespace {
@@ -47,25 +45,11 @@ core::Status LoadClassroomConfig(ClassroomConfig* out, bool* found) {
   std::stringstream text;
   text << in.rdbuf();
   if (!in.good() && !in.eof()) return core::Status::Error(path + ": cannot read the classroom config");
-  const std::string body = text.str();
-  if (core::JsonNestingExceeded(body) >= 0) return core::Status::Error(path + ": " + core::JsonNestingRule());
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(body);
-  } catch (const nlohmann::json::exception& e) {
-    return core::Status::Error(path + ": not valid JSON (" + std::string(e.what()) + ")");
-  }
-  if (!j.is_object()) return core::Status::Error(path + ": the classroom config must be a JSON object");
-  for (const auto& [key, value] : j.items()) {
-    std::string* field = key == "server" ? &out->server : key == "user" ? &out->user
-                         : key == "password_file" ? &out->password_file : nullptr;
-    if (field == nullptr)
-      return core::Status::Error(path + ": unknown field \"" + key + "\" (known: server, user, password_file)");
-    if (!value.is_string() || value.get<std::string>().empty())
-      return core::Status::Error(path + ": \"" + key + "\" must be a non-empty string");
-    *field = value.get<std::string>();
-  }
-  if (out->server.empty()) return core::Status::Error(path + ": \"server\" is required (the classroom server's URL)");
+  curriculum::ClassroomConfigFields fields;
+  if (core::Status s = curriculum::ParseClassroomConfig(text.str(), path, &fields); !s.ok()) return s;
+  out->server = fields.server;
+  out->user = fields.user;
+  out->password_file = fields.password_file;
   out->path = path;
   *found = true;
   return core::Status::Ok();

@@ -3,8 +3,12 @@
 
 #include "pliant/curriculum/classroom.h"
 
+#include "pliant/core/json_nesting.h"
+
 #include <libpq-fe.h>
 #include <openssl/evp.h>
+
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -314,6 +318,59 @@ bool Ok(const Result& r) {
 
 }  // namespace
 
+core::Status DescribeServerUrl(const std::string& url, const std::string& user_override, std::string* describe) {
+  describe->clear();
+  if (url.empty()) return core::Status::Error("server URL is empty");
+  if (url.find('\0') != std::string::npos) return core::Status::Error("server URL contains a NUL byte");
+  // What to call the server in messages: user@host:port/dbname, from libpq's own parse of the URL.
+  char* parse_error = nullptr;
+  PQconninfoOption* parsed = PQconninfoParse(url.c_str(), &parse_error);
+  if (parsed == nullptr) {
+    std::string why = FirstLine(parse_error);
+    if (parse_error != nullptr) PQfreemem(parse_error);
+    return core::Status::Error("server URL is not a PostgreSQL connection string: " +
+                               (why.empty() ? std::string("out of memory") : why));
+  }
+  std::string host, port, dbname, user = user_override;
+  for (PQconninfoOption* o = parsed; o->keyword != nullptr; ++o) {
+    if (o->val == nullptr) continue;
+    if (std::strcmp(o->keyword, "host") == 0 || (std::strcmp(o->keyword, "hostaddr") == 0 && host.empty())) host = o->val;
+    else if (std::strcmp(o->keyword, "port") == 0) port = o->val;
+    else if (std::strcmp(o->keyword, "dbname") == 0) dbname = o->val;
+    else if (std::strcmp(o->keyword, "user") == 0 && user.empty()) user = o->val;
+  }
+  PQconninfoFree(parsed);
+  *describe = (user.empty() ? std::string() : user + "@") + (host.empty() ? "localhost" : host) +
+              (port.empty() ? std::string() : ":" + port) + "/" + dbname;
+  return core::Status::Ok();
+}
+
+core::Status ParseClassroomConfig(const std::string& text, const std::string& source, ClassroomConfigFields* out) {
+  *out = ClassroomConfigFields();
+  if (core::JsonNestingExceeded(text) >= 0) return core::Status::Error(source + ": " + core::JsonNestingRule());
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    return core::Status::Error(source + ": not valid JSON (" + std::string(e.what()) + ")");
+  }
+  if (!j.is_object()) return core::Status::Error(source + ": the classroom config must be a JSON object");
+  for (const auto& [key, value] : j.items()) {
+    std::string* field = key == "server" ? &out->server : key == "user" ? &out->user
+                         : key == "password_file" ? &out->password_file : nullptr;
+    if (field == nullptr)
+      return core::Status::Error(source + ": unknown field \"" + key + "\" (known: server, user, password_file)");
+    if (!value.is_string() || value.get<std::string>().empty())
+      return core::Status::Error(source + ": \"" + key + "\" must be a non-empty string");
+    *field = value.get<std::string>();
+  }
+  if (out->server.empty()) return core::Status::Error(source + ": \"server\" is required (the classroom server's URL)");
+  std::string describe;
+  if (core::Status s = DescribeServerUrl(out->server, out->user, &describe); !s.ok())
+    return core::Status::Error(source + ": \"server\": " + s.message());
+  return core::Status::Ok();
+}
+
 const char* AccountKindName(AccountKind kind) {
   switch (kind) {
     case AccountKind::kTrainee: return "trainee";
@@ -418,27 +475,9 @@ core::Status ClassroomServer::Connect(const ServerAddress& address, std::unique_
   out->reset();
   if (failure != nullptr) *failure = ConnectFailure::kOther;
   if (address.url.empty()) return core::Status::Error("server: no URL (give --server URL or set it in the classroom config)");
-  // What to call the server in messages: user@host:port/dbname, from libpq's own parse of the URL.
-  char* parse_error = nullptr;
-  PQconninfoOption* parsed = PQconninfoParse(address.url.c_str(), &parse_error);
-  if (parsed == nullptr) {
-    std::string why = FirstLine(parse_error);
-    if (parse_error != nullptr) PQfreemem(parse_error);
-    return core::Status::Error("server URL is not a PostgreSQL connection string: " + why);
-  }
-  std::string host, port, dbname, user = address.user;
-  for (PQconninfoOption* o = parsed; o->keyword != nullptr; ++o) {
-    if (o->val == nullptr) continue;
-    if (std::strcmp(o->keyword, "host") == 0 || (std::strcmp(o->keyword, "hostaddr") == 0 && host.empty())) host = o->val;
-    else if (std::strcmp(o->keyword, "port") == 0) port = o->val;
-    else if (std::strcmp(o->keyword, "dbname") == 0) dbname = o->val;
-    else if (std::strcmp(o->keyword, "user") == 0 && user.empty()) user = o->val;
-  }
-  PQconninfoFree(parsed);
   std::unique_ptr<ClassroomServer> server(new ClassroomServer());
   Impl& m = *server->impl_;
-  m.describe = (user.empty() ? std::string() : user + "@") + (host.empty() ? "localhost" : host) +
-               (port.empty() ? std::string() : ":" + port) + "/" + dbname;
+  if (core::Status s = DescribeServerUrl(address.url, address.user, &m.describe); !s.ok()) return s;
   // Later keywords override the URL's (expand_dbname = 1); a network cut is noticed within ~10 s
   // (TCP keepalives and tcp_user_timeout) instead of hanging a push.
   const std::string timeout = std::to_string(address.connect_timeout_s > 0 ? address.connect_timeout_s : 5);

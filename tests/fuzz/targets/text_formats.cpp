@@ -12,6 +12,7 @@
 
 #include "../fuzz_target.h"
 #include "pliant/core/rod_config.h"
+#include "pliant/curriculum/classroom.h"
 #include "pliant/curriculum/scenario.h"
 #include "pliant/haptics/replay_device.h"
 #include "pliant/haptics/scene.h"
@@ -124,6 +125,45 @@ PLIANT_FUZZ_TARGET(pose_trace) {
   // Accepted: what the replay device will play is finite with non-decreasing times.
   const pliant::core::Status valid = pliant::haptics::ValidateTimedPoses(poses, source);
   PLIANT_FUZZ_CHECK(valid.ok(), valid.message());
+  pliant::fuzz::NoteAccepted();
+  return 0;
+}
+
+// The station's classroom config (issue 16): refused with the file's name, or accepted with a
+// server URL that libpq parses and that the description never shows a password of.
+PLIANT_FUZZ_TARGET(classroom_config) {
+  const std::string source = "fuzz_classroom.json";
+  pliant::curriculum::ClassroomConfigFields fields;
+  const pliant::core::Status s = pliant::curriculum::ParseClassroomConfig(Text(data, size), source, &fields);
+  if (!s.ok()) {
+    CheckRefusal(s, source);
+    return 0;
+  }
+  PLIANT_FUZZ_CHECK(!fields.server.empty(), "accepted without a server");
+  std::string describe;
+  PLIANT_FUZZ_CHECK(pliant::curriculum::DescribeServerUrl(fields.server, fields.user, &describe).ok(), fields.server);
+  pliant::fuzz::NoteAccepted();
+  return 0;
+}
+
+// A server URL as a user types it (--server, the config): libpq's own parser (PQconninfoParse)
+// on any bytes, and the description it gives never carries the URL's password.
+PLIANT_FUZZ_TARGET(server_url) {
+  const std::string url = Text(data, size);
+  std::string describe;
+  const pliant::core::Status s = pliant::curriculum::DescribeServerUrl(url, "", &describe);
+  if (!s.ok()) {
+    PLIANT_FUZZ_CHECK(!s.message().empty(), url);
+    return 0;
+  }
+  PLIANT_FUZZ_CHECK(!describe.empty(), url);
+  // "password=SECRET": the secret must not reach the description.
+  const std::size_t pw = url.find("password=");
+  if (pw != std::string::npos) {
+    std::string secret = url.substr(pw + 9);
+    secret = secret.substr(0, secret.find_first_of(" &'"));
+    if (secret.size() >= 6) PLIANT_FUZZ_CHECK(describe.find(secret) == std::string::npos, describe);
+  }
   pliant::fuzz::NoteAccepted();
   return 0;
 }

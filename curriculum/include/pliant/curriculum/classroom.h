@@ -94,6 +94,19 @@ struct SyncReport {
   double seconds = 0.0;
 };
 
+/// A station's classroom config (app/classroom_config.h reads the file): the server's URL, the
+/// station's account and its password file.
+struct ClassroomConfigFields {
+  std::string server, user, password_file;
+};
+/// Parses the config's JSON text; errors start with `source` and name the field and the rule
+/// (unknown fields, wrong types, a missing "server", nesting beyond core::JsonNestingExceeded's).
+core::Status ParseClassroomConfig(const std::string& text, const std::string& source, ClassroomConfigFields* out);
+
+/// Reads a server URL as libpq does (PQconninfoParse) without connecting: `*describe` becomes
+/// "user@host:port/dbname" (never the password). Errors say why the URL is not one.
+core::Status DescribeServerUrl(const std::string& url, const std::string& user_override, std::string* describe);
+
 /// SHA-256 (hex) of a recording: its chunk blobs concatenated in chunk order. The server computes
 /// the same with sha256(string_agg(data ORDER BY chunk)).
 std::string RecordingSha256(const std::vector<ChunkRow>& chunks);
