@@ -13,12 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "classroom_config.h"
 #include "cli_args.h"
 #include "exit_codes.h"
 #include "json_print.h"
 #include "number_text.h"
 #include "plot.h"
 #include "pliant/core/json_nesting.h"
+#include "pliant/curriculum/classroom.h"
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/scenario.h"
 
@@ -33,6 +35,7 @@ using nlohmann::json;
 
 constexpr const char* kReportUsage =
     "usage: pliant report SESSION --out DIR [--db FILE] [--format md|html] [--json]\n"
+    "       pliant report UUID --out DIR --server URL [--user LOGIN] [--password-file F] ...\n"
     "\n"
     "Writes a session's report to DIR (created when missing): report.md (or report.html) with\n"
     "the scenario, trainee, date, status, total and score breakdown, the quality stamp (with a\n"
@@ -47,6 +50,9 @@ constexpr const char* kReportUsage =
     "  --db FILE        the database (default: $XDG_DATA_HOME/pliant/pliant.db, else\n"
     "                   ~/.local/share/pliant/pliant.db)\n"
     "  --format F       md (default) or html\n"
+    "  --server URL     the session from the classroom server (its UUID or first 8+ hex digits;\n"
+    "                   the learning curve then spans every station); --user LOGIN and\n"
+    "                   --password-file F sign in (docs/DATABASE.md)\n"
     "  --json           print what was written as one JSON object\n"
     "  -h, --help       this help\n"
     "\n"
@@ -63,7 +69,7 @@ int Fail(const std::string& message) {
 }
 
 struct ReportArgs {
-  std::string session, db, out, format = "md";
+  std::string session, db, out, format = "md", server, user, password_file;
   bool json = false;
 };
 
@@ -82,12 +88,16 @@ int ParseArgs(const std::vector<std::string>& args, ReportArgs* a) {
       continue;
     }
     std::string name, value;
-    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--out", "--format"}, &seen, &name, &value);
+    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--out", "--format", "--server", "--user", "--password-file"},
+                                                        &seen, &name, &value);
         !error.empty()) {
       return Usage(error);
     }
     if (value.empty()) return Usage(name + " needs a non-empty value");
     if (name == "--db") a->db = value;
+    else if (name == "--server") a->server = value;
+    else if (name == "--user") a->user = value;
+    else if (name == "--password-file") a->password_file = value;
     else if (name == "--out") a->out = value;
     else if (name == "--format") {
       if (value != "md" && value != "html") return Usage("--format must be md or html (got \"" + value + "\")");
@@ -180,6 +190,13 @@ PlotColor EventColor(const std::string& kind) {
   if (kind == "target_reached" || kind == "site_probed" || kind == "working_length") return {44, 160, 44};
   if (kind == "time_limit") return {90, 90, 90};
   return {214, 39, 40};
+}
+
+// A session as a report names it: its id on this station, its UUID's first 8 digits on the server.
+std::string SessionLabel(const SessionRow& s) { return s.id > 0 ? std::to_string(s.id) : s.uuid.substr(0, 8); }
+// Whether a learning-curve point is this session.
+bool SamePoint(const curriculum::LearningPoint& p, const SessionRow& s) {
+  return s.id > 0 ? p.session_id == s.id : (!s.uuid.empty() && p.uuid == s.uuid);
 }
 
 // Everything the report shows, gathered before anything is written.
@@ -330,7 +347,7 @@ std::string BuildDocument(const ReportData& d, bool html, const std::string& for
                             : !d.scenario_row.title.empty()  ? d.scenario_row.title
                                                              : s.scenario;
   Doc doc(html);
-  doc.Heading(1, title + ": session " + std::to_string(s.id));
+  doc.Heading(1, title + ": session " + SessionLabel(s));
   for (const std::string& w : d.warnings) doc.Warning(w);
   doc.Table({"", ""},
             {{"trainee", s.trainee},
@@ -463,7 +480,7 @@ std::string BuildDocument(const ReportData& d, bool html, const std::string& for
   doc.Image(force_png, "handle force magnitude over time");
   doc.Heading(2, "Learning curve");
   bool on_curve = false;
-  for (const curriculum::LearningPoint& p : d.curve) on_curve = on_curve || p.session_id == s.id;
+  for (const curriculum::LearningPoint& p : d.curve) on_curve = on_curve || SamePoint(p, s);
   doc.Para(std::to_string(d.curve.size()) + " scored attempt" + (d.curve.size() == 1 ? "" : "s") + " of " +
            s.trainee + " on " + s.scenario + (on_curve ? ", this one highlighted." : "; this session has no score, so it is not on the curve."));
   doc.Image(curve_png, "totals per attempt");
@@ -472,7 +489,7 @@ std::string BuildDocument(const ReportData& d, bool html, const std::string& for
 
 PlotSpec ForcePlot(const ReportData& d) {
   PlotSpec p;
-  p.title = "Session " + std::to_string(d.session.id) + ": handle force |F|";
+  p.title = "Session " + SessionLabel(d.session) + ": handle force |F|";
   p.x_label = "time (s)";
   p.y_label = "|F| (N)";
   p.y_from_zero = true;
@@ -519,7 +536,7 @@ PlotSpec CurvePlot(const ReportData& d) {
     s.y.push_back(lp.total);
     // Untrustworthy attempts: a hollow grey ring around the point.
     if (!lp.trustworthy) p.points.push_back({static_cast<double>(i + 1), lp.total, {127, 127, 127}, 7, false, "untrusted"});
-    if (lp.session_id == d.session.id)
+    if (SamePoint(lp, d.session))
       p.points.push_back({static_cast<double>(i + 1), lp.total, {255, 127, 14}, 7, true, "this session"});
   }
   // Half an attempt of room on each side so the first and last points are not on the frame.
@@ -548,22 +565,43 @@ struct TempFiles {
 int RunReportCommand(const std::vector<std::string>& args) {
   ReportArgs a;
   if (const int code = ParseArgs(args, &a); code >= 0) return code;
+  const bool remote = !a.server.empty() || !a.user.empty();
+  if (remote && !a.db.empty()) return Usage("--db and --server name two different databases: give one");
   std::int64_t id = 0;
-  if (!ParseInteger(a.session, &id) || id < 1)
+  if (!remote && (!ParseInteger(a.session, &id) || id < 1))
     return Usage("SESSION must be a session id, an integer >= 1 (got \"" + a.session + "\")");
 
   // 1. The database and the session: every input read before anything is written.
-  const std::string db_path = a.db.empty() ? Database::DefaultPath() : a.db;
-  std::error_code ec;
-  if (!fs::exists(db_path, ec)) return Fail("no database at " + db_path + " (give --db FILE, or record a session with pliant run)");
-  if (fs::is_directory(db_path, ec)) return Fail(db_path + " is a directory, not a database file");
-  std::unique_ptr<Database> db;
-  if (core::Status st = Database::Open(db_path, /*create=*/false, &db); !st.ok()) return Fail(st.message());
   ReportData d;
-  if (core::Status st = db->GetSession(id, &d.session); !st.ok())
-    return Fail("session " + std::to_string(id) + ": " + st.message() + " (in " + db_path + ")");
-  if (core::Status st = db->GetScenario(d.session.scenario_id, &d.scenario_row); !st.ok())
-    return Fail("session " + std::to_string(id) + ": its scenario: " + st.message());
+  std::string db_path;
+  std::unique_ptr<Database> db;
+  std::unique_ptr<curriculum::ClassroomServer> server;
+  if (remote) {
+    curriculum::ServerAddress address;
+    bool configured = false;
+    if (core::Status st = ResolveServer(a.server, a.user, a.password_file, &address, &configured); !st.ok())
+      return Fail(st.message());
+    if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
+    curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
+    if (core::Status st = ConnectToServer(address, &server, &failure); !st.ok()) {
+      std::cerr << "pliant report: " << st.message() << "\n";
+      return ConnectExitCode(failure);
+    }
+    db_path = "server " + server->describe();
+    if (core::Status st = server->GetSession(a.session, &d.session, &d.scenario_row); !st.ok()) return Fail(st.message());
+  } else {
+    db_path = a.db.empty() ? Database::DefaultPath() : a.db;
+    std::error_code ec;
+    if (!fs::exists(db_path, ec)) return Fail("no database at " + db_path + " (give --db FILE, or record a session with pliant run)");
+    if (fs::is_directory(db_path, ec)) return Fail(db_path + " is a directory, not a database file");
+    if (core::Status st = Database::Open(db_path, /*create=*/false, &db); !st.ok()) return Fail(st.message());
+    if (core::Status st = db->GetSession(id, &d.session); !st.ok())
+      return Fail("session " + std::to_string(id) + ": " + st.message() + " (in " + db_path + ")");
+    if (core::Status st = db->GetScenario(d.session.scenario_id, &d.scenario_row); !st.ok())
+      return Fail("session " + std::to_string(id) + ": its scenario: " + st.message());
+  }
+  const std::string label = SessionLabel(d.session);
+  std::error_code ec;
   // The stored scenario text gives the title, the force band, the limit, the weights and the
   // probing sites' reference depths. The full parse also checks the scene's mesh files; when they
   // moved, the few fields the report needs are read from the stored JSON (docs/SCENARIOS.md).
@@ -602,12 +640,16 @@ int RunReportCommand(const std::vector<std::string>& args) {
   };
   parse_stored(d.session.breakdown_json, "score breakdown", &d.breakdown);
   parse_stored(d.session.quality_json, "quality stamp", &d.quality);
-  if (core::Status st = db->ListEvents(id, &d.events); !st.ok()) return Fail(st.message());
-  if (core::Status st = db->ReadRecording(id, &d.samples); !st.ok()) {
+  if (core::Status st = remote ? server->ListEvents(d.session.uuid, &d.events) : db->ListEvents(id, &d.events); !st.ok())
+    return Fail(st.message());
+  if (core::Status st = remote ? server->ReadRecording(d.session.uuid, &d.samples) : db->ReadRecording(id, &d.samples);
+      !st.ok()) {
     d.samples.clear();
     d.warnings.push_back("the recording could not be read, the force plot is empty: " + st.message());
   }
-  if (core::Status st = db->LearningCurve(d.session.trainee_id, d.session.scenario, &d.curve); !st.ok())
+  if (core::Status st = remote ? server->LearningCurve(d.session.trainee, d.session.scenario, &d.curve)
+                               : db->LearningCurve(d.session.trainee_id, d.session.scenario, &d.curve);
+      !st.ok())
     return Fail(st.message());
 
   // 2. The output directory.
@@ -647,11 +689,11 @@ int RunReportCommand(const std::vector<std::string>& args) {
 
   // 4. What was written.
   for (const std::string& w : d.warnings) std::cerr << "pliant report: warning: session " << id << ": " << w << "\n";
-  for (const std::string& n : d.notes) std::cerr << "pliant report: note: session " << id << ": " << n << "\n";
+  for (const std::string& n : d.notes) std::cerr << "pliant report: note: session " << label << ": " << n << "\n";
   if (a.json) {
     json files = json::array();
     for (const auto& m : moves) files.push_back(m.second.string());
-    const json j = {{"session", id},
+    const json j = {{"session", remote ? json(d.session.uuid) : json(id)},
                     {"database", db_path},
                     {"out", out.string()},
                     {"format", a.format},
@@ -666,7 +708,7 @@ int RunReportCommand(const std::vector<std::string>& args) {
     std::cout << JsonText(j, 2) << "\n";
     return kExitOk;
   }
-  std::cout << "report of session " << id << " (" << d.session.scenario << ", " << d.session.trainee << ")";
+  std::cout << "report of session " << label << " (" << d.session.scenario << ", " << d.session.trainee << ")";
   if (d.session.has_score) std::cout << ", total " << Fixed(d.session.total, 1) << (d.session.trustworthy ? "" : " (NOT TRUSTWORTHY)");
   std::cout << "\n";
   for (const auto& m : moves) std::cout << "  wrote " << m.second.string() << "\n";

@@ -1037,6 +1037,27 @@ core::Status ClassroomServer::GetSession(const std::string& uuid, SessionRow* ou
   return core::Status::Ok();
 }
 
+core::Status ClassroomServer::LearningCurve(const std::string& trainee, const std::string& scenario,
+                                            std::vector<LearningPoint>* out) {
+  out->clear();
+  Result r;
+  core::Status s = impl_->Exec("reading the learning curve",
+                               "SELECT s.uuid, s.started, s.total, s.trustworthy FROM sessions s "
+                               "JOIN scenarios c ON c.hash = s.scenario_hash WHERE s.complete AND s.has_score AND "
+                               "s.trainee = $1 AND c.name = $2 ORDER BY s.started_server, s.started, s.uuid",
+                               {Text(trainee), Text(scenario)}, &r);
+  if (!s.ok()) return s;
+  for (int i = 0; i < PQntuples(r.get()); ++i) {
+    LearningPoint p;
+    p.uuid = PQgetvalue(r.get(), i, 0);
+    p.started = PQgetvalue(r.get(), i, 1);
+    p.total = std::strtod(PQgetvalue(r.get(), i, 2), nullptr);
+    p.trustworthy = PQgetvalue(r.get(), i, 3)[0] == 't';
+    out->push_back(std::move(p));
+  }
+  return core::Status::Ok();
+}
+
 core::Status ClassroomServer::ListEvents(const std::string& uuid, std::vector<EventRow>* out) {
   out->clear();
   Result r;

@@ -1068,14 +1068,14 @@ core::Status Database::LearningCurve(std::int64_t trainee_id, const std::string&
   out->clear();
   Statement st;
   core::Status s = st.Prepare(impl_->db,
-                              "SELECT s.id, s.started, sc.total, sc.trustworthy FROM sessions s "
+                              "SELECT s.id, s.started, sc.total, sc.trustworthy, coalesce(s.uuid, '') FROM sessions s "
                               "JOIN scores sc ON sc.session_id = s.id JOIN scenarios c ON c.id = s.scenario_id "
                               "WHERE s.trainee_id = ?1 AND c.name = ?2 ORDER BY s.started, s.id");
   if (!s.ok()) return s;
   st.Bind(1, trainee_id);
   st.Bind(2, scenario);
   int rc;
-  while ((rc = st.Step()) == SQLITE_ROW) out->push_back({st.Int64(0), st.Text(1), st.Double(2), st.Int64(3) != 0});
+  while ((rc = st.Step()) == SQLITE_ROW) out->push_back({st.Int64(0), st.Text(4), st.Text(1), st.Double(2), st.Int64(3) != 0});
   if (rc != SQLITE_DONE) return impl_->Sql("reading the learning curve");
   return core::Status::Ok();
 }

@@ -148,6 +148,19 @@ TEST_F(ClassroomCommands, ASchoolSharesOneServer) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("not one this account may read"), std::string::npos) << r.err;
 
+  // A report of that session from the server: its learning curve spans both stations' attempts.
+  r = Pliant({"report", uuid.substr(0, 8), "--server", url_, "--user", ines, "--password-file", "ines.pw", "--out",
+              "report", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json report = json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(report.is_object()) << r.out;
+  EXPECT_EQ(report["session"], uuid);
+  EXPECT_EQ(report["attempts"], 2);  // Ada's attempts on station 1 and station 2
+  EXPECT_GT(report["recorded_ticks"].get<int>(), 1000);
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "report.md"));
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "learning_curve.png"));
+  EXPECT_NE(ReadAll(dir_ / "report" / "report.md").find("2 scored attempts"), std::string::npos);
+
   // Status as the instructor, over TLS.
   r = Pliant({"server", "status", url_, "--user", ines, "--password-file", "ines.pw", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;

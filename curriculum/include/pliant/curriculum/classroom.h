@@ -160,6 +160,9 @@ class ClassroomServer {
   core::Status GetSession(const std::string& uuid, SessionRow* out, ScenarioRow* scenario);
   core::Status ListEvents(const std::string& uuid, std::vector<EventRow>* out);
   core::Status ReadRecording(const std::string& uuid, std::vector<haptics::ServoSample>* out);
+  /// Scored complete sessions of trainee `trainee` (name) on scenario `scenario` (name) from every
+  /// station, oldest first (by the server's placement of their start).
+  core::Status LearningCurve(const std::string& trainee, const std::string& scenario, std::vector<LearningPoint>* out);
 
   /// The id Init made (pliant_meta.server_id); the key a station's `pushes` rows use.
   core::Status ServerId(std::string* out);

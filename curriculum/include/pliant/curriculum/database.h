@@ -155,7 +155,8 @@ struct SessionFilter {
 
 /// One point of a learning curve.
 struct LearningPoint {
-  std::int64_t session_id = 0;
+  std::int64_t session_id = 0;  ///< 0 for a point of the classroom server (see uuid)
+  std::string uuid;
   std::string started;
   double total = 0.0;
   bool trustworthy = true;
