@@ -2,12 +2,14 @@
 
 #include <unistd.h>
 
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "app_paths.h"
 #include "classroom_config.h"
 #include "cli_args.h"
 #include "exit_codes.h"
@@ -57,7 +59,10 @@ constexpr const char* kSyncUsage =
     "Pushes every finished session of the station's database that the classroom server does not\n"
     "have yet (row, score, events and the whole recording; idempotent and resumable: an interrupted\n"
     "push continues where it stopped), every scenario, then pulls the trainees and scenarios the\n"
-    "station lacks. Progress goes to stderr.\n"
+    "station lacks. The newest version of each pulled scenario is also written beside the database\n"
+    "(scenarios/NAME.json, where the app lists a station's own) unless a local edit is there; one\n"
+    "whose scene uses meshes of the station that made it is noted, not written. Progress goes to\n"
+    "stderr.\n"
     "\n"
     "options:\n"
     "  --server URL       the server (default: the classroom config's)\n"
@@ -286,8 +291,15 @@ int RunSyncCommand(const std::vector<std::string>& args) {
                 << (tty && p.chunks_done != p.chunks_total ? "" : "\n") << std::flush;
     }
   };
+  // Pulled scenarios also go where the app lists a station's own (beside the database), except
+  // the shipped names, which a user file may not shadow.
+  curriculum::SyncOptions options;
+  options.scenario_dir = (std::filesystem::path(db_path).parent_path() / "scenarios").string();
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(AssetDir() / "scenarios", ec))
+    if (e.path().extension() == ".json") options.skip_names.push_back(e.path().stem().string());
   curriculum::SyncReport report;
-  const core::Status s = server->Sync(*db, progress, &report);
+  const core::Status s = server->Sync(*db, progress, &report, options);
   if (as_json) {
     std::cout << JsonText(json{{"server", server->describe()},
                                {"db", db_path},
@@ -301,6 +313,9 @@ int RunSyncCommand(const std::vector<std::string>& args) {
                                {"scenarios_pushed", report.scenarios_pushed},
                                {"scenarios_pulled", report.scenarios_pulled},
                                {"trainees_pulled", report.trainees_pulled},
+                               {"scenario_files_written", report.scenario_files_written},
+                               {"scenario_dir", options.scenario_dir},
+                               {"notes", report.notes},
                                {"errors", report.errors},
                                {"seconds", report.seconds}},
                           2)
@@ -310,8 +325,10 @@ int RunSyncCommand(const std::vector<std::string>& args) {
               << Fixed(static_cast<double>(report.bytes_sent) / 1e6, 2) << " MB)"
               << (report.sessions_already_there > 0 ? ", " + std::to_string(report.sessions_already_there) + " already there" : "")
               << ", " << report.scenarios_pushed << " scenarios; pulled " << report.trainees_pulled << " trainees, "
-              << report.scenarios_pulled << " scenarios; " << Fixed(report.seconds, 2) << " s\n";
+              << report.scenarios_pulled << " scenarios (" << report.scenario_files_written << " written to "
+              << options.scenario_dir << "); " << Fixed(report.seconds, 2) << " s\n";
   }
+  for (const std::string& n : report.notes) std::cerr << "pliant sync: note: " << n << "\n";
   for (const std::string& e : report.errors) std::cerr << "pliant sync: " << e << "\n";
   if (!s.ok()) return Failed("sync", s.message() + " (run pliant sync again to resume)", server.get());
   return report.sessions_failed > 0 ? kExitBadInput : kExitOk;

@@ -10,7 +10,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -526,7 +531,11 @@ core::Status ClassroomServer::Init(int* from_version, int* to_version) {
     s = m.Exec("init: taking the migration lock", "SELECT pg_advisory_xact_lock($1)", {Int(kMigrationLock)});
     if (!s.ok()) return s;
     Result r;
-    s = m.Exec("init: reading the schema version", "SELECT to_regclass('public.pliant_meta') IS NOT NULL", {}, &r);
+    // A scan of the catalog, not to_regclass: that takes no lock, so it may not see a table that
+    // another init committed while this one waited for the advisory lock (it did, in a test).
+    s = m.Exec("init: reading the schema version",
+               "SELECT EXISTS (SELECT 1 FROM pg_catalog.pg_tables WHERE schemaname = 'public' AND tablename = 'pliant_meta')",
+               {}, &r);
     if (!s.ok()) return s;
     int version = 0;
     if (PQgetvalue(r.get(), 0, 0)[0] == 't') {
@@ -847,7 +856,110 @@ core::Status ClassroomServer::PushSession(Database& db, std::int64_t session_id,
   return db.MarkPushed(session_id, server_id, result->sha256);
 }
 
-core::Status ClassroomServer::Sync(Database& db, const PushProgressFn& progress, SyncReport* report) {
+namespace {
+
+// Writes `text` to `path` through a temporary file and a rename: the app never lists half a file.
+core::Status WriteFileAtomic(const std::filesystem::path& path, const std::string& text) {
+  std::error_code ec;
+  std::filesystem::create_directories(path.parent_path(), ec);
+  const std::filesystem::path tmp = path.string() + ".sync-tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out) return core::Status::Error(tmp.string() + ": cannot write");
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    return core::Status::Error(path.string() + ": cannot write (" + ec.message() + ")");
+  }
+  return core::Status::Ok();
+}
+
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Scenario names the app accepts as file names (the editor's rule).
+bool PlainName(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (char c : name)
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-')) return false;
+  return true;
+}
+
+// The newest server version of each scenario name written into the station's scenario folder.
+void WriteScenarioFiles(const std::vector<ScenarioRow>& by_added, const SyncOptions& options, SyncReport* report) {
+  namespace fs = std::filesystem;
+  std::map<std::string, std::vector<const ScenarioRow*>> versions;
+  for (const ScenarioRow& r : by_added) versions[r.name].push_back(&r);
+  for (const auto& [name, rows] : versions) {
+    if (std::find(options.skip_names.begin(), options.skip_names.end(), name) != options.skip_names.end()) continue;
+    if (!PlainName(name)) {
+      report->notes.push_back("scenario \"" + name + "\": not written (a file name must match [a-z0-9_-]{1,64})");
+      continue;
+    }
+    const ScenarioRow& newest = *rows.back();
+    std::string scene_ref;
+    nlohmann::json scene;
+    try {
+      scene_ref = nlohmann::json::parse(newest.content).at("scene").get<std::string>();
+      if (scene_ref.rfind("@scenes/", 0) != 0) scene = nlohmann::json::parse(newest.scene_content);
+    } catch (const std::exception&) {
+      report->notes.push_back("scenario " + name + ": not written (its stored text has no readable scene)");
+      continue;
+    }
+    // A scene of the station's own: only one whose meshes every station has (shipped, "@...").
+    if (scene_ref.rfind("@scenes/", 0) != 0) {
+      bool portable = scene_ref == "scenes/" + fs::path(scene_ref).filename().string() && scene.is_object();
+      std::string local_mesh;
+      if (portable && scene.contains("objects") && scene["objects"].is_array()) {
+        for (const auto& o : scene["objects"]) {
+          if (o.is_object() && o.contains("mesh") && o["mesh"].is_string() &&
+              o["mesh"].get<std::string>().rfind("@", 0) != 0) {
+            portable = false;
+            local_mesh = o["mesh"].get<std::string>();
+          }
+        }
+      }
+      if (!portable) {
+        report->notes.push_back("scenario " + name + ": not written (its scene uses meshes of the station that made it" +
+                                (local_mesh.empty() ? std::string() : ": " + local_mesh) + "; copy them, or run it from the database)");
+        continue;
+      }
+    }
+    const fs::path file = fs::path(options.scenario_dir) / (name + ".json");
+    std::error_code ec;
+    if (fs::exists(file, ec)) {
+      const std::string have = ReadText(file);
+      if (have == newest.content) continue;  // up to date
+      bool older = false;
+      for (const ScenarioRow* r : rows) older = older || r->content == have;
+      if (!older) {
+        report->notes.push_back(file.string() + ": kept (it differs from every version on the server: a local edit; "
+                                "it reaches the server when a session runs it or at the next sync)");
+        continue;
+      }
+    }
+    if (scene_ref.rfind("@scenes/", 0) != 0) {
+      if (core::Status s = WriteFileAtomic(fs::path(options.scenario_dir) / scene_ref, newest.scene_content); !s.ok()) {
+        report->notes.push_back("scenario " + name + ": " + s.message());
+        continue;
+      }
+    }
+    if (core::Status s = WriteFileAtomic(file, newest.content); !s.ok()) {
+      report->notes.push_back("scenario " + name + ": " + s.message());
+      continue;
+    }
+    ++report->scenario_files_written;
+  }
+}
+
+}  // namespace
+
+core::Status ClassroomServer::Sync(Database& db, const PushProgressFn& progress, SyncReport* report,
+                                   const SyncOptions& options) {
   Impl& m = *impl_;
   *report = SyncReport();
   const auto t0 = std::chrono::steady_clock::now();
@@ -905,24 +1017,26 @@ core::Status ClassroomServer::Sync(Database& db, const PushProgressFn& progress,
   s = m.Exec("pulling scenarios", "SELECT hash, name, title, type, content, scene_content FROM scenarios ORDER BY added, hash",
              {}, &r);
   if (!s.ok()) return s;
+  std::vector<ScenarioRow> on_server;
   for (int i = 0; i < PQntuples(r.get()); ++i) {
-    const std::string hash = PQgetvalue(r.get(), i, 0);
-    bool known = false;
-    for (const ScenarioRow& sc : scenarios) known = known || sc.hash == hash;
-    if (known) continue;
     ScenarioRow row;
-    row.hash = hash;
+    row.hash = PQgetvalue(r.get(), i, 0);
     row.name = PQgetvalue(r.get(), i, 1);
     row.title = PQgetvalue(r.get(), i, 2);
     row.type = PQgetvalue(r.get(), i, 3);
     row.content = PQgetvalue(r.get(), i, 4);
     row.scene_content = PQgetvalue(r.get(), i, 5);
     row.source = "server " + server_id;
+    on_server.push_back(row);
+    bool known = false;
+    for (const ScenarioRow& sc : scenarios) known = known || sc.hash == row.hash;
+    if (known) continue;
     std::int64_t id = 0;
     s = db.UpsertScenario(row, &id);
     if (!s.ok()) return s;
     ++report->scenarios_pulled;
   }
+  if (!options.scenario_dir.empty()) WriteScenarioFiles(on_server, options, report);
   report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return core::Status::Ok();
 }

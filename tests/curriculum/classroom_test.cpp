@@ -21,6 +21,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <regex>
 #include <string>
@@ -40,6 +41,11 @@ std::string ReadLine(const fs::path& p) {
   std::string line;
   std::getline(in, line);
   return line;
+}
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 std::string RandomHex(int digits) {
@@ -733,6 +739,75 @@ TEST_F(ClassroomTest, AStationWhoseClockIsFarOffIsPlacedByServerTime) {
   EXPECT_NEAR(skew, -kAhead, 60.0);
   const double off = std::stod(Query(su, "SELECT abs(extract(epoch FROM started_server - now())) FROM sessions"));
   EXPECT_LT(off, 120.0) << "started_server should be close to the real time of the session";
+}
+
+
+TEST_F(ClassroomTest, AScenarioEditedOnOneStationReachesTheOthersByItsHash) {
+  auto admin = InitAsOwner();
+  ASSERT_TRUE(admin);
+  const ServerAddress a1 = Account(*admin, "station1", AccountKind::kStation);
+  const ServerAddress a2 = Account(*admin, "station2", AccountKind::kStation);
+  auto s1 = Station("s1");
+  auto s2 = Station("s2");
+  auto scenario = [](const std::string& name, const std::string& hash, const std::string& content,
+                     const std::string& scene = "{}") {
+    ScenarioRow r;
+    r.name = name;
+    r.hash = hash;
+    r.content = content;
+    r.scene_content = scene;
+    return r;
+  };
+  const std::string v1 = "{\"scene\": \"@scenes/cavity_molar\", \"title\": \"v1\"}";
+  const std::string v2 = "{\"scene\": \"@scenes/cavity_molar\", \"title\": \"v2\"}";
+  const std::string own_scene = "{\"objects\": [{\"mesh\": \"@anatomy/molar_cavity\"}]}";
+  const std::string local_scene = "{\"objects\": [{\"mesh\": \"scenes/scan.pbk\"}]}";
+  std::int64_t id = 0;
+  auto c1 = Connect(a1);
+  auto c2 = Connect(a2);
+  ASSERT_TRUE(c1 && c2);
+  SyncReport report;
+  SyncOptions options;
+  options.scenario_dir = (dir_ / "s2_scenarios").string();
+  options.skip_names = {"cavity_exploration"};
+  // Station 1 authors v1, station 2 syncs and gets the file.
+  ASSERT_TRUE(s1->UpsertScenario(scenario("my_probe", "h1", v1), &id).ok());
+  ASSERT_TRUE(c1->Sync(*s1, nullptr, &report).ok());
+  ASSERT_TRUE(c2->Sync(*s2, nullptr, &report, options).ok());
+  EXPECT_EQ(report.scenarios_pulled, 1);
+  EXPECT_EQ(report.scenario_files_written, 1);
+  const fs::path file = dir_ / "s2_scenarios" / "my_probe.json";
+  EXPECT_EQ(ReadAll(file), v1);
+  // Station 1 edits it (a new hash), plus a scenario on a scene of its own with procedural meshes,
+  // one on a scanned mesh only it has, and a shipped name: station 2 replaces its v1 with v2.
+  ASSERT_TRUE(s1->UpsertScenario(scenario("my_probe", "h2", v2), &id).ok());
+  ASSERT_TRUE(s1->UpsertScenario(scenario("own_scene", "h3", "{\"scene\": \"scenes/own_scene.json\"}", own_scene), &id).ok());
+  ASSERT_TRUE(s1->UpsertScenario(scenario("scanned", "h4", "{\"scene\": \"scenes/scanned.json\"}", local_scene), &id).ok());
+  ASSERT_TRUE(s1->UpsertScenario(scenario("cavity_exploration", "h5", v1), &id).ok());
+  ASSERT_TRUE(c1->Sync(*s1, nullptr, &report).ok());
+  EXPECT_EQ(report.scenarios_pushed, 4);
+  ASSERT_TRUE(c2->Sync(*s2, nullptr, &report, options).ok());
+  EXPECT_EQ(report.scenarios_pulled, 4);
+  EXPECT_EQ(report.scenario_files_written, 2);  // my_probe v2 and own_scene
+  EXPECT_EQ(ReadAll(file), v2);
+  EXPECT_EQ(ReadAll(dir_ / "s2_scenarios" / "scenes" / "own_scene.json"), own_scene);
+  EXPECT_FALSE(fs::exists(dir_ / "s2_scenarios" / "scanned.json"));
+  EXPECT_FALSE(fs::exists(dir_ / "s2_scenarios" / "cavity_exploration.json"));
+  bool noted = false;
+  for (const std::string& n : report.notes) noted = noted || n.find("scanned: not written") != std::string::npos;
+  EXPECT_TRUE(noted) << ::testing::PrintToString(report.notes);
+  // A local edit on station 2 (text the server has never seen) is kept, and said so.
+  std::ofstream(file) << "{\"scene\": \"@scenes/cavity_molar\", \"title\": \"mine\"}";
+  ASSERT_TRUE(c2->Sync(*s2, nullptr, &report, options).ok());
+  EXPECT_EQ(report.scenario_files_written, 0);
+  EXPECT_EQ(ReadAll(file), "{\"scene\": \"@scenes/cavity_molar\", \"title\": \"mine\"}");
+  noted = false;
+  for (const std::string& n : report.notes) noted = noted || n.find("kept") != std::string::npos;
+  EXPECT_TRUE(noted) << ::testing::PrintToString(report.notes);
+  // Both versions are in station 2's database by hash (a replay of a v1 session finds its text).
+  std::vector<ScenarioRow> rows;
+  ASSERT_TRUE(s2->ListScenarios(&rows).ok());
+  EXPECT_EQ(rows.size(), 5u);
 }
 
 }  // namespace

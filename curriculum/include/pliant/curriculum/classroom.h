@@ -85,11 +85,24 @@ struct PushResult {
   std::string sha256;            ///< the recording's (hex)
 };
 
+/// How Sync pulls scenarios into files (besides the database's scenarios table).
+struct SyncOptions {
+  /// The station's scenario folder (the app lists its *.json; empty: pulled scenarios go to the
+  /// database only). The newest version of each scenario name is written there as NAME.json, with
+  /// its scene as scenes/NAME.json when it is not a shipped one; a file that holds an older version
+  /// is replaced, a file with text the server has never seen (a local edit) is kept.
+  std::string scenario_dir;
+  /// Scenario names never written (the shipped ones: a user file may not shadow them).
+  std::vector<std::string> skip_names;
+};
+
 /// What `pliant sync` did.
 struct SyncReport {
   int sessions_pushed = 0, sessions_already_there = 0, sessions_failed = 0;
   std::int64_t chunks_sent = 0, bytes_sent = 0;
   int scenarios_pushed = 0, scenarios_pulled = 0, trainees_pulled = 0;
+  int scenario_files_written = 0;     ///< into SyncOptions::scenario_dir
+  std::vector<std::string> notes;     ///< scenario files kept or not written, and why
   std::vector<std::string> errors;  ///< one line per failed session
   double seconds = 0.0;
 };
@@ -149,7 +162,8 @@ class ClassroomServer {
                            PushResult* result, int index = 0, int total = 1);
   /// Pushes every finished session not yet on this server (oldest first) and every local scenario,
   /// then pulls the trainees and scenarios the server has and the station lacks.
-  core::Status Sync(Database& db, const PushProgressFn& progress, SyncReport* report);
+  core::Status Sync(Database& db, const PushProgressFn& progress, SyncReport* report,
+                    const SyncOptions& options = SyncOptions());
 
   // ---- Review (what the signed-in account's rules let it read) ----
   /// Trainees (name, cohort), by name.
