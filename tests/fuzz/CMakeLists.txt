@@ -3,7 +3,9 @@
 # - With PLIANT_FUZZ=ON (clang; scripts/fuzz configures it): one libFuzzer binary per target,
 #   pliant_fuzz_<name>, and pliant_fuzz_all to build them.
 set(_fuzz_sources registry.cpp targets/text_formats.cpp targets/binary_formats.cpp)
-set(_fuzz_libs pliant_curriculum pliant_haptics pliant_core ZLIB::ZLIB)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+set(_fuzz_libs pliant_curriculum pliant_haptics pliant_core ZLIB::ZLIB PkgConfig::LIBPQ)
 
 add_executable(pliant_fuzz_replay replay_main.cpp ${_fuzz_sources})
 target_link_libraries(pliant_fuzz_replay PRIVATE ${_fuzz_libs})

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <libpq-fe.h>
+
 #include "../fuzz_target.h"
 #include "pliant/core/rod_config.h"
 #include "pliant/curriculum/classroom.h"
@@ -157,13 +159,27 @@ PLIANT_FUZZ_TARGET(server_url) {
     return 0;
   }
   PLIANT_FUZZ_CHECK(!describe.empty(), url);
-  // "password=SECRET": the secret must not reach the description.
-  const std::size_t pw = url.find("password=");
-  if (pw != std::string::npos) {
-    std::string secret = url.substr(pw + 9);
-    secret = secret.substr(0, secret.find_first_of(" &'"));
-    if (secret.size() >= 6) PLIANT_FUZZ_CHECK(describe.find(secret) == std::string::npos, describe);
+  // The description is exactly user@host:port/dbname of libpq's own parse of the URL, so the
+  // password never reaches it. (The first form of this check looked for "password=" in the text
+  // and was wrong: in "user=ines\xd1password=x" the whole run of bytes is the user name;
+  // tests/fuzz/regressions/server_url.)
+  char* error = nullptr;
+  PQconninfoOption* options = PQconninfoParse(url.c_str(), &error);
+  if (error != nullptr) PQfreemem(error);
+  PLIANT_FUZZ_CHECK(options != nullptr, "DescribeServerUrl accepted what PQconninfoParse refuses: " + url);
+  std::string host, port, dbname, user;
+  for (PQconninfoOption* o = options; o->keyword != nullptr; ++o) {
+    if (o->val == nullptr) continue;
+    const std::string k = o->keyword;
+    if (k == "host" || (k == "hostaddr" && host.empty())) host = o->val;
+    else if (k == "port") port = o->val;
+    else if (k == "dbname") dbname = o->val;
+    else if (k == "user") user = o->val;
   }
+  PQconninfoFree(options);
+  const std::string expected = (user.empty() ? std::string() : user + "@") + (host.empty() ? "localhost" : host) +
+                               (port.empty() ? std::string() : ":" + port) + "/" + dbname;
+  PLIANT_FUZZ_CHECK(describe == expected, describe + " vs " + expected);
   pliant::fuzz::NoteAccepted();
   return 0;
 }
