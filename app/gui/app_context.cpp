@@ -47,6 +47,33 @@ void ScanFolder(const fs::path& dir, bool shipped, AppContext& ctx) {
 
 }  // namespace
 
+core::Status AppContext::SignIn(const std::string& login, const std::string& password) {
+  if (classroom_url.empty())
+    return core::Status::Error("sign in: no classroom server is configured (pliant gui --server URL, or the classroom config)");
+  if (login.empty()) return core::Status::Error("sign in: the login is empty");
+  curriculum::ServerAddress a;
+  a.url = classroom_url;
+  a.user = login;
+  a.password = password;
+  a.connect_timeout_s = 3;
+  std::unique_ptr<curriculum::ClassroomServer> server;
+  if (core::Status s = ConnectToServer(a, &server); !s.ok()) return s;
+  curriculum::ServerStatus st;
+  if (core::Status s = server->Status(&st); !s.ok()) return s;
+  if (st.schema_version == 0)
+    return core::Status::Error(server->describe() + ": not a Pliant classroom server (pliant server init)");
+  classroom = std::move(server);
+  classroom_account = a;
+  classroom_kind = st.kind;
+  return core::Status::Ok();
+}
+
+void AppContext::SignOut() {
+  classroom.reset();
+  classroom_account = curriculum::ServerAddress();
+  classroom_kind.clear();
+}
+
 void AppContext::Say(const char* msgid, const std::string& suffix) {
   status = suffix;
   status_is_error = false;

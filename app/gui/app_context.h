@@ -71,6 +71,12 @@ struct AppContext {
   std::string requested_screen;                     ///< a screen asks the app to switch ("review", ...).
   std::int64_t requested_session = 0;               ///< with requested_screen "review": open its replay.
 
+  /// Signs in to the classroom server (classroom_url) as `login`: connects (a refused password is
+  /// counted on the server through the station's account), reads the account's kind, and keeps
+  /// the connection in `classroom`. Errors name the server and the rule.
+  core::Status SignIn(const std::string& login, const std::string& password);
+  void SignOut();
+
   void Error(const std::string& message);
   void Info(const std::string& message);
   /// A message the app words itself: the msgid (N_) is translated when drawn, so the status bar

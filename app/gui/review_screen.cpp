@@ -296,6 +296,7 @@ class ReviewScreen final : public Screen {
     trainees_.clear();
     curriculum::SessionFilter f = filter_;
     if (!f.until.empty()) f.until = NextDay(f.until);  // inclusive day
+    if (!ctx.classroom) classroom_source_ = false;  // signed out on another screen
     if (classroom_source_ && ctx.classroom) {
       // Every station's sessions that the signed-in account may read (the server's rules).
       if (Status s = ctx.classroom->ListSessions(f, cohort_, &sessions_); !s.ok()) ctx.Error(s.message());
@@ -349,24 +350,9 @@ class ReviewScreen final : public Screen {
 
   // Signs in to the classroom server as `login` (a refused password is counted on the server
   // through the station's account); the list then shows the classroom's sessions.
+  // Signs in to the classroom server as `login`; the list then shows the classroom's sessions.
   Status SignIn(AppContext& ctx, const std::string& login, const std::string& password) {
-    if (ctx.classroom_url.empty())
-      return Status::Error(kAction + std::string("sign_in: no classroom server is configured (pliant gui --server URL, "
-                                                 "or the classroom config)"));
-    if (login.empty()) return Status::Error(kAction + std::string("sign_in: the login is empty"));
-    curriculum::ServerAddress a;
-    a.url = ctx.classroom_url;
-    a.user = login;
-    a.password = password;
-    a.connect_timeout_s = 3;
-    std::unique_ptr<curriculum::ClassroomServer> server;
-    if (Status s = ConnectToServer(a, &server); !s.ok()) return s;
-    curriculum::ServerStatus st;
-    if (Status s = server->Status(&st); !s.ok()) return s;
-    if (st.schema_version == 0) return Status::Error(server->describe() + ": not a Pliant classroom server (pliant server init)");
-    ctx.classroom = std::move(server);
-    ctx.classroom_account = a;
-    ctx.classroom_kind = st.kind;
+    if (Status s = ctx.SignIn(login, password); !s.ok()) return s;
     classroom_source_ = true;
     std::memset(password_buf_, 0, sizeof password_buf_);
     RefreshLists(ctx);
@@ -374,9 +360,7 @@ class ReviewScreen final : public Screen {
   }
 
   void SignOut(AppContext& ctx) {
-    ctx.classroom.reset();
-    ctx.classroom_account = curriculum::ServerAddress();
-    ctx.classroom_kind.clear();
+    ctx.SignOut();
     classroom_source_ = false;
     RefreshLists(ctx);
   }

@@ -149,6 +149,7 @@ class TraineeScreen final : public Screen {
  private:
   // Actions (the buttons call the same).
   Status SelectTrainee(AppContext& ctx, const std::string& name, const std::string& cohort);
+  Status SignIn(AppContext& ctx, const std::string& login, const std::string& password);
   Status SelectScenario(AppContext& ctx, const std::string& name);
   Status StartRun(AppContext& ctx, const std::string& script, double speed);
   // Completes a finished load or run (every frame and before every action).
@@ -167,6 +168,8 @@ class TraineeScreen final : public Screen {
   Phase phase_ = Phase::kPick;
   std::vector<curriculum::TraineeRow> trainees_;
   char new_name_[128] = "";
+  char login_[64] = "";      // classroom sign-in
+  char password_[128] = "";
   char new_cohort_[128] = "";
   std::string form_error_;
 
@@ -329,10 +332,29 @@ void TraineeScreen::Poll(AppContext& ctx, bool wait_for_load) {
   }
 }
 
+Status TraineeScreen::SignIn(AppContext& ctx, const std::string& login, const std::string& password) {
+  if (Status s = ctx.SignIn(login, password); !s.ok()) return s;
+  // A trainee account reads its own trainee row (the server's rules): that is who trains here.
+  std::vector<curriculum::TraineeRow> mine;
+  if (Status s = ctx.classroom->ListTrainees(&mine); !s.ok()) return s;
+  if (ctx.classroom_kind != "trainee" || mine.size() != 1) {
+    ctx.Say(N_("Signed in as"), ctx.classroom_account.user);
+    return Status::Ok();  // an instructor at a station: they choose the trainee
+  }
+  return SelectTrainee(ctx, mine[0].name, mine[0].cohort);
+}
+
 Status TraineeScreen::Act(AppContext& ctx, const std::string& action, const nlohmann::json& args) {
   Poll(ctx, false);
   const Args a{action, args};
   if (Status s = a.Object(); !s.ok()) return s;
+  if (action == "sign_in") {
+    if (Status s = a.Only({"login", "password"}); !s.ok()) return s;
+    std::string login, password;
+    if (Status s = a.String("login", true, &login); !s.ok()) return s;
+    if (Status s = a.String("password", true, &password); !s.ok()) return s;
+    return SignIn(ctx, login, password);
+  }
   if (action == "select_trainee") {
     if (Status s = a.Only({"name", "cohort"}); !s.ok()) return s;
     std::string name, cohort;
@@ -401,7 +423,7 @@ Status TraineeScreen::Act(AppContext& ctx, const std::string& action, const nloh
     return Status::Ok();
   }
   return Status::Error("trainee screen: unknown action \"" + action +
-                       "\" (select_trainee, select_scenario, start, stylus, finish, show_result, back)");
+                       "\" (select_trainee, select_scenario, start, stylus, finish, show_result, back, sign_in)");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -442,6 +464,26 @@ void TraineeScreen::DrawPick(AppContext& ctx) {
     ImGui::EndListBox();
     if (!clicked.empty()) {
       if (Status s = SelectTrainee(ctx, clicked, ""); !s.ok()) ctx.Error(s.message());
+    }
+  }
+  // A trainee signs in to the classroom server: their name and cohort come from it, so their
+  // attempts at any station are theirs (docs/DATABASE.md).
+  if (!ctx.classroom_url.empty()) {
+    ImGui::Spacing();
+    ImGui::TextUnformatted(_("Classroom server"));
+    if (!ctx.classroom) {
+      ImGui::InputText(_("Login"), login_, sizeof login_);
+      const bool enter = ImGui::InputText(_("Password"), password_, sizeof password_,
+                                          ImGuiInputTextFlags_Password | ImGuiInputTextFlags_EnterReturnsTrue);
+      if (ImGui::Button(_("Sign in")) || enter) {
+        const Status s = SignIn(ctx, login_, password_);
+        std::memset(password_, 0, sizeof password_);
+        if (!s.ok()) ctx.Error(s.message());
+      }
+    } else {
+      ImGui::TextWrapped("%s %s", _("Signed in as"), ctx.classroom_account.user.c_str());
+      ImGui::SameLine();
+      if (ImGui::SmallButton(_("Sign out"))) ctx.SignOut();
     }
   }
   ImGui::Spacing();

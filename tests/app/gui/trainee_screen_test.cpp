@@ -23,7 +23,12 @@
 #include <imgui.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include <fstream>
+#include <libpq-fe.h>
+#include <random>
+
 #include "gui/app_context.h"
+#include "pliant/curriculum/classroom.h"
 #include "gui/i18n.h"
 #include "gui/screen.h"
 #include "gui/view3d.h"
@@ -696,6 +701,45 @@ TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt)
   EXPECT_TRUE(row.realtime);
   EXPECT_EQ(row.trainee, "Grace");
   EXPECT_EQ(f["curve_points"].size(), 1u);
+}
+
+
+// Issue 16, item 4: a trainee signs in to the classroom server at the station; their name and
+// cohort come from the server (their account's own trainee row), so the attempt is theirs at any
+// station. A wrong password is refused by the server.
+TEST_F(TraineeScreenTest, ATraineeSignsInToTheClassroomServerAndIsChosen) {
+  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
+  if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
+    GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
+  std::string su;
+  std::getline(std::ifstream(fs::path(pg) / "url"), su);
+  const std::string tag = "t" + std::to_string(std::random_device{}() % 100000000);
+  PGconn* c = PQconnectdb(su.c_str());
+  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+  PQclear(PQexec(c, ("CREATE DATABASE trainee_" + tag).c_str()));
+  PQfinish(c);
+  curriculum::ServerAddress owner;
+  owner.url = su.substr(0, su.rfind('/') + 1) + "trainee_" + tag;
+  std::unique_ptr<curriculum::ClassroomServer> admin;
+  ASSERT_TRUE(curriculum::ClassroomServer::Connect(owner, &admin).ok());
+  ASSERT_TRUE(admin->Init(nullptr, nullptr).ok());
+  ASSERT_TRUE(admin->AddAccount(tag + "_anna", curriculum::AccountKind::kTrainee, "anna-password", "Anna Kowalska",
+                                "2027a").ok());
+  ASSERT_TRUE(admin->AddAccount(tag + "_bea", curriculum::AccountKind::kTrainee, "bea-password", "Bea", "2027b").ok());
+  ctx_.classroom_url = owner.url;
+  Frame();
+  const core::Status wrong = Act("sign_in", {{"login", tag + "_anna"}, {"password", "bea-password"}});
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.message().find("password authentication failed"), std::string::npos) << wrong.message();
+  EXPECT_EQ(ctx_.trainee_id, 0);
+  const core::Status in = Act("sign_in", {{"login", tag + "_anna"}, {"password", "anna-password"}});
+  ASSERT_TRUE(in.ok()) << in.message();
+  Frame();
+  EXPECT_EQ(ctx_.trainee, "Anna Kowalska");  // from the server: her row only, not Bea's
+  EXPECT_EQ(ctx_.cohort, "2027a");
+  EXPECT_GT(ctx_.trainee_id, 0);
+  EXPECT_EQ(ctx_.classroom_kind, "trainee");
+  EXPECT_EQ(Facts()["trainee"], "Anna Kowalska");
 }
 
 }  // namespace
