@@ -105,8 +105,9 @@ core::Status ConnectToServer(const curriculum::ServerAddress& address,
   return s;
 }
 
-void PushAfterSession(const std::string& db_path, std::int64_t session_id, std::string* message) {
+void PushAfterSession(const std::string& db_path, std::int64_t session_id, std::string* message, bool* pushed) {
   message->clear();
+  if (pushed != nullptr) *pushed = false;
   curriculum::ServerAddress address;
   bool configured = false;
   core::Status s = ResolveServer("", "", "", &address, &configured);
@@ -133,6 +134,7 @@ void PushAfterSession(const std::string& db_path, std::int64_t session_id, std::
   }
   *message = "session " + std::to_string(session_id) + " pushed to " + server->describe() + " (" +
              std::to_string(r.chunks_sent) + " chunks)";
+  if (pushed != nullptr) *pushed = true;
 }
 
 BackgroundPusher::~BackgroundPusher() {
@@ -161,15 +163,18 @@ void BackgroundPusher::Run() {
       queue_.erase(queue_.begin());
     }
     std::string message;
-    PushAfterSession(job.first, job.second, &message);
+    bool pushed = false;
+    PushAfterSession(job.first, job.second, &message, &pushed);
     std::lock_guard<std::mutex> lock(mutex_);
     last_ = message;
+    last_ok_ = pushed;
   }
 }
 
-std::string BackgroundPusher::last_message(bool* busy) const {
+std::string BackgroundPusher::last_message(bool* busy, bool* ok) const {
   std::lock_guard<std::mutex> lock(mutex_);
   if (busy != nullptr) *busy = running_;
+  if (ok != nullptr) *ok = last_ok_;
   return last_;
 }
 

@@ -54,7 +54,8 @@ int ConnectExitCode(curriculum::ConnectFailure failure);
 /// After a session: pushes it to the classroom config's server, when there is one (never
 /// required: a failure leaves it for the next `pliant sync`). `*message` says what happened, one
 /// line; empty when no server is configured.
-void PushAfterSession(const std::string& db_path, std::int64_t session_id, std::string* message);
+void PushAfterSession(const std::string& db_path, std::int64_t session_id, std::string* message,
+                      bool* pushed = nullptr);
 
 /// PushAfterSession on a thread of its own (the training app: the next attempt never waits on the
 /// network). One push at a time; a push asked for while one runs is queued.
@@ -62,14 +63,16 @@ class BackgroundPusher {
  public:
   ~BackgroundPusher();  ///< waits for the running push (bounded by the connection's timeouts)
   void Push(const std::string& db_path, std::int64_t session_id);
-  /// The last push's message (empty: none yet); `busy` whether one runs.
-  std::string last_message(bool* busy) const;
+  /// The last push's message (empty: none yet); `busy` whether one runs, `ok` whether the last
+  /// one reached the server (null: not asked).
+  std::string last_message(bool* busy, bool* ok = nullptr) const;
 
  private:
   void Run();
   mutable std::mutex mutex_;
   std::vector<std::pair<std::string, std::int64_t>> queue_;
   std::string last_;
+  bool last_ok_ = false;
   bool running_ = false;
   std::thread thread_;
 };

@@ -161,6 +161,18 @@ void App::DrawStatusBar(float height) {
   }
   ImGui::SameLine();
   ImGui::TextDisabled("|  %s fps", LocalNumber(ImGui::GetIO().Framerate, 0).c_str());
+  // The background push of the last attempt to the classroom server (the full message on hover).
+  if (ctx_.pusher) {
+    bool busy = false, pushed = false;
+    const std::string last = ctx_.pusher->last_message(&busy, &pushed);
+    if (busy || !last.empty()) {
+      ImGui::SameLine();
+      if (busy) ImGui::TextDisabled("|  %s", _("Pushing to the classroom server"));
+      else if (pushed) ImGui::TextDisabled("|  %s", _("Pushed to the classroom server"));
+      else ImGui::TextColored(ImVec4(1.0f, 0.6f, 0.3f, 1), "|  %s", _("Not pushed yet (pliant sync pushes it later)"));
+      if (!last.empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", last.c_str());
+    }
+  }
   if (!ctx_.status.empty() || ctx_.status_msgid != nullptr) {
     ImGui::SameLine();
     ImGui::TextColored(ctx_.status_is_error ? ImVec4(1, 0.35f, 0.3f, 1) : ImVec4(0.8f, 0.8f, 0.8f, 1), "|  %s",

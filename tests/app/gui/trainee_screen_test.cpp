@@ -28,7 +28,9 @@
 #include <random>
 
 #include "gui/app_context.h"
+#include "classroom_config.h"
 #include "pliant/curriculum/classroom.h"
+#include "pliant/curriculum/recording.h"
 #include "gui/i18n.h"
 #include "gui/screen.h"
 #include "gui/view3d.h"
@@ -740,6 +742,92 @@ TEST_F(TraineeScreenTest, ATraineeSignsInToTheClassroomServerAndIsChosen) {
   EXPECT_GT(ctx_.trainee_id, 0);
   EXPECT_EQ(ctx_.classroom_kind, "trainee");
   EXPECT_EQ(Facts()["trainee"], "Anna Kowalska");
+}
+
+
+// The training app pushes each recorded attempt in the background (BackgroundPusher, the status
+// bar's "Pushed to the classroom server"): once to a server that answers, and "not pushed" (left
+// for pliant sync) when the station's config names one that does not.
+TEST(BackgroundPusher, PushesARecordedAttemptOrSaysItWillBeLater) {
+  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
+  if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
+    GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
+  std::string su;
+  std::getline(std::ifstream(fs::path(pg) / "url"), su);
+  const std::string tag = "p" + std::to_string(std::random_device{}() % 100000000);
+  PGconn* c = PQconnectdb(su.c_str());
+  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
+  PQclear(PQexec(c, ("CREATE DATABASE pusher_" + tag).c_str()));
+  PQfinish(c);
+  curriculum::ServerAddress owner;
+  owner.url = su.substr(0, su.rfind('/') + 1) + "pusher_" + tag;
+  std::unique_ptr<curriculum::ClassroomServer> admin;
+  ASSERT_TRUE(curriculum::ClassroomServer::Connect(owner, &admin).ok());
+  ASSERT_TRUE(admin->Init(nullptr, nullptr).ok());
+  ASSERT_TRUE(admin->AddAccount(tag + "_station", curriculum::AccountKind::kStation, "station-password", "", "").ok());
+  const fs::path dir = fs::temp_directory_path() / ("pliant_pusher_" + tag);
+  fs::create_directories(dir);
+  const std::string db_path = (dir / "pliant.db").string();
+  std::int64_t id = 0;
+  {
+    std::unique_ptr<curriculum::Database> db;
+    ASSERT_TRUE(curriculum::Database::Open(db_path, true, &db).ok());
+    curriculum::TraineeRow t;
+    ASSERT_TRUE(db->FindOrAddTrainee("Ada", "", &t).ok());
+    curriculum::ScenarioRow row;
+    row.name = "cavity_exploration";
+    row.hash = "h";
+    row.content = "{}";
+    curriculum::SessionStart start;
+    start.trainee_id = t.id;
+    ASSERT_TRUE(db->UpsertScenario(row, &start.scenario_id).ok());
+    ASSERT_TRUE(db->BeginSession(start, &id).ok());
+    haptics::ServoSample sample;
+    ASSERT_TRUE(db->AppendChunk(id, 0, 0, 1, curriculum::EncodeChunkCompact(&sample, 1)).ok());
+    curriculum::SessionEnd end;
+    end.ticks = 1;
+    ASSERT_TRUE(db->FinishSession(id, end).ok());
+  }
+  std::ofstream(dir / "station.pw") << "station-password\n";
+  auto config = [&](const std::string& url) {
+    std::ofstream(dir / "classroom.json")
+        << nlohmann::json{{"server", url}, {"user", tag + "_station"}, {"password_file", (dir / "station.pw").string()}}.dump();
+    setenv("PLIANT_CLASSROOM_CONFIG", (dir / "classroom.json").c_str(), 1);
+  };
+  auto wait = [](BackgroundPusher& p, bool* ok) {
+    bool busy = true;
+    std::string m;
+    for (int i = 0; i < 3000 && busy; ++i) {  // a hang guard (30 s), not a speed assertion
+      m = p.last_message(&busy, ok);
+      if (busy) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_FALSE(busy);
+    return m;
+  };
+  bool ok = true;
+  {
+    config("postgresql://127.0.0.1:1/nowhere");
+    BackgroundPusher p;
+    p.Push(db_path, id);
+    const std::string m = wait(p, &ok);
+    EXPECT_FALSE(ok);
+    EXPECT_NE(m.find("not pushed"), std::string::npos) << m;
+  }
+  {
+    config(owner.url.substr(0, owner.url.find("://") + 3) + owner.url.substr(owner.url.find('@') + 1));
+    BackgroundPusher p;
+    p.Push(db_path, id);
+    const std::string m = wait(p, &ok);
+    EXPECT_TRUE(ok) << m;
+    EXPECT_NE(m.find("pushed to " + tag + "_station@"), std::string::npos) << m;
+  }
+  PGconn* check = PQconnectdb(owner.url.c_str());
+  PGresult* r = PQexec(check, "SELECT count(*) FROM sessions WHERE complete");
+  EXPECT_STREQ(PQgetvalue(r, 0, 0), "1");
+  PQclear(r);
+  PQfinish(check);
+  unsetenv("PLIANT_CLASSROOM_CONFIG");
+  fs::remove_all(dir);
 }
 
 }  // namespace
