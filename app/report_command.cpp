@@ -3,11 +3,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -35,6 +37,7 @@ using nlohmann::json;
 
 constexpr const char* kReportUsage =
     "usage: pliant report SESSION --out DIR [--db FILE] [--format md|html] [--json]\n"
+    "       pliant report --cohort C --out DIR [--db FILE | --server URL ...] [--format md|html] [--json]\n"
     "       pliant report UUID --out DIR --server URL [--user LOGIN] [--password-file F] ...\n"
     "\n"
     "Writes a session's report to DIR (created when missing): report.md (or report.html) with\n"
@@ -43,12 +46,17 @@ constexpr const char* kReportUsage =
     "  force.png           |F| over time from the recording, the scenario's force band shaded,\n"
     "                      its limit as a line, the events as labelled vertical markers\n"
     "  learning_curve.png  the trainee's totals on this scenario per attempt, this one highlighted\n"
+    "With --cohort C: cohort.md (or cohort.html), every trainee of cohort C with their sessions,\n"
+    "and per scenario each trainee's attempts, best, last and first-to-last change, with\n"
+    "curves_SCENARIO.png (every trainee's totals per attempt); from the classroom server with\n"
+    "--server, over every station.\n"
     "Files are written under temporary names and renamed at the end: an error leaves nothing.\n"
     "\n"
     "options:\n"
     "  --out DIR        where to write (required)\n"
     "  --db FILE        the database (default: $XDG_DATA_HOME/pliant/pliant.db, else\n"
     "                   ~/.local/share/pliant/pliant.db)\n"
+    "  --cohort C       a cohort's report instead of a session's (see above)\n"
     "  --format F       md (default) or html\n"
     "  --server URL     the session from the classroom server (its UUID or first 8+ hex digits;\n"
     "                   the learning curve then spans every station); --user LOGIN and\n"
@@ -69,7 +77,7 @@ int Fail(const std::string& message) {
 }
 
 struct ReportArgs {
-  std::string session, db, out, format = "md", server, user, password_file;
+  std::string session, db, out, format = "md", server, user, password_file, cohort;
   bool json = false;
 };
 
@@ -88,7 +96,8 @@ int ParseArgs(const std::vector<std::string>& args, ReportArgs* a) {
       continue;
     }
     std::string name, value;
-    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--out", "--format", "--server", "--user", "--password-file"},
+    if (const std::string error = TakeValuedOption(args, &i, {"--db", "--out", "--format", "--server", "--user", "--password-file",
+                                                               "--cohort"},
                                                         &seen, &name, &value);
         !error.empty()) {
       return Usage(error);
@@ -99,12 +108,16 @@ int ParseArgs(const std::vector<std::string>& args, ReportArgs* a) {
     else if (name == "--user") a->user = value;
     else if (name == "--password-file") a->password_file = value;
     else if (name == "--out") a->out = value;
+    else if (name == "--cohort") a->cohort = value;
     else if (name == "--format") {
       if (value != "md" && value != "html") return Usage("--format must be md or html (got \"" + value + "\")");
       a->format = value;
     }
   }
-  if (a->session.empty()) return Usage("missing SESSION (a session id; see pliant db sessions)");
+  if (!a->cohort.empty() && !a->session.empty())
+    return Usage("give SESSION (a session's report) or --cohort C (a cohort's), not both");
+  if (a->session.empty() && a->cohort.empty())
+    return Usage("missing SESSION (a session id; see pliant db sessions), or --cohort C");
   if (a->out.empty()) return Usage("missing --out DIR");
   return -1;
 }
@@ -562,9 +575,174 @@ struct TempFiles {
 
 }  // namespace
 
+// A file-name-safe form of a scenario name.
+std::string FileSafe(const std::string& name) {
+  std::string o;
+  for (char c : name) o += (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-') ? c : '_';
+  return o.empty() ? "scenario" : o.substr(0, 64);
+}
+
+// `pliant report --cohort C`: every trainee of the cohort, per scenario their attempts and curves.
+int RunCohortReport(const ReportArgs& a) {
+  const bool remote = !a.server.empty() || !a.user.empty();
+  if (remote && !a.db.empty()) return Usage("--db and --server name two different databases: give one");
+  std::vector<SessionRow> sessions;
+  std::vector<curriculum::TraineeRow> trainees;
+  std::string source;
+  if (remote) {
+    curriculum::ServerAddress address;
+    bool configured = false;
+    if (core::Status st = ResolveServer(a.server, a.user, a.password_file, &address, &configured); !st.ok())
+      return Fail(st.message());
+    if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
+    std::unique_ptr<curriculum::ClassroomServer> server;
+    curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
+    if (core::Status st = ConnectToServer(address, &server, &failure); !st.ok()) {
+      std::cerr << "pliant report: " << st.message() << "\n";
+      return ConnectExitCode(failure);
+    }
+    source = "server " + server->describe() + " (every station; what " + server->describe().substr(0, server->describe().find('@')) +
+             " may read)";
+    if (core::Status st = server->ListSessions({}, a.cohort, &sessions); !st.ok()) return Fail(st.message());
+    if (core::Status st = server->ListTrainees(&trainees); !st.ok()) return Fail(st.message());
+  } else {
+    const std::string db_path = a.db.empty() ? Database::DefaultPath() : a.db;
+    std::error_code ec;
+    if (!fs::exists(db_path, ec)) return Fail("no database at " + db_path + " (give --db FILE, or record a session with pliant run)");
+    std::unique_ptr<Database> db;
+    if (core::Status st = Database::Open(db_path, /*create=*/false, &db); !st.ok()) return Fail(st.message());
+    source = db_path + " (this station)";
+    if (core::Status st = db->ListTrainees(&trainees); !st.ok()) return Fail(st.message());
+    std::vector<SessionRow> all;
+    if (core::Status st = db->ListSessions({}, &all); !st.ok()) return Fail(st.message());
+    for (const SessionRow& r : all)
+      for (const curriculum::TraineeRow& t : trainees)
+        if (t.name == r.trainee && t.cohort == a.cohort) sessions.push_back(r);
+  }
+  std::vector<std::string> members;
+  for (const curriculum::TraineeRow& t : trainees)
+    if (t.cohort == a.cohort) members.push_back(t.name);
+  // Per scenario, per trainee: the scored totals in order (oldest first, as listed).
+  std::map<std::string, std::map<std::string, std::vector<const SessionRow*>>> by_scenario;
+  std::map<std::string, int> per_trainee, scored_per_trainee;
+  for (const SessionRow& r : sessions) {
+    ++per_trainee[r.trainee];
+    if (!r.has_score) continue;
+    ++scored_per_trainee[r.trainee];
+    by_scenario[r.scenario][r.trainee].push_back(&r);
+  }
+  for (const auto& [name, n] : per_trainee)
+    if (std::find(members.begin(), members.end(), name) == members.end()) members.push_back(name);
+  std::sort(members.begin(), members.end());
+
+  Doc doc(a.format == "html");
+  const std::string title = "Cohort " + a.cohort;
+  doc.Heading(1, title);
+  doc.Para("From " + source + ": " + std::to_string(members.size()) + " trainees, " + std::to_string(sessions.size()) +
+           " sessions.");
+  std::vector<std::vector<std::string>> rows;
+  for (const std::string& m : members)
+    rows.push_back({m, std::to_string(per_trainee[m]), std::to_string(scored_per_trainee[m])});
+  doc.Table({"trainee", "sessions", "scored"}, rows);
+  json scenarios_json = json::array();
+  std::vector<std::pair<std::string, PlotSpec>> plots;
+  static const PlotColor kPalette[] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189},
+                                       {140, 86, 75},  {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
+  for (const auto& [scenario, by_trainee] : by_scenario) {
+    doc.Heading(2, scenario);
+    std::vector<std::vector<std::string>> srows;
+    json tj = json::array();
+    PlotSpec p;
+    p.title = "Cohort " + a.cohort + " on " + scenario + ": total per attempt";
+    p.x_label = "attempt";
+    p.y_label = "total";
+    p.fixed_y = true;
+    p.y_min = 0.0;
+    p.y_max = 100.0;
+    p.integer_x_ticks = true;
+    std::size_t most = 1, k = 0;
+    for (const auto& [trainee, attempts] : by_trainee) {
+      double best = 0.0;
+      int untrusted = 0;
+      PlotSeries line;
+      line.label = trainee;
+      line.marker_radius = 3;
+      line.color = kPalette[k++ % (sizeof(kPalette) / sizeof(kPalette[0]))];
+      for (std::size_t i = 0; i < attempts.size(); ++i) {
+        best = std::max(best, attempts[i]->total);
+        untrusted += attempts[i]->trustworthy ? 0 : 1;
+        line.x.push_back(static_cast<double>(i + 1));
+        line.y.push_back(attempts[i]->total);
+      }
+      most = std::max(most, attempts.size());
+      const double first = attempts.front()->total, last = attempts.back()->total;
+      srows.push_back({trainee, std::to_string(attempts.size()), Fixed(best, 1), Fixed(last, 1),
+                       (last >= first ? "+" : "") + Fixed(last - first, 1), std::to_string(untrusted)});
+      tj.push_back({{"trainee", trainee}, {"attempts", attempts.size()}, {"best", best}, {"first", first},
+                    {"last", last}, {"untrustworthy", untrusted}});
+      p.series.push_back(std::move(line));
+    }
+    p.fixed_x = true;
+    p.x_min = 0.5;
+    p.x_max = static_cast<double>(most) + 0.5;
+    doc.Table({"trainee", "scored attempts", "best", "last", "first to last", "not trustworthy"}, srows);
+    const std::string png = "curves_" + FileSafe(scenario) + ".png";
+    doc.Image(png, "Cohort " + a.cohort + " on " + scenario);
+    plots.emplace_back(png, std::move(p));
+    scenarios_json.push_back({{"scenario", scenario}, {"trainees", tj}, {"plot", png}});
+  }
+  if (by_scenario.empty()) doc.Para("No scored sessions yet.");
+
+  // Written under temporary names, renamed at the end.
+  const fs::path out = a.out;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (!fs::is_directory(out, ec))
+    return Fail("--out " + a.out + ": cannot create the directory (" + (ec ? ec.message() : std::string("a file of that name exists")) + ")");
+  const std::string doc_name = a.format == "html" ? "cohort.html" : "cohort.md";
+  const std::string tag = ".tmp-" + std::to_string(getpid());
+  TempFiles temp;
+  std::vector<std::pair<fs::path, fs::path>> moves;
+  for (const auto& [png, spec] : plots) {
+    const fs::path tmp = out / ("." + png.substr(0, png.size() - 4) + tag + ".png");
+    temp.paths.push_back(tmp);
+    PlotLayout layout;
+    if (core::Status st = WritePlotPng(spec, tmp.string(), &layout); !st.ok()) return Fail("--out " + a.out + ": " + st.message());
+    moves.emplace_back(tmp, out / png);
+  }
+  const fs::path doc_tmp = out / ("." + doc_name + tag);
+  temp.paths.push_back(doc_tmp);
+  {
+    std::ofstream f(doc_tmp, std::ios::binary | std::ios::trunc);
+    f << doc.Finish(title);
+    f.close();
+    if (!f) return Fail("--out " + a.out + ": cannot write " + doc_tmp.string());
+  }
+  moves.emplace_back(doc_tmp, out / doc_name);
+  for (const auto& [from, to] : moves) {
+    fs::rename(from, to, ec);
+    if (ec) return Fail("--out " + a.out + ": cannot rename " + from.string() + " to " + to.string() + " (" + ec.message() + ")");
+  }
+  temp.committed = true;
+  if (a.json) {
+    json files = json::array();
+    for (const auto& m : moves) files.push_back(m.second.string());
+    std::cout << JsonText(json{{"cohort", a.cohort}, {"source", source}, {"trainees", members},
+                               {"sessions", sessions.size()}, {"scenarios", scenarios_json}, {"files", files}},
+                          2)
+              << "\n";
+    return kExitOk;
+  }
+  std::cout << "report of cohort " << a.cohort << ": " << members.size() << " trainees, " << sessions.size()
+            << " sessions, " << by_scenario.size() << " scenarios\n";
+  for (const auto& m : moves) std::cout << "  wrote " << m.second.string() << "\n";
+  return kExitOk;
+}
+
 int RunReportCommand(const std::vector<std::string>& args) {
   ReportArgs a;
   if (const int code = ParseArgs(args, &a); code >= 0) return code;
+  if (!a.cohort.empty()) return RunCohortReport(a);
   const bool remote = !a.server.empty() || !a.user.empty();
   if (remote && !a.db.empty()) return Usage("--db and --server name two different databases: give one");
   std::int64_t id = 0;

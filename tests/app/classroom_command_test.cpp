@@ -161,6 +161,27 @@ TEST_F(ClassroomCommands, ASchoolSharesOneServer) {
   EXPECT_TRUE(fs::exists(dir_ / "report" / "learning_curve.png"));
   EXPECT_NE(ReadAll(dir_ / "report" / "report.md").find("2 scored attempts"), std::string::npos);
 
+  // The cohort's report from the server spans both stations; the station's own file has its one.
+  r = Pliant({"report", "--cohort", "2027a", "--server", url_, "--user", ines, "--password-file", "ines.pw", "--out",
+              "cohort", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  json cohort = json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(cohort.is_object()) << r.out;
+  EXPECT_EQ(cohort["sessions"], 2);
+  EXPECT_EQ(cohort["trainees"], json::array({"Ada O'Hara"}));
+  ASSERT_EQ(cohort["scenarios"].size(), 1u);
+  EXPECT_EQ(cohort["scenarios"][0]["trainees"][0]["attempts"], 2);
+  EXPECT_TRUE(fs::exists(dir_ / "cohort" / "cohort.md"));
+  EXPECT_TRUE(fs::exists(dir_ / "cohort" / "curves_cavity_exploration.png"));
+  r = Pliant({"report", "--cohort", "2027a", "--db", "s1.db", "--out", "cohort-local", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["sessions"], 1);
+  // The instructor of 2027a reads nothing of 2027b, even in a cohort report.
+  r = Pliant({"report", "--cohort", "2027b", "--server", url_, "--user", ines, "--password-file", "ines.pw", "--out",
+              "cohort-b", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["sessions"], 0);
+
   // Status as the instructor, over TLS.
   r = Pliant({"server", "status", url_, "--user", ines, "--password-file", "ines.pw", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
