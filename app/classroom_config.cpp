@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 
@@ -103,6 +104,27 @@ core::Status ConnectToServer(const curriculum::ServerAddress& address,
     if (curriculum::ClassroomServer::Connect(station, &counter).ok()) counter->CountFailedSignIn(address.user);
   }
   return s;
+}
+
+int ConnectForCommand(const char* command, const std::string& server_flag, const std::string& user_flag,
+                      const std::string& password_file_flag, std::unique_ptr<curriculum::ClassroomServer>* out) {
+  curriculum::ServerAddress address;
+  bool configured = false;
+  if (core::Status s = ResolveServer(server_flag, user_flag, password_file_flag, &address, &configured); !s.ok()) {
+    std::cerr << "pliant " << command << ": " << s.message() << "\n";
+    return 2;
+  }
+  if (!configured) {
+    std::cerr << "pliant " << command << ": no classroom server: give --server URL, or set \"server\" in "
+              << ClassroomConfigPath() << " (see pliant " << command << " --help)\n";
+    return 2;
+  }
+  curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
+  if (core::Status s = ConnectToServer(address, out, &failure); !s.ok()) {
+    std::cerr << "pliant " << command << ": " << s.message() << "\n";
+    return ConnectExitCode(failure);
+  }
+  return -1;
 }
 
 void PushAfterSession(const std::string& db_path, std::int64_t session_id, std::string* message, bool* pushed) {

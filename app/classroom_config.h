@@ -51,6 +51,13 @@ core::Status ConnectToServer(const curriculum::ServerAddress& address,
 /// password, a bad URL).
 int ConnectExitCode(curriculum::ConnectFailure failure);
 
+/// A command's connection (`pliant db|replay|report|sync --server ...`): ResolveServer, then
+/// ConnectToServer. On failure prints "pliant COMMAND: ..." (no server configured says where to
+/// configure one) and returns the exit code (2, or 3 when the server did not answer); -1 when
+/// `*out` is connected.
+int ConnectForCommand(const char* command, const std::string& server_flag, const std::string& user_flag,
+                      const std::string& password_file_flag, std::unique_ptr<curriculum::ClassroomServer>* out);
+
 /// After a session: pushes it to the classroom config's server, when there is one (never
 /// required: a failure leaves it for the next `pliant sync`). `*message` says what happened, one
 /// line; empty when no server is configured.

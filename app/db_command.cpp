@@ -476,17 +476,8 @@ int PrintShow(const SessionRow& s, const std::vector<EventRow>& events, const st
 
 // The same three commands against the classroom server, for the signed-in account.
 int RunRemote(const DbArgs& a) {
-  curriculum::ServerAddress address;
-  bool configured = false;
-  if (core::Status s = ResolveServer(a.server, a.user, a.password_file, &address, &configured); !s.ok())
-    return Fail(s.message());
-  if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
   std::unique_ptr<curriculum::ClassroomServer> server;
-  curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
-  if (core::Status s = ConnectToServer(address, &server, &failure); !s.ok()) {
-    std::cerr << "pliant db: " << s.message() << "\n";
-    return ConnectExitCode(failure);
-  }
+  if (const int code = ConnectForCommand("db", a.server, a.user, a.password_file, &server); code >= 0) return code;
   const std::string where = "server " + server->describe();
   if (a.command == "trainees") {
     std::vector<TraineeRow> trainees;

@@ -114,17 +114,8 @@ int RunReplayCommand(const std::vector<std::string>& args) {
   // The recorded session: from the station's file, or from the classroom server.
   curriculum::RecordedSession recorded;
   if (remote) {
-    curriculum::ServerAddress address;
-    bool configured = false;
-    if (core::Status s = ResolveServer(server_url, user, password_file, &address, &configured); !s.ok())
-      return Usage(s.message());
-    if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
-      std::unique_ptr<curriculum::ClassroomServer> server;
-    curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
-    if (core::Status s = ConnectToServer(address, &server, &failure); !s.ok()) {
-      std::cerr << "pliant replay: " << s.message() << "\n";
-      return ConnectExitCode(failure);
-    }
+    std::unique_ptr<curriculum::ClassroomServer> server;
+    if (const int code = ConnectForCommand("replay", server_url, user, password_file, &server); code >= 0) return code;
     db_path = "server " + server->describe();
     if (core::Status s = server->GetSession(session_arg, &recorded.session, &recorded.scenario); !s.ok()) {
       std::cerr << "pliant replay: " << s.message() << "\n";

@@ -590,17 +590,8 @@ int RunCohortReport(const ReportArgs& a) {
   std::vector<curriculum::TraineeRow> trainees;
   std::string source;
   if (remote) {
-    curriculum::ServerAddress address;
-    bool configured = false;
-    if (core::Status st = ResolveServer(a.server, a.user, a.password_file, &address, &configured); !st.ok())
-      return Fail(st.message());
-    if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
     std::unique_ptr<curriculum::ClassroomServer> server;
-    curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
-    if (core::Status st = ConnectToServer(address, &server, &failure); !st.ok()) {
-      std::cerr << "pliant report: " << st.message() << "\n";
-      return ConnectExitCode(failure);
-    }
+    if (const int code = ConnectForCommand("report", a.server, a.user, a.password_file, &server); code >= 0) return code;
     source = "server " + server->describe() + " (every station; what " + server->describe().substr(0, server->describe().find('@')) +
              " may read)";
     if (core::Status st = server->ListSessions({}, a.cohort, &sessions); !st.ok()) return Fail(st.message());
@@ -755,16 +746,7 @@ int RunReportCommand(const std::vector<std::string>& args) {
   std::unique_ptr<Database> db;
   std::unique_ptr<curriculum::ClassroomServer> server;
   if (remote) {
-    curriculum::ServerAddress address;
-    bool configured = false;
-    if (core::Status st = ResolveServer(a.server, a.user, a.password_file, &address, &configured); !st.ok())
-      return Fail(st.message());
-    if (!configured) return Usage("no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
-    curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
-    if (core::Status st = ConnectToServer(address, &server, &failure); !st.ok()) {
-      std::cerr << "pliant report: " << st.message() << "\n";
-      return ConnectExitCode(failure);
-    }
+    if (const int code = ConnectForCommand("report", a.server, a.user, a.password_file, &server); code >= 0) return code;
     db_path = "server " + server->describe();
     if (core::Status st = server->GetSession(a.session, &d.session, &d.scenario_row); !st.ok()) return Fail(st.message());
   } else {

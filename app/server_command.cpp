@@ -266,22 +266,12 @@ int RunSyncCommand(const std::vector<std::string>& args) {
     else if (name == "--password-file") password_file = value;
     else if (name == "--db") db_path = value;
   }
-  ServerAddress address;
-  bool configured = false;
-  if (core::Status s = ResolveServer(url, user, password_file, &address, &configured); !s.ok())
-    return Usage("sync", s.message());
-  if (!configured)
-    return Usage("sync", "no classroom server: give --server URL, or set \"server\" in " + ClassroomConfigPath());
+  std::unique_ptr<ClassroomServer> server;
+  if (const int code = ConnectForCommand("sync", url, user, password_file, &server); code >= 0) return code;
   if (db_path.empty()) db_path = curriculum::Database::DefaultPath();
   std::unique_ptr<curriculum::Database> db;
   if (core::Status s = curriculum::Database::Open(db_path, /*create=*/false, &db); !s.ok())
     return Usage("sync", s.message());
-  std::unique_ptr<ClassroomServer> server;
-  curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
-  if (core::Status s = ConnectToServer(address, &server, &failure); !s.ok()) {
-    std::cerr << "pliant sync: " << s.message() << " (nothing was marked pushed)\n";
-    return ConnectExitCode(failure);
-  }
   // Progress on stderr: a line per session, and a running count on a terminal.
   const bool tty = isatty(2) != 0;
   auto progress = [&](const curriculum::PushProgress& p) {

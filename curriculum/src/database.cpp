@@ -238,6 +238,20 @@ core::Status PragmaInt(sqlite3* db, const std::string& pragma, std::int64_t* val
   return core::Status::Ok();
 }
 
+// A scenario row of "SELECT id, name, hash, title, type, content, scene_content, source".
+ScenarioRow ReadScenarioRow(const Statement& st) {
+  ScenarioRow r;
+  r.id = st.Int64(0);
+  r.name = st.Text(1);
+  r.hash = st.Text(2);
+  r.title = st.Text(3);
+  r.type = st.Text(4);
+  r.content = st.Text(5);
+  r.scene_content = st.Text(6);
+  r.source = st.Text(7);
+  return r;
+}
+
 }  // namespace
 
 const char* SessionStatusName(SessionStatus status) {
@@ -673,14 +687,7 @@ core::Status Database::GetScenario(std::int64_t id, ScenarioRow* out) {
   const int rc = st.Step();
   if (rc == SQLITE_DONE) return impl_->Error("no scenario " + std::to_string(id));
   if (rc != SQLITE_ROW) return impl_->Sql("reading scenario " + std::to_string(id));
-  out->id = st.Int64(0);
-  out->name = st.Text(1);
-  out->hash = st.Text(2);
-  out->title = st.Text(3);
-  out->type = st.Text(4);
-  out->content = st.Text(5);
-  out->scene_content = st.Text(6);
-  out->source = st.Text(7);
+  *out = ReadScenarioRow(st);
   return core::Status::Ok();
 }
 
@@ -1047,18 +1054,7 @@ core::Status Database::ListScenarios(std::vector<ScenarioRow>* out) {
                               "ORDER BY id");
   if (!s.ok()) return s;
   int rc;
-  while ((rc = st.Step()) == SQLITE_ROW) {
-    ScenarioRow r;
-    r.id = st.Int64(0);
-    r.name = st.Text(1);
-    r.hash = st.Text(2);
-    r.title = st.Text(3);
-    r.type = st.Text(4);
-    r.content = st.Text(5);
-    r.scene_content = st.Text(6);
-    r.source = st.Text(7);
-    out->push_back(std::move(r));
-  }
+  while ((rc = st.Step()) == SQLITE_ROW) out->push_back(ReadScenarioRow(st));
   if (rc != SQLITE_DONE) return impl_->Sql("listing scenarios");
   return core::Status::Ok();
 }

@@ -26,6 +26,7 @@ target_compile_definitions(pliant_gui_tests PRIVATE
   PLIANT_GUI_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   PLIANT_ARTIFACT_DIR="${PROJECT_BINARY_DIR}/test-artifacts"
   PLIANT_SHARED_MESH_DIR="${PLIANT_SHARED_MESH_DIR}")
+target_include_directories(pliant_gui_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 add_dependencies(pliant_gui_tests pliant pliant_anatomy_assets)
 pliant_target_defaults(pliant_gui_tests)
 # Every test process gets a display (discovery needs none, but the emulator is used for both).

@@ -310,7 +310,9 @@ TEST(I18n, EngineCodesAreShownAsTranslatedWordsAndNumbersInTheLanguagesFormat) {
     }
     for (const char* zone : {"floor", "mesial", "distal", "buccal", "lingual", "gingiva", "working length"})
       EXPECT_FALSE(ZoneLabel(zone).empty()) << zone;
-    if (lang != "en") EXPECT_NE(ZoneLabel("floor"), "floor") << lang;
+    if (lang != "en") {
+      EXPECT_NE(ZoneLabel("floor"), "floor") << lang;
+    }
     EXPECT_EQ(ZoneLabel("my own zone"), "my own zone");  // an instructor's name stays as written
   }
   SetLanguage("en");

@@ -22,8 +22,8 @@
 
 #include <fstream>
 #include <libpq-fe.h>
-#include <random>
 
+#include "test_classroom.h"
 #include "gui/app_context.h"
 #include "pliant/curriculum/classroom.h"
 #include "gui/screen.h"
@@ -302,21 +302,13 @@ TEST_F(ReviewScreenTest, ExportsWriteFilesThatReadBack) {
 // by a station account; an instructor signs in on the screen, the list shows the classroom's
 // session (with its station), and its replay, fetched from the server, re-simulates bit for bit.
 TEST_F(ReviewScreenTest, AnInstructorSignsInAndReplaysASessionFromTheClassroomServer) {
-  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
-  if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
-    GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
-  std::string su;
-  std::getline(std::ifstream(fs::path(pg) / "url"), su);
-  const std::string tag = "r" + std::to_string(std::random_device{}() % 100000000);
-  PGconn* c = PQconnectdb(su.c_str());
-  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
-  PQclear(PQexec(c, ("CREATE DATABASE review_" + tag).c_str()));
-  PQfinish(c);
-  curriculum::ServerAddress owner;
-  owner.url = su.substr(0, su.rfind('/') + 1) + "review_" + tag;
-  std::unique_ptr<curriculum::ClassroomServer> admin;
-  ASSERT_TRUE(curriculum::ClassroomServer::Connect(owner, &admin).ok());
-  ASSERT_TRUE(admin->Init(nullptr, nullptr).ok());
+  bool skip = false;
+  test::TestClassroom server = test::MakeTestClassroom("review", &skip);
+  if (skip) GTEST_SKIP() << server.error;
+  ASSERT_TRUE(server.error.empty()) << server.error;
+  const std::string& tag = server.tag;
+  const curriculum::ServerAddress& owner = server.owner;
+  curriculum::ClassroomServer* admin = server.admin.get();
   // The recorded session's trainee and cohort, as the instructor is assigned to review.
   std::vector<curriculum::TraineeRow> trainees;
   ASSERT_TRUE(ctx_.db->ListTrainees(&trainees).ok());

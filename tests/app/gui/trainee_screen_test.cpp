@@ -25,8 +25,8 @@
 
 #include <fstream>
 #include <libpq-fe.h>
-#include <random>
 
+#include "test_classroom.h"
 #include "gui/app_context.h"
 #include "classroom_config.h"
 #include "pliant/curriculum/classroom.h"
@@ -710,21 +710,13 @@ TEST_F(TraineeScreenTest, InteractiveAttemptFollowsTheStylusActionAndEscStopsIt)
 // cohort come from the server (their account's own trainee row), so the attempt is theirs at any
 // station. A wrong password is refused by the server.
 TEST_F(TraineeScreenTest, ATraineeSignsInToTheClassroomServerAndIsChosen) {
-  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
-  if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
-    GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
-  std::string su;
-  std::getline(std::ifstream(fs::path(pg) / "url"), su);
-  const std::string tag = "t" + std::to_string(std::random_device{}() % 100000000);
-  PGconn* c = PQconnectdb(su.c_str());
-  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
-  PQclear(PQexec(c, ("CREATE DATABASE trainee_" + tag).c_str()));
-  PQfinish(c);
-  curriculum::ServerAddress owner;
-  owner.url = su.substr(0, su.rfind('/') + 1) + "trainee_" + tag;
-  std::unique_ptr<curriculum::ClassroomServer> admin;
-  ASSERT_TRUE(curriculum::ClassroomServer::Connect(owner, &admin).ok());
-  ASSERT_TRUE(admin->Init(nullptr, nullptr).ok());
+  bool skip = false;
+  test::TestClassroom server = test::MakeTestClassroom("trainee", &skip);
+  if (skip) GTEST_SKIP() << server.error;
+  ASSERT_TRUE(server.error.empty()) << server.error;
+  const std::string& tag = server.tag;
+  const curriculum::ServerAddress& owner = server.owner;
+  curriculum::ClassroomServer* admin = server.admin.get();
   ASSERT_TRUE(admin->AddAccount(tag + "_anna", curriculum::AccountKind::kTrainee, "anna-password", "Anna Kowalska",
                                 "2027a").ok());
   ASSERT_TRUE(admin->AddAccount(tag + "_bea", curriculum::AccountKind::kTrainee, "bea-password", "Bea", "2027b").ok());
@@ -749,21 +741,13 @@ TEST_F(TraineeScreenTest, ATraineeSignsInToTheClassroomServerAndIsChosen) {
 // bar's "Pushed to the classroom server"): once to a server that answers, and "not pushed" (left
 // for pliant sync) when the station's config names one that does not.
 TEST(BackgroundPusher, PushesARecordedAttemptOrSaysItWillBeLater) {
-  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
-  if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
-    GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
-  std::string su;
-  std::getline(std::ifstream(fs::path(pg) / "url"), su);
-  const std::string tag = "p" + std::to_string(std::random_device{}() % 100000000);
-  PGconn* c = PQconnectdb(su.c_str());
-  ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
-  PQclear(PQexec(c, ("CREATE DATABASE pusher_" + tag).c_str()));
-  PQfinish(c);
-  curriculum::ServerAddress owner;
-  owner.url = su.substr(0, su.rfind('/') + 1) + "pusher_" + tag;
-  std::unique_ptr<curriculum::ClassroomServer> admin;
-  ASSERT_TRUE(curriculum::ClassroomServer::Connect(owner, &admin).ok());
-  ASSERT_TRUE(admin->Init(nullptr, nullptr).ok());
+  bool skip = false;
+  test::TestClassroom server = test::MakeTestClassroom("pusher", &skip);
+  if (skip) GTEST_SKIP() << server.error;
+  ASSERT_TRUE(server.error.empty()) << server.error;
+  const std::string& tag = server.tag;
+  const curriculum::ServerAddress& owner = server.owner;
+  curriculum::ClassroomServer* admin = server.admin.get();
   ASSERT_TRUE(admin->AddAccount(tag + "_station", curriculum::AccountKind::kStation, "station-password", "", "").ok());
   const fs::path dir = fs::temp_directory_path() / ("pliant_pusher_" + tag);
   fs::create_directories(dir);
