@@ -530,15 +530,21 @@ PlotSpec ForcePlot(const ReportData& d) {
   return p;
 }
 
-PlotSpec CurvePlot(const ReportData& d) {
+// A plot of totals (0..100) per attempt: a learning curve's axes.
+PlotSpec AttemptPlot(const std::string& title) {
   PlotSpec p;
-  p.title = d.session.trainee + " on " + d.session.scenario + ": total per attempt";
+  p.title = title;
   p.x_label = "attempt";
   p.y_label = "total";
   p.fixed_y = true;
   p.y_min = 0.0;
   p.y_max = 100.0;
   p.integer_x_ticks = true;
+  return p;
+}
+
+PlotSpec CurvePlot(const ReportData& d) {
+  PlotSpec p = AttemptPlot(d.session.trainee + " on " + d.session.scenario + ": total per attempt");
   p.empty_message = "no scored attempts";
   PlotSeries s;
   s.label = "total";
@@ -643,14 +649,7 @@ int RunCohortReport(const ReportArgs& a) {
     doc.Heading(2, scenario);
     std::vector<std::vector<std::string>> srows;
     json tj = json::array();
-    PlotSpec p;
-    p.title = "Cohort " + a.cohort + " on " + scenario + ": total per attempt";
-    p.x_label = "attempt";
-    p.y_label = "total";
-    p.fixed_y = true;
-    p.y_min = 0.0;
-    p.y_max = 100.0;
-    p.integer_x_ticks = true;
+    PlotSpec p = AttemptPlot("Cohort " + a.cohort + " on " + scenario + ": total per attempt");
     std::size_t most = 1, k = 0;
     for (const auto& [trainee, attempts] : by_trainee) {
       double best = 0.0;
