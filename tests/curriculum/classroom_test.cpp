@@ -673,6 +673,17 @@ TEST_F(ClassroomTest, TheServerEnforcesWhoReadsWhat) {
     EXPECT_EQ(Query(c, "SELECT pliant_add_account('x', 'admin', 'SCRAM-SHA-256$x', '', '')").rfind("ERROR: 42501", 0), 0u);
   }
   EXPECT_EQ(Query(as_ada->handle(), "INSERT INTO scenarios(hash, name, content) VALUES ('x', 'x', '{}')").rfind("ERROR: 42501", 0), 0u);
+  // An instructor authors scenarios (their name is kept as the author, by the server).
+  EXPECT_EQ(Query(as_ines->handle(), "INSERT INTO scenarios(hash, name, content) VALUES ('i1', 'ines_probe', '{}')"), "OK");
+  EXPECT_EQ(Query(su, "SELECT author FROM scenarios WHERE hash = 'i1'"), ines.user);
+  // An administrator account manages accounts; what it adds follows the same rules.
+  const ServerAddress root = Account(*admin, "root", AccountKind::kAdmin);
+  auto as_root = raw(root);
+  ASSERT_TRUE(as_root);
+  ASSERT_TRUE(as_root->AddAccount(tag_ + "_cid", AccountKind::kTrainee, "cid-password", "Cid", "2027a").ok());
+  ASSERT_TRUE(as_root->AssignCohort(ines.user, "2027b").ok());
+  EXPECT_EQ(Count(as_ines->handle(), "sessions"), "3");  // now both cohorts
+  EXPECT_EQ(Count(as_root->handle(), "sessions"), "3");
   // Accounts cannot be made by non-admins even through the client, and never with a clear password.
   EXPECT_FALSE(as_ines->AddAccount(tag_ + "_mallory", AccountKind::kAdmin, "password123", "", "").ok());
   EXPECT_NE(Query(su, "SELECT pliant_add_account('" + tag_ + "_clear', 'trainee', 'plain-password', 'X', '')").find(
