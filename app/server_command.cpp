@@ -31,6 +31,8 @@ constexpr const char* kServerUsage =
     "       pliant server add-user [URL] --login LOGIN --kind trainee|instructor|admin|station\n"
     "                              [--trainee NAME] [--cohort COHORT] --new-password-file F\n"
     "       pliant server assign [URL] --login INSTRUCTOR --cohort COHORT\n"
+    "       pliant server passwd [URL] [--user LOGIN] [--password-file F] [--login OTHER]\n"
+    "                            --new-password-file F\n"
     "\n"
     "The classroom server: one PostgreSQL database that every station pushes its sessions to\n"
     "(docs/DATABASE.md, \"The classroom server\").\n"
@@ -40,6 +42,8 @@ constexpr const char* kServerUsage =
     "            is hashed here and never sent in clear); a trainee account is tied to the trainee\n"
     "            NAME (default: the login) of COHORT. Owner or admin only.\n"
     "  assign    let instructor LOGIN review the trainees of COHORT. Owner or admin only.\n"
+    "  passwd    set the signed-in account's password (hashed here, as add-user does); with\n"
+    "            --login OTHER another account's (owner or admin only)\n"
     "\n"
     "URL is a libpq URL (postgresql://host:port/dbname?sslmode=verify-full); without it, the\n"
     "\"server\" of the classroom config ($XDG_CONFIG_HOME/pliant/classroom.json).\n"
@@ -125,25 +129,30 @@ int RunServerCommand(const std::vector<std::string>& args) {
     else if (name == "--cohort") cohort = value;
     else if (name == "--new-password-file") new_password_file = value;
   }
-  if (command.empty()) return Usage("server", "missing the subcommand: init, status, add-user or assign");
-  if (command != "init" && command != "status" && command != "add-user" && command != "assign")
-    return Usage("server", "unknown subcommand \"" + command + "\" (init, status, add-user or assign)");
+  if (command.empty()) return Usage("server", "missing the subcommand: init, status, add-user, assign or passwd");
+  if (command != "init" && command != "status" && command != "add-user" && command != "assign" && command != "passwd")
+    return Usage("server", "unknown subcommand \"" + command + "\" (init, status, add-user, assign or passwd)");
   auto only_for = [&](const char* flag, std::initializer_list<const char*> commands) {
     if (std::find(seen.begin(), seen.end(), flag) == seen.end()) return true;
     for (const char* c : commands)
       if (command == c) return true;
     return false;
   };
-  for (const char* f : {"--login", "--cohort"})
-    if (!only_for(f, {"add-user", "assign"})) return Usage("server", std::string(f) + " applies to add-user and assign only");
-  for (const char* f : {"--kind", "--trainee", "--new-password-file"})
+  if (!only_for("--login", {"add-user", "assign", "passwd"}))
+    return Usage("server", "--login applies to add-user, assign and passwd only");
+  if (!only_for("--cohort", {"add-user", "assign"})) return Usage("server", "--cohort applies to add-user and assign only");
+  for (const char* f : {"--kind", "--trainee"})
     if (!only_for(f, {"add-user"})) return Usage("server", std::string(f) + " applies to add-user only");
+  if (!only_for("--new-password-file", {"add-user", "passwd"}))
+    return Usage("server", "--new-password-file applies to add-user and passwd only");
   curriculum::AccountKind kind = curriculum::AccountKind::kTrainee;
   std::string new_password;
   if (command == "add-user" || command == "assign") {
     if (login.empty()) return Usage("server", command + " needs --login LOGIN");
   }
   if (command == "assign" && cohort.empty()) return Usage("server", "assign needs --cohort COHORT");
+  if (command == "passwd" && new_password_file.empty())
+    return Usage("server", "passwd needs --new-password-file F (the new password)");
   if (command == "add-user") {
     if (kind_text.empty()) return Usage("server", "add-user needs --kind trainee|instructor|admin|station");
     if (!curriculum::ParseAccountKind(kind_text, &kind))
@@ -151,6 +160,8 @@ int RunServerCommand(const std::vector<std::string>& args) {
     if (new_password_file.empty()) return Usage("server", "add-user needs --new-password-file F (the new account's password)");
     if (kind != curriculum::AccountKind::kTrainee && (!trainee.empty() || !cohort.empty()))
       return Usage("server", "--trainee and --cohort apply to trainee accounts only");
+  }
+  if (!new_password_file.empty()) {
     ServerAddress scratch;
     bool configured = false;
     // Read the new password the same way as a sign-in's (first line of the file).
@@ -236,6 +247,19 @@ int RunServerCommand(const std::vector<std::string>& args) {
       return Failed("server", s.message(), server.get());
     if (as_json) std::cout << JsonText(json{{"login", login}, {"kind", kind_text}}, 2) << "\n";
     else std::cout << "added " << kind_text << " account \"" << login << "\"\n";
+    return kExitOk;
+  }
+  if (command == "passwd") {
+    // The signed-in account's own, unless --login names another.
+    std::string target = login;
+    if (target.empty()) {
+      curriculum::ServerStatus st;
+      if (core::Status s = server->Status(&st); !s.ok()) return Failed("server", s.message(), server.get());
+      target = st.user;
+    }
+    if (core::Status s = server->SetPassword(target, new_password); !s.ok()) return Failed("server", s.message(), server.get());
+    if (as_json) std::cout << JsonText(json{{"login", target}, {"password_set", true}}, 2) << "\n";
+    else std::cout << "password of \"" << target << "\" set\n";
     return kExitOk;
   }
   if (core::Status s = server->AssignCohort(login, cohort); !s.ok()) return Failed("server", s.message(), server.get());

@@ -285,7 +285,29 @@ GRANT EXECUTE ON FUNCTION pliant_add_account(text, text, text, text, text), plia
 GRANT EXECUTE ON FUNCTION pliant_count_failed_sign_in(text), pliant_session_state(uuid) TO pliant_station;
 )sql";
 
-constexpr const char* kServerMigrations[] = {kServerSchemaV1};
+// Schema v2: a user sets their own password (an admin anyone's), as a SCRAM verifier again.
+constexpr const char* kServerSchemaV2 = R"sql(
+CREATE FUNCTION pliant_set_password(p_login text, p_verifier text) RETURNS void LANGUAGE plpgsql
+  SECURITY DEFINER SET search_path = public, pg_temp AS $f$
+BEGIN
+  IF p_login IS DISTINCT FROM session_user AND NOT pliant_is_admin() THEN
+    RAISE EXCEPTION 'only an administrator sets another account''s password (% is not one)', session_user
+      USING ERRCODE = 'insufficient_privilege';
+  END IF;
+  IF NOT EXISTS (SELECT 1 FROM accounts WHERE login = p_login) THEN
+    RAISE EXCEPTION 'no account "%"', p_login;
+  END IF;
+  IF p_verifier IS NULL OR p_verifier NOT LIKE 'SCRAM-SHA-256$%' THEN
+    RAISE EXCEPTION 'the password must arrive as a SCRAM-SHA-256 verifier, never in clear';
+  END IF;
+  EXECUTE format('ALTER ROLE %I PASSWORD %L', p_login, p_verifier);
+END $f$;
+REVOKE ALL ON FUNCTION pliant_set_password(text, text) FROM PUBLIC;
+GRANT EXECUTE ON FUNCTION pliant_set_password(text, text)
+  TO pliant_trainee, pliant_instructor, pliant_admin, pliant_station;
+)sql";
+
+constexpr const char* kServerMigrations[] = {kServerSchemaV1, kServerSchemaV2};
 static_assert(sizeof(kServerMigrations) / sizeof(kServerMigrations[0]) == kServerSchemaVersion,
               "one migration per server schema version");
 
@@ -524,11 +546,17 @@ core::Status ClassroomServer::Connect(const ServerAddress& address, std::unique_
 
 core::Status ClassroomServer::Init(int* from_version, int* to_version) {
   Impl& m = *impl_;
+  // One init at a time, across all its migrations (a session lock, released at the end or when
+  // the connection goes): a second init waits and finds the schema current.
+  core::Status s = m.Exec("init: taking the migration lock", "SELECT pg_advisory_lock($1)", {Int(kMigrationLock)});
+  if (!s.ok()) return s;
+  struct Unlock {
+    Impl* m;
+    ~Unlock() { m->Run("SELECT pg_advisory_unlock($1)", {Int(kMigrationLock)}); }
+  } unlock{&m};
   for (;;) {
     Impl::Tx tx{&m};
-    core::Status s = tx.Begin("init");
-    if (!s.ok()) return s;
-    s = m.Exec("init: taking the migration lock", "SELECT pg_advisory_xact_lock($1)", {Int(kMigrationLock)});
+    s = tx.Begin("init");
     if (!s.ok()) return s;
     Result r;
     // A scan of the catalog, not to_regclass: that takes no lock, so it may not see a table that
@@ -658,6 +686,16 @@ core::Status ClassroomServer::AddAccount(const std::string& login, AccountKind k
   PQfreemem(verifier);
   return m.Exec("adding account \"" + login + "\"", "SELECT pliant_add_account($1, $2, $3, $4, $5)",
                 {Text(login), Text(AccountKindName(kind)), Text(v), Text(trainee), Text(cohort)});
+}
+
+core::Status ClassroomServer::SetPassword(const std::string& login, const std::string& password) {
+  Impl& m = *impl_;
+  if (password.size() < 8) return m.Error("account \"" + login + "\": the password must have at least 8 characters");
+  char* verifier = PQencryptPasswordConn(m.conn, password.c_str(), login.c_str(), "scram-sha-256");
+  if (verifier == nullptr) return m.Error("account \"" + login + "\": cannot hash the password: " + FirstLine(PQerrorMessage(m.conn)));
+  const std::string v = verifier;
+  PQfreemem(verifier);
+  return m.Exec("setting the password of \"" + login + "\"", "SELECT pliant_set_password($1, $2)", {Text(login), Text(v)});
 }
 
 core::Status ClassroomServer::AssignCohort(const std::string& login, const std::string& cohort) {

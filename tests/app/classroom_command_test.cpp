@@ -76,10 +76,10 @@ class ClassroomCommands : public CliTest {
 TEST_F(ClassroomCommands, ASchoolSharesOneServer) {
   RunResult r = Pliant({"server", "init", owner_url_});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("schema v0 -> v1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("schema v0 -> v2"), std::string::npos) << r.out;
   r = Pliant({"server", "init", owner_url_});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("schema v1 is current"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("schema v2 is current"), std::string::npos) << r.out;
   const std::string station1 = AddUser("station1", "station");
   const std::string station2 = AddUser("station2", "station");
   const std::string ines = AddUser("ines", "instructor");
@@ -234,6 +234,13 @@ TEST_F(ClassroomCommands, BadConfigUnreachableServerAndWrongPasswordsAreClearErr
   r = Pliant({"server", "status", owner_url_, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(json::parse(r.out)["failed_sign_ins"], 1);
+  // Ada changes her password: the new one signs in, the old one no longer does.
+  Write("ada-new.pw", "ada-second-password\n");
+  r = Pliant({"server", "passwd", url_, "--user", ada, "--password-file", "ada.pw", "--new-password-file", "ada-new.pw"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("password of \"" + ada + "\" set"), std::string::npos) << r.out;
+  EXPECT_EQ(Pliant({"db", "--server", url_, "--user", ada, "--password-file", "ada-new.pw", "sessions"}).exit_code, 0);
+  EXPECT_EQ(Pliant({"db", "--server", url_, "--user", ada, "--password-file", "ada.pw", "sessions"}).exit_code, 2);
   // Account rules the client checks before the server: short passwords, unknown kinds.
   Write("short.pw", "1234567\n");
   r = Pliant({"server", "add-user", owner_url_, "--login", tag_ + "_x", "--kind", "trainee", "--new-password-file", "short.pw"});
@@ -244,7 +251,7 @@ TEST_F(ClassroomCommands, BadConfigUnreachableServerAndWrongPasswordsAreClearErr
   EXPECT_NE(r.err.find("--kind must be trainee, instructor, admin or station"), std::string::npos) << r.err;
   // The server's own rule: a trainee may not add accounts.
   Write("new.pw", "long-enough-password\n");
-  r = Pliant({"server", "add-user", url_, "--user", ada, "--password-file", "ada.pw", "--login", tag_ + "_y", "--kind",
+  r = Pliant({"server", "add-user", url_, "--user", ada, "--password-file", "ada-new.pw", "--login", tag_ + "_y", "--kind",
               "admin", "--new-password-file", "new.pw"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("permission denied"), std::string::npos) << r.err;

@@ -821,5 +821,47 @@ TEST_F(ClassroomTest, AScenarioEditedOnOneStationReachesTheOthersByItsHash) {
   EXPECT_EQ(rows.size(), 5u);
 }
 
+
+TEST_F(ClassroomTest, AVersion1ServerMigratesAndUsersSetTheirPasswords) {
+  auto admin = InitAsOwner();
+  ASSERT_TRUE(admin);
+  // A server at schema v1 (as the first release made it): v2's function removed, the stamp back.
+  ASSERT_EQ(Query(admin->handle(), "DROP FUNCTION pliant_set_password(text, text)"), "OK");
+  ASSERT_EQ(Query(admin->handle(), "UPDATE pliant_meta SET value = '1' WHERE key = 'schema_version'"), "OK");
+  ServerStatus st;
+  ASSERT_TRUE(admin->Status(&st).ok());
+  EXPECT_EQ(st.schema_version, 1);
+  int from = -1, to = 0;
+  ASSERT_TRUE(admin->Init(&from, &to).ok());
+  EXPECT_EQ(from, 1);
+  EXPECT_EQ(to, 2);
+  const ServerAddress ada = Account(*admin, "ada", AccountKind::kTrainee, "Ada", "");
+  const ServerAddress bea = Account(*admin, "bea", AccountKind::kTrainee, "Bea", "");
+  // Ada sets her own password: the old one is refused afterwards, the new one signs in.
+  auto as_ada = Connect(ada);
+  ASSERT_TRUE(as_ada);
+  ASSERT_TRUE(as_ada->SetPassword(ada.user, "ada-new-password").ok());
+  std::unique_ptr<ClassroomServer> c;
+  ConnectFailure failure = ConnectFailure::kNone;
+  EXPECT_FALSE(ClassroomServer::Connect(ada, &c, &failure).ok());
+  EXPECT_EQ(failure, ConnectFailure::kBadPassword);
+  ServerAddress ada_new = ada;
+  ada_new.password = "ada-new-password";
+  EXPECT_TRUE(ClassroomServer::Connect(ada_new, &c).ok());
+  EXPECT_EQ(Query(admin->handle(), "SELECT rolpassword LIKE 'SCRAM-SHA-256$%' FROM pg_authid WHERE rolname = '" + ada.user + "'"), "t");
+  // Not Bea's: a trainee sets only their own; the owner (or an admin) sets anyone's.
+  const core::Status other = as_ada->SetPassword(bea.user, "bea-new-password");
+  EXPECT_FALSE(other.ok());
+  EXPECT_NE(other.message().find("only an administrator"), std::string::npos) << other.message();
+  EXPECT_FALSE(as_ada->SetPassword(ada.user, "short").ok());
+  ASSERT_TRUE(admin->SetPassword(bea.user, "bea-reset-password").ok());
+  ServerAddress bea_new = bea;
+  bea_new.password = "bea-reset-password";
+  EXPECT_TRUE(ClassroomServer::Connect(bea_new, &c).ok());
+  // Never in clear, even by hand.
+  EXPECT_NE(Query(as_ada->handle(), "SELECT pliant_set_password('" + ada.user + "', 'plain-text-pw')").find("SCRAM-SHA-256 verifier"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace pliant::curriculum

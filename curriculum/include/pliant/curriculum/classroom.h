@@ -31,7 +31,7 @@ struct pg_conn;
 namespace pliant::curriculum {
 
 /// Schema version ClassroomServer::Init migrates the server to.
-constexpr int kServerSchemaVersion = 1;
+constexpr int kServerSchemaVersion = 2;
 
 /// What an account may do (its group role pliant_<kind>).
 enum class AccountKind { kTrainee, kInstructor, kAdmin, kStation };
@@ -150,6 +150,9 @@ class ClassroomServer {
   /// with `cohort`). Owner or admin only (the server checks).
   core::Status AddAccount(const std::string& login, AccountKind kind, const std::string& password,
                           const std::string& trainee, const std::string& cohort);
+  /// Sets `login`'s password (hashed here to a SCRAM-SHA-256 verifier, never sent in clear): one's
+  /// own, or anyone's as the owner or an admin (the server checks). At least 8 characters.
+  core::Status SetPassword(const std::string& login, const std::string& password);
   /// Lets instructor `login` read and review the trainees of `cohort`. Owner or admin only.
   core::Status AssignCohort(const std::string& login, const std::string& cohort);
   /// Counts a refused sign-in of `login` on the server (station accounts may).
