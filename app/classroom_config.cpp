@@ -1,5 +1,7 @@
 #include "classroom_config.h"
 
+#include "exit_codes.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -12,7 +14,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The first line of a password file, without its newline.
+}  // namespace
+
 core::Status ReadPasswordFile(const std::string& path, const std::string& what, std::string* out) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return core::Status::Error(what + " " + path + ": not a readable file");
@@ -24,8 +27,6 @@ core::Status ReadPasswordFile(const std::string& path, const std::string& what, 
   *out = line;
   return core::Status::Ok();
 }
-
-}  // namespace
 
 std::string ClassroomConfigPath() {
   if (const char* p = std::getenv("PLIANT_CLASSROOM_CONFIG"); p != nullptr && *p != '\0') return p;
@@ -85,7 +86,7 @@ core::Status ResolveServer(const std::string& server_flag, const std::string& us
 }
 
 int ConnectExitCode(curriculum::ConnectFailure failure) {
-  return failure == curriculum::ConnectFailure::kUnreachable ? 3 : 2;
+  return failure == curriculum::ConnectFailure::kUnreachable ? kExitSolveFailed : kExitBadInput;
 }
 
 core::Status ConnectToServer(const curriculum::ServerAddress& address,
@@ -112,12 +113,12 @@ int ConnectForCommand(const char* command, const std::string& server_flag, const
   bool configured = false;
   if (core::Status s = ResolveServer(server_flag, user_flag, password_file_flag, &address, &configured); !s.ok()) {
     std::cerr << "pliant " << command << ": " << s.message() << "\n";
-    return 2;
+    return kExitBadInput;
   }
   if (!configured) {
     std::cerr << "pliant " << command << ": no classroom server: give --server URL, or set \"server\" in "
               << ClassroomConfigPath() << " (see pliant " << command << " --help)\n";
-    return 2;
+    return kExitBadInput;
   }
   curriculum::ConnectFailure failure = curriculum::ConnectFailure::kNone;
   if (core::Status s = ConnectToServer(address, out, &failure); !s.ok()) {

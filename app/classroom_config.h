@@ -12,7 +12,6 @@
 /// A password comes from, in order: --password-file, the config's password_file (for its user),
 /// $PLIANT_PASSWORD, and then libpq's own (PGPASSWORD, ~/.pgpass).
 
-#include <atomic>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -30,6 +29,9 @@ struct ClassroomConfig {
   std::string user;
   std::string password_file;
 };
+
+/// The first line of the password file `path` (without its newline); errors start with `what`.
+core::Status ReadPasswordFile(const std::string& path, const std::string& what, std::string* out);
 
 /// The config file's path (it may not exist).
 std::string ClassroomConfigPath();

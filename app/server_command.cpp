@@ -84,15 +84,10 @@ int Usage(const char* command, const std::string& message) {
   return kExitBadInput;
 }
 
-// A connection problem (exit 3) or a refusal (exit 2).
-int Failed(const char* command, const std::string& message, ClassroomServer* server) {
+// A lost connection (exit 3) or a refusal (exit 2): libpq knows which.
+int Failed(const char* command, const std::string& message, const ClassroomServer* server) {
   std::cerr << "pliant " << command << ": " << message << "\n";
-  const bool lost = server == nullptr || !server->connected() ||
-                    message.find("cannot connect") != std::string::npos ||
-                    message.find("server closed the connection") != std::string::npos ||
-                    message.find("no connection") != std::string::npos ||
-                    message.find("terminating connection") != std::string::npos;
-  return lost ? kExitSolveFailed : kExitBadInput;
+  return server == nullptr || !server->connected() ? kExitSolveFailed : kExitBadInput;
 }
 
 }  // namespace
@@ -162,12 +157,8 @@ int RunServerCommand(const std::vector<std::string>& args) {
       return Usage("server", "--trainee and --cohort apply to trainee accounts only");
   }
   if (!new_password_file.empty()) {
-    ServerAddress scratch;
-    bool configured = false;
-    // Read the new password the same way as a sign-in's (first line of the file).
-    if (core::Status s = ResolveServer("postgresql:///x", "", new_password_file, &scratch, &configured); !s.ok())
+    if (core::Status s = ReadPasswordFile(new_password_file, "--new-password-file", &new_password); !s.ok())
       return Usage("server", s.message());
-    new_password = scratch.password;
   }
   ServerAddress address;
   bool configured = false;

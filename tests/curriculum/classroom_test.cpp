@@ -505,7 +505,11 @@ TEST_F(ClassroomTest, TheSameSessionFromTwoStationsAtOnceIsStoredOnce) {
   EXPECT_EQ(Count(su, "sessions", "complete"), "1");
   EXPECT_EQ(Count(su, "chunks"), "80");
   EXPECT_EQ(Count(su, "events"), "2");
-  (void)id;
+  // And it is the station's session, under its own UUID.
+  auto db = Station("s1");
+  SessionRow local;
+  ASSERT_TRUE(db->GetSession(id, &local).ok());
+  EXPECT_EQ(Query(su, "SELECT uuid FROM sessions"), local.uuid);
 }
 
 TEST_F(ClassroomTest, AServerCrashMidPushLosesNothingAndThePushResumes) {
