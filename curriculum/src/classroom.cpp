@@ -440,6 +440,8 @@ struct ClassroomServer::Impl {
   std::string describe;
   bool chunk_prepared = false;
   double clock_offset_s = 0.0;
+  std::string server_id;  // pliant_meta.server_id, read once (it never changes)
+  std::string me;         // session_user, read once
 
   ~Impl() {
     if (conn != nullptr) PQfinish(conn);
@@ -488,6 +490,17 @@ struct ClassroomServer::Impl {
     }
   };
   core::Status PushScenario(const ScenarioRow& row, bool* inserted);
+  // Whether the Pliant schema is there: a scan of the catalog, not to_regclass, which takes no
+  // lock and so may miss a table another init committed a moment ago (it did, in a test).
+  core::Status SchemaExists(const std::string& context, bool* exists) {
+    Result r;
+    core::Status s = Exec(context,
+                          "SELECT EXISTS (SELECT 1 FROM pg_catalog.pg_tables WHERE schemaname = 'public' AND "
+                          "tablename = 'pliant_meta')",
+                          {}, &r);
+    if (s.ok()) *exists = PQgetvalue(r.get(), 0, 0)[0] == 't';
+    return s;
+  }
 };
 
 ClassroomServer::ClassroomServer() : impl_(std::make_unique<Impl>()) {}
@@ -559,14 +572,11 @@ core::Status ClassroomServer::Init(int* from_version, int* to_version) {
     s = tx.Begin("init");
     if (!s.ok()) return s;
     Result r;
-    // A scan of the catalog, not to_regclass: that takes no lock, so it may not see a table that
-    // another init committed while this one waited for the advisory lock (it did, in a test).
-    s = m.Exec("init: reading the schema version",
-               "SELECT EXISTS (SELECT 1 FROM pg_catalog.pg_tables WHERE schemaname = 'public' AND tablename = 'pliant_meta')",
-               {}, &r);
+    bool exists = false;
+    s = m.SchemaExists("init: reading the schema version", &exists);
     if (!s.ok()) return s;
     int version = 0;
-    if (PQgetvalue(r.get(), 0, 0)[0] == 't') {
+    if (exists) {
       s = m.Exec("init: reading the schema version",
                  "SELECT coalesce((SELECT value FROM pliant_meta WHERE key = 'schema_version'), '1')", {}, &r);
       if (!s.ok()) return s;
@@ -594,15 +604,19 @@ core::Status ClassroomServer::Init(int* from_version, int* to_version) {
 }
 
 core::Status ClassroomServer::ServerId(std::string* out) {
-  Result r;
-  core::Status s = impl_->Exec("reading the server id", "SELECT value FROM pliant_meta WHERE key = 'server_id'", {}, &r);
-  if (!s.ok()) {
-    if (s.message().find("does not exist") != std::string::npos)
-      return impl_->Error("not a Pliant classroom server (run pliant server init URL first)");
-    return s;
+  Impl& m = *impl_;
+  if (m.server_id.empty()) {
+    Result r;
+    core::Status s = m.Exec("reading the server id", "SELECT value FROM pliant_meta WHERE key = 'server_id'", {}, &r);
+    if (!s.ok()) {
+      if (s.message().find("does not exist") != std::string::npos)
+        return m.Error("not a Pliant classroom server (run pliant server init URL first)");
+      return s;
+    }
+    if (PQntuples(r.get()) != 1) return m.Error("pliant_meta has no server_id (the schema is damaged)");
+    m.server_id = PQgetvalue(r.get(), 0, 0);
   }
-  if (PQntuples(r.get()) != 1) return impl_->Error("pliant_meta has no server_id (the schema is damaged)");
-  *out = PQgetvalue(r.get(), 0, 0);
+  *out = m.server_id;
   return core::Status::Ok();
 }
 
@@ -618,14 +632,16 @@ core::Status ClassroomServer::Status(ServerStatus* out) {
                             ? PQparameterStatus(m.conn, "server_version") : "";
   out->tls = PQsslInUse(m.conn) != 0;
   s = m.Exec("status",
-             "SELECT session_user, to_regclass('public.pliant_meta') IS NOT NULL, "
+             "SELECT session_user, "
              "(SELECT rolsuper FROM pg_roles WHERE rolname = session_user) OR "
              "session_user = (SELECT pg_get_userbyid(datdba) FROM pg_database WHERE datname = current_database())",
              {}, &r);
   if (!s.ok()) return s;
   out->user = PQgetvalue(r.get(), 0, 0);
-  const bool initialised = PQgetvalue(r.get(), 0, 1)[0] == 't';
-  const bool owner = PQgetvalue(r.get(), 0, 2)[0] == 't';
+  const bool owner = PQgetvalue(r.get(), 0, 1)[0] == 't';
+  bool initialised = false;
+  s = m.SchemaExists("status", &initialised);
+  if (!s.ok()) return s;
   if (owner) out->kind = "owner";
   if (!initialised) return core::Status::Ok();
   s = m.Exec("status", "SELECT coalesce((SELECT value FROM pliant_meta WHERE key = 'schema_version'), '1'), "
@@ -768,9 +784,12 @@ core::Status ClassroomServer::PushSession(Database& db, std::int64_t session_id,
     result->already_there = true;
     return db.MarkPushed(session_id, server_id, result->sha256);
   }
-  s = m.Exec(what + ": reading the account", "SELECT session_user", {}, &r);
-  if (!s.ok()) return s;
-  const std::string me = PQgetvalue(r.get(), 0, 0);
+  if (m.me.empty()) {
+    s = m.Exec(what + ": reading the account", "SELECT session_user", {}, &r);
+    if (!s.ok()) return s;
+    m.me = PQgetvalue(r.get(), 0, 0);
+  }
+  const std::string& me = m.me;
   if (present && owner != me)
     return m.Error(what + " is being pushed by station account \"" + owner + "\" (not complete yet); it will finish it");
 
