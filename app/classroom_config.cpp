@@ -1,12 +1,12 @@
 #include "classroom_config.h"
 
 #include "exit_codes.h"
+#include "pliant/core/user_file.h"
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 
 
 namespace pliant::app {
@@ -17,13 +17,11 @@ namespace fs = std::filesystem;
 }  // namespace
 
 core::Status ReadPasswordFile(const std::string& path, const std::string& what, std::string* out) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return core::Status::Error(what + " " + path + ": not a readable file");
-  std::ifstream in(path);
-  std::string line;
-  if (!in || !std::getline(in, line)) return core::Status::Error(what + " " + path + ": empty or unreadable");
+  std::string text;
+  if (core::Status s = core::ReadUserFile(path, "password file (" + what + ")", 4096, &text); !s.ok()) return s;
+  std::string line = text.substr(0, text.find('\n'));
   if (!line.empty() && line.back() == '\r') line.pop_back();
-  if (line.empty()) return core::Status::Error(what + " " + path + ": its first line (the password) is empty");
+  if (line.empty()) return core::Status::Error(path + ": the password file's first line (the password) is empty (" + what + ")");
   *out = line;
   return core::Status::Ok();
 }
@@ -42,13 +40,10 @@ core::Status LoadClassroomConfig(ClassroomConfig* out, bool* found) {
   const std::string path = ClassroomConfigPath();
   std::error_code ec;
   if (!fs::exists(path, ec)) return core::Status::Ok();
-  if (!fs::is_regular_file(path, ec)) return core::Status::Error(path + ": the classroom config is not a regular file");
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  if (!in.good() && !in.eof()) return core::Status::Error(path + ": cannot read the classroom config");
+  std::string text;
+  if (core::Status s = core::ReadUserFile(path, "classroom config", core::kMaxUserJsonBytes, &text); !s.ok()) return s;
   curriculum::ClassroomConfigFields fields;
-  if (core::Status s = curriculum::ParseClassroomConfig(text.str(), path, &fields); !s.ok()) return s;
+  if (core::Status s = curriculum::ParseClassroomConfig(text, path, &fields); !s.ok()) return s;
   out->server = fields.server;
   out->user = fields.user;
   out->password_file = fields.password_file;

@@ -9,6 +9,8 @@
 
 #include "scenario_editor.h"
 
+#include "pliant/core/user_file.h"
+
 #include <unistd.h>
 
 #include <Eigen/Eigenvalues>
@@ -250,31 +252,6 @@ Status ImportAndBakeMesh(const std::string& path, const std::string& units,
 // ---- [SECTION] Files (temporary file + rename) --------------------------------------------------
 
 namespace {
-
-// Writes `text` to `path` through a temporary file in the same folder and a rename.
-Status WriteFileAtomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) return Status::Error(path + ": cannot write (cannot create " + tmp + ")");
-    f.write(text.data(), static_cast<std::streamsize>(text.size()));
-    f.flush();
-    if (!f) {
-      f.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      return Status::Error(path + ": cannot write (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code e2;
-    fs::remove(tmp, e2);
-    return Status::Error(path + ": cannot write (rename: " + ec.message() + ")");
-  }
-  return Status::Ok();
-}
 
 // Copies `from` to `to` through a temporary file and a rename.
 Status CopyFileAtomic(const std::string& from, const std::string& to) {
@@ -859,7 +836,7 @@ Status ScenarioEditor::Save(const std::string& dir, const std::string& name, std
         mesh = p.filename().string();
       }
     }
-    if (Status s = WriteFileAtomic((root / kScenesFolder / (target + ".json")).string(),
+    if (Status s = core::WriteUserFileAtomic((root / kScenesFolder / (target + ".json")).string(),
                                    doc.dump(2, ' ', false, Json::error_handler_t::replace) + "\n");
         !s.ok()) {
       return s;
@@ -871,7 +848,7 @@ Status ScenarioEditor::Save(const std::string& dir, const std::string& name, std
     ref = std::string(kScenesFolder) + "/" + fs::path(ref).filename().string();
   }
   const std::string path = (root / (target + ".json")).string();
-  if (Status s = WriteFileAtomic(path, curriculum::WriteScenarioText(spec_, ref)); !s.ok()) return s;
+  if (Status s = core::WriteUserFileAtomic(path, curriculum::WriteScenarioText(spec_, ref)); !s.ok()) return s;
   // 3. What was saved must read back (the file the app lists).
   curriculum::ScenarioSpec check;
   if (Status s = curriculum::ParseScenarioFile(path, &check); !s.ok()) {

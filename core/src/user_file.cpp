@@ -6,6 +6,8 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 
 namespace pliant::core {
 
@@ -60,6 +62,30 @@ Status ReadUserFile(const std::string& path, const std::string& what, std::size_
       return fail("larger than " + Mib(max_bytes));
     }
     out->append(buf, static_cast<std::size_t>(n));
+  }
+  return Status::Ok();
+}
+
+Status WriteUserFileAtomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) return Status::Error(path + ": cannot write (cannot create " + tmp + ")");
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.flush();
+    if (!f) {
+      f.close();
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      return Status::Error(path + ": cannot write (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code e2;
+    std::filesystem::remove(tmp, e2);
+    return Status::Error(path + ": cannot write (rename: " + ec.message() + ")");
   }
   return Status::Ok();
 }

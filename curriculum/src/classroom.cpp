@@ -4,6 +4,7 @@
 #include "pliant/curriculum/classroom.h"
 
 #include "pliant/core/json_nesting.h"
+#include "pliant/core/user_file.h"
 
 #include <libpq-fe.h>
 #include <openssl/evp.h>
@@ -915,27 +916,12 @@ core::Status ClassroomServer::PushSession(Database& db, std::int64_t session_id,
 
 namespace {
 
-// Writes `text` to `path` through a temporary file and a rename: the app never lists half a file.
-core::Status WriteFileAtomic(const std::filesystem::path& path, const std::string& text) {
+// Writes a pulled file (through a temporary one: the app never lists half a file), its folder
+// made first.
+core::Status WritePulledFile(const std::filesystem::path& path, const std::string& text) {
   std::error_code ec;
   std::filesystem::create_directories(path.parent_path(), ec);
-  const std::filesystem::path tmp = path.string() + ".sync-tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out) return core::Status::Error(tmp.string() + ": cannot write");
-  }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    return core::Status::Error(path.string() + ": cannot write (" + ec.message() + ")");
-  }
-  return core::Status::Ok();
-}
-
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return core::WriteUserFileAtomic(path.string(), text);
 }
 
 // Scenario names the app accepts as file names (the editor's rule).
@@ -989,7 +975,11 @@ void WriteScenarioFiles(const std::vector<ScenarioRow>& by_added, const SyncOpti
     const fs::path file = fs::path(options.scenario_dir) / (name + ".json");
     std::error_code ec;
     if (fs::exists(file, ec)) {
-      const std::string have = ReadText(file);
+      std::string have;
+      if (core::Status s = core::ReadUserFile(file.string(), "scenario file", core::kMaxUserJsonBytes, &have); !s.ok()) {
+        report->notes.push_back(s.message() + ": kept");
+        continue;
+      }
       if (have == newest.content) continue;  // up to date
       bool older = false;
       for (const ScenarioRow* r : rows) older = older || r->content == have;
@@ -1000,12 +990,12 @@ void WriteScenarioFiles(const std::vector<ScenarioRow>& by_added, const SyncOpti
       }
     }
     if (scene_ref.rfind("@scenes/", 0) != 0) {
-      if (core::Status s = WriteFileAtomic(fs::path(options.scenario_dir) / scene_ref, newest.scene_content); !s.ok()) {
+      if (core::Status s = WritePulledFile(fs::path(options.scenario_dir) / scene_ref, newest.scene_content); !s.ok()) {
         report->notes.push_back("scenario " + name + ": " + s.message());
         continue;
       }
     }
-    if (core::Status s = WriteFileAtomic(file, newest.content); !s.ok()) {
+    if (core::Status s = WritePulledFile(file, newest.content); !s.ok()) {
       report->notes.push_back("scenario " + name + ": " + s.message());
       continue;
     }

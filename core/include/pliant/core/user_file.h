@@ -29,4 +29,9 @@ constexpr std::size_t kMaxUserJsonBytes = std::size_t{64} << 20;
 Status ReadUserFile(const std::string& path, const std::string& what, std::size_t max_bytes,
                     std::string* out);
 
+/// Writes `text` to `path` through a temporary file in the same folder ("PATH.tmp-PID") and a
+/// rename, so that a reader sees the old file or the whole new one, never a part; on failure the
+/// temporary file is removed and the message names PATH and the reason.
+Status WriteUserFileAtomic(const std::string& path, const std::string& text);
+
 }  // namespace pliant::core
