@@ -3,6 +3,7 @@
 // Each test works in a database and with logins of its own.
 #include <libpq-fe.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 #include <random>
@@ -207,6 +208,13 @@ TEST_F(ClassroomCommands, BadConfigUnreachableServerAndWrongPasswordsAreClearErr
   r = Pliant({"sync", "--db", "s1.db"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("classroom.json: unknown field \"usr\""), std::string::npos) << r.err;
+  // A FIFO where the config should be is refused at once (no read that waits for a writer).
+  fs::remove(dir_ / "config" / "pliant" / "classroom.json");
+  ASSERT_EQ(mkfifo((dir_ / "config" / "pliant" / "classroom.json").c_str(), 0600), 0);
+  r = Pliant({"sync", "--db", "s1.db"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("cannot read the classroom config (a FIFO"), std::string::npos) << r.err;
+  fs::remove(dir_ / "config" / "pliant" / "classroom.json");
   WriteConfig("[1, 2]");
   r = Pliant({"sync", "--db", "s1.db"});
   EXPECT_EQ(r.exit_code, 2);
