@@ -107,6 +107,23 @@ constexpr double kMaxStepTranslationOverLength = 0.05;
 constexpr int kMaxBacktracks = 3;
 // Recovery iterations taken as full steps before backtracking may start.
 constexpr int kFreeRecoveryIterations = 4;
+// Chord steps inside a tick (issue 13). A factor taken earlier in this tick, for the same pressed
+// set, serves the next step too when the last step cut the force residual to at most this
+// fraction: one tangent assembly and factorisation (about 20 us at 20 elements, three times the
+// force evaluation) instead of one per iteration. Why it holds: over one tick the shape moves by
+// one handle step, so the tangent changes little and a chord step contracts about as a Newton
+// step does, which the last step's contraction shows; where it does not (a contact switching,
+// the rod snapping through), the step before contracted poorly and a fresh factor is taken as
+// before. Measured on cavity_molar, co-rotational, 20 elements: after each 23 um encoder step
+// of the simulated device the first Newton step cuts the residual 0.63 -> 0.13 (ratio 0.21) and
+// the chord after it 0.13 -> 3.9e-4 (3e-3), where a fresh tangent reached 4.8e-7; the tick's
+// cost p99 86 -> 66 us, the forces the same to 1e-8 relative (docs/PERFORMANCE.md). 0.5 added
+// recovery ticks (8 -> 14); 0.1 left the jump ticks unchanged (0.21 > 0.1). Recovery keeps fresh
+// factors (its steps cross contact switches), and so does the tick after a recovery: with chords
+// there too the shipped vessel_navigation-bad script, which recovers on 1 571 ticks where the
+// guidewire's contacts flip between lumen facets, ran into 10 held ticks in a row and one
+// implausible_force fault at 4.17 s. refactor_every still bounds a factor's age across ticks.
+constexpr double kChordContraction = 0.25;
 
 // A contact remembered from last tick, by key.
 struct Record {
@@ -169,6 +186,7 @@ struct CorotationalContactStep::Impl {
   // off), which makes the tick's problem smooth; set per tick.
   bool freeze = false;
   int last_tick_steps = -1;  // Newton steps of the last tick (-1: none yet)
+  bool last_recovered = false;  // the last tick ran recovery iterations
   int restarts_in_row = 0;        // consecutive implausible ticks (the second restarts from rest)
   int held_in_row = 0;            // consecutive held ticks
   Vector3d last_force = Vector3d::Zero(), last_moment = Vector3d::Zero();  // last accepted raw (N, N m)
@@ -678,6 +696,9 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     bool refactor = !last && (!s.factor_valid ||
                               s.iterations_since_factor >= m.def.refactor_every ||
                               signature != m.factor_signature);
+    // A chord step may follow (kChordContraction): a factor of this tick, same pressed set.
+    const bool may_chord = factored_this_tick && !recovering && !m.last_recovered && s.factor_valid &&
+                           signature == m.factor_signature;
     if (refactor && ((it == 0 && m.last_tick_steps == 0) || (it > 0 && !recovering))) {
       // Lazy tangent: the forces alone first, the tangent only if a step is needed after all.
       // At the first iteration when last tick needed no step (a free rod carried rigidly by the
@@ -688,6 +709,8 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       rho = m.EvaluateAll(false);
       if (m.Converged(rho)) {
         refactor = false;  // no tangent assembled: nothing to factor
+      } else if (may_chord && rho <= kChordContraction * rho_before_step) {
+        refactor = false;  // the last step contracted well: a chord step with this tick's factor
       } else {
         rho = m.EvaluateAll(true);
       }
@@ -768,6 +791,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     ++iterations;
   }
   m.last_tick_steps = iterations;
+  m.last_recovered = recovering;
   if (recovering) {
     out->solve.flags |= kContactFlagRecovered;
     ++m.warnings.recovered;
@@ -905,6 +929,8 @@ void CorotationalContactStep::Reset() {
   m.have_candidate = false;
   m.held_in_row = 0;
   m.restarts_in_row = 0;
+  m.last_tick_steps = -1;
+  m.last_recovered = false;
   m.last_force.setZero();
   m.last_moment.setZero();
 }

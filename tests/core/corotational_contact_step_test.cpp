@@ -195,9 +195,12 @@ TEST(CorotationalContactStep, LargeDeflectionBalancesContactsAndMatchesStaticSol
   }
   const RodContactResult& r = s.out.solve;
   EXPECT_GT(r.rod.tip_rotation_angle_rad, 30.0 * kPi / 180.0);
-  // Converged to the floor: the tolerance 1e-11 or the round-off floor of the co-rotational
-  // residual (corotational_rod.h); the normwise backward error is at round-off.
-  EXPECT_LT(s.step.residual(), 1e-9);
+  // Converged to the step's stop rule: the normwise backward error at round-off (below), where
+  // the force residual relative to the load is at most 1e-8 (22 nN of the 2.2 N here). The last
+  // ramp tick ends on a chord step (kChordContraction) at 4.4e-9; the held ticks then stop on the
+  // backward error (8.7e-15) without a step. With a fresh tangent for every step it ended at the
+  // floor of the co-rotational residual, below 1e-9.
+  EXPECT_LT(s.step.residual(), 1e-8);
   EXPECT_LT(r.rod.residual, 1e-13);
   Eigen::Vector3d sum_f = Eigen::Vector3d::Zero(), sum_m = Eigen::Vector3d::Zero();
   int pressed = 0;

@@ -8,7 +8,8 @@
 /// capsules with the objects, then a fixed budget of Newton iterations (newton_iterations) on the
 /// rod with the contacts as implicit penalty springs (their stiffness K + B/dt in the tangent, so the
 /// iteration is stable at any ratio of contact to rod stiffness), re-factoring the tangent only every
-/// refactor_every iterations (modified Newton across ticks: the seed's "re-factor less often").
+/// refactor_every iterations (modified Newton across ticks: the seed's "re-factor less often"),
+/// and inside a tick only when the last step contracted poorly.
 /// Between collisions (collide_every > 1) contacts are kept against their tangent planes (the
 /// intermediate model). The design note in the .cpp says what is linearised and what is exact.
 ///
@@ -37,7 +38,10 @@ struct CorotationalContactStepDef {
   }();
   int max_contacts = 256;     ///< capacity of a tick's contact list, >= 1.
   int newton_iterations = 2;  ///< Newton iterations per tick, >= 1 (the per-tick budget).
-  int refactor_every = 1;     ///< re-factor the tangent every k iterations, >= 1 (1 = full Newton).
+  /// Re-factor the tangent every k iterations, >= 1 (1: a fresh tangent at each tick's first
+  /// step). Within a tick a factor also serves the next step while the last step cut the force
+  /// residual at least fourfold (chord steps, kChordContraction in the .cpp).
+  int refactor_every = 1;
   int collide_every = 1;      ///< collide every k ticks, >= 1; between, contacts on their planes.
   double tangential_stiffness_ratio = 1.0;  ///< K_t / K of the friction spring, > 0.
   double restick_speed_m_per_s = 1e-3;  ///< slip slower than this re-sticks (m/s), >= 0.
