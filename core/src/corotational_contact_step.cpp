@@ -117,7 +117,7 @@ constexpr int kFreeRecoveryIterations = 4;
 // before. Measured on cavity_molar, co-rotational, 20 elements: after each 23 um encoder step
 // of the simulated device the first Newton step cuts the residual 0.63 -> 0.13 (ratio 0.21) and
 // the chord after it 0.13 -> 3.9e-4 (3e-3), where a fresh tangent reached 4.8e-7; the tick's
-// cost p99 86 -> 66 us, the forces the same to 1e-8 relative (docs/PERFORMANCE.md). 0.5 added
+// cost p99 86 -> 66 us, the forces within 1e-6 of their rms tick by tick (docs/ACCURACY.md). 0.5 added
 // recovery ticks (8 -> 14); 0.1 left the jump ticks unchanged (0.21 > 0.1). Recovery keeps fresh
 // factors (its steps cross contact switches), and so does the tick after a recovery: with chords
 // there too the shipped vessel_navigation-bad script, which recovers on 1 571 ticks where the

@@ -188,11 +188,18 @@ TEST(CorotationalContactStep, LargeDeflectionBalancesContactsAndMatchesStaticSol
   const double depth = 8e-3;
   const int ramp = 150, hold = 60;
   Pose handle = start;
+  long steps = 0;
   for (int tick = 0; tick < ramp + hold; ++tick) {
     handle.position_m = Eigen::Vector3d(0, 0, -depth * std::min(1.0, (tick + 1.0) / ramp));
     s.step.Step(handle, kDt, &s.out);
     ASSERT_EQ(s.out.solve.flags, 0u) << "tick " << tick;
+    steps += s.out.solve.rod.iterations;
   }
+  // Chord steps (kChordContraction): during the ramp a tick's first Newton step cuts the residual
+  // well and the next step reuses its factor, so there are fewer factorisations than steps (counted
+  // here: 300 for 485 steps; with kChordContraction 0, 452 for 452). The checks below find the
+  // same equilibrium (the static solve's tip within 2e-11 m, against 5e-17 m without chords).
+  EXPECT_LT(s.step.factorizations(), steps);
   const RodContactResult& r = s.out.solve;
   EXPECT_GT(r.rod.tip_rotation_angle_rad, 30.0 * kPi / 180.0);
   // Converged to the step's stop rule: the normwise backward error at round-off (below), where
@@ -238,10 +245,10 @@ TEST(CorotationalContactStep, LargeDeflectionBalancesContactsAndMatchesStaticSol
   if (test::PrintTables()) {
     std::printf("large deflection: tip rotation %.1f deg, handle force %.4e N, residual %.2e, "
                 "backward error %.2e, force balance %.2e N, static solve tip offset %.2e m, "
-                "factorisations %ld\n",
+                "factorisations %ld of %ld steps\n",
                 r.rod.tip_rotation_angle_rad * 180.0 / kPi, f, s.step.residual(), r.rod.residual,
                 (r.handle_force_n - sum_f).norm(),
-                (sol.tip_position_m - r.rod.tip_position_m).norm(), s.step.factorizations());
+                (sol.tip_position_m - r.rod.tip_position_m).norm(), s.step.factorizations(), steps);
   }
 }
 
