@@ -45,13 +45,6 @@ using Json = nlohmann::ordered_json;
 constexpr const char* kScenesFolder = "scenes";
 constexpr const char* kMeshExtension = ".pbk";
 
-bool ValidName(const std::string& name) {
-  return !name.empty() && name.size() <= 64 &&
-         std::all_of(name.begin(), name.end(), [](char c) {
-           return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
-         });
-}
-
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
@@ -282,7 +275,7 @@ ScenarioEditor::~ScenarioEditor() {
 
 Status ScenarioEditor::CreateNew(const std::string& name, const core::BakedMesh& mesh,
                                  const std::string& instrument, curriculum::ExerciseType type) {
-  if (!ValidName(name)) {
+  if (!curriculum::IsScenarioName(name)) {
     return Status::Error("new scenario: name must match [a-z0-9_-]{1,64} (got \"" + name + "\")");
   }
   if (mesh.bodies.empty()) return Status::Error("new scenario: mesh has no body");
@@ -796,7 +789,7 @@ std::shared_ptr<const curriculum::LoadedScenario> ScenarioEditor::TakeLoaded() {
 Status ScenarioEditor::Save(const std::string& dir, const std::string& name, std::string* saved_path) {
   if (!has_scenario_) return Status::Error("save: no scenario is open");
   const std::string target = name.empty() ? spec_.name : name;
-  if (!ValidName(target)) {
+  if (!curriculum::IsScenarioName(target)) {
     return Status::Error("save: name must match [a-z0-9_-]{1,64} (got \"" + target + "\")");
   }
   if (read_only_ && target == spec_.name) {

@@ -5,6 +5,7 @@
 
 #include "pliant/core/json_nesting.h"
 #include "pliant/core/user_file.h"
+#include "pliant/curriculum/scenario.h"
 
 #include <libpq-fe.h>
 #include <openssl/evp.h>
@@ -924,14 +925,6 @@ core::Status WritePulledFile(const std::filesystem::path& path, const std::strin
   return core::WriteUserFileAtomic(path.string(), text);
 }
 
-// Scenario names the app accepts as file names (the editor's rule).
-bool PlainName(const std::string& name) {
-  if (name.empty() || name.size() > 64) return false;
-  for (char c : name)
-    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-')) return false;
-  return true;
-}
-
 // The newest server version of each scenario name written into the station's scenario folder.
 void WriteScenarioFiles(const std::vector<ScenarioRow>& by_added, const SyncOptions& options, SyncReport* report) {
   namespace fs = std::filesystem;
@@ -939,7 +932,7 @@ void WriteScenarioFiles(const std::vector<ScenarioRow>& by_added, const SyncOpti
   for (const ScenarioRow& r : by_added) versions[r.name].push_back(&r);
   for (const auto& [name, rows] : versions) {
     if (std::find(options.skip_names.begin(), options.skip_names.end(), name) != options.skip_names.end()) continue;
-    if (!PlainName(name)) {
+    if (!IsScenarioName(name)) {
       report->notes.push_back("scenario \"" + name + "\": not written (a file name must match [a-z0-9_-]{1,64})");
       continue;
     }

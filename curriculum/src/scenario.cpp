@@ -475,12 +475,7 @@ class Checker : public JsonChecker {
     if (j.contains("name")) {
       const Field nf = root.Key("name");
       if (!ReadString(j["name"], nf, &spec->name)) return false;
-      const bool ok = !spec->name.empty() && spec->name.size() <= 64 &&
-                      std::all_of(spec->name.begin(), spec->name.end(), [](char c) {
-                        return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
-                               c == '-';
-                      });
-      if (!ok) return Fail(nf, "must match [a-z0-9_-]{1,64}", j["name"]);
+      if (!IsScenarioName(spec->name)) return Fail(nf, "must match [a-z0-9_-]{1,64}", j["name"]);
     }
     const Field tf = root.Key("title");
     if (j["title"].is_object()) {
@@ -804,6 +799,12 @@ int CarryTriangleLabels(const core::TriangleMesh& labelled, const std::vector<in
 }
 
 }  // namespace internal
+
+bool IsScenarioName(const std::string& name) {
+  return !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char c) {
+           return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+         });
+}
 
 const char* ExerciseTypeName(ExerciseType type) {
   switch (type) {

@@ -50,6 +50,9 @@ enum class ExerciseType {
 /// "exploration", "probing", "canal", "navigation".
 const char* ExerciseTypeName(ExerciseType type);
 
+/// A scenario's name, [a-z0-9_-]{1,64}: it is also its file name (the editor's, a pulled one's).
+bool IsScenarioName(const std::string& name);
+
 /// Shape of a zone.
 enum class ZoneShape {
   kSurface,  ///< a labelled region of an object's surface (contacts on its triangles), optional clip.
