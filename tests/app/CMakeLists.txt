@@ -38,6 +38,7 @@ pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 add_executable(pliant_classroom_cli_tests classroom_command_test.cpp)
 target_link_libraries(pliant_classroom_cli_tests PRIVATE nlohmann_json::nlohmann_json PkgConfig::LIBPQ GTest::gtest_main)
 target_compile_definitions(pliant_classroom_cli_tests PRIVATE PLIANT_EXE="$<TARGET_FILE:pliant>")
+target_include_directories(pliant_classroom_cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 add_dependencies(pliant_classroom_cli_tests pliant)
 pliant_target_defaults(pliant_classroom_cli_tests)
 gtest_discover_tests(pliant_classroom_cli_tests DISCOVERY_TIMEOUT 60

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "cli_test.h"
+#include "test_pg.h"
 
 namespace pliant::test {
 namespace {
@@ -27,21 +28,15 @@ class ClassroomCommands : public CliTest {
  protected:
   void SetUp() override {
     CliTest::SetUp();
-    const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
-    if (pg == nullptr || !fs::exists(fs::path(pg) / "url"))
-      GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
-    const std::string su = FirstLine(fs::path(pg) / "url");
+    const std::string su = test::FixtureClusterUrl();
+    if (su.empty()) GTEST_SKIP() << "no classroom server: run through ctest, whose fixture classroom_server starts one";
     static std::mt19937_64 rng(std::random_device{}());
     tag_ = "c" + std::to_string(rng() % 100000000);
-    PGconn* c = PQconnectdb(su.c_str());
-    ASSERT_EQ(PQstatus(c), CONNECTION_OK) << PQerrorMessage(c);
-    PGresult* r = PQexec(c, ("CREATE DATABASE school_" + tag_).c_str());
-    ASSERT_EQ(PQresultStatus(r), PGRES_COMMAND_OK) << PQerrorMessage(c);
-    PQclear(r);
-    PQfinish(c);
-    owner_url_ = su.substr(0, su.rfind('/') + 1) + "school_" + tag_;
+    const std::string error = test::CreateDatabase(su, "school_" + tag_);
+    ASSERT_TRUE(error.empty()) << error;
+    owner_url_ = test::WithDatabase(su, "school_" + tag_);
     // The same server without the superuser's credentials: what a station's config names.
-    const std::string port = FirstLine(fs::path(pg) / "port");
+    const std::string port = FirstLine(fs::path(std::getenv("PLIANT_TEST_PG_DIR")) / "port");
     url_ = "postgresql://127.0.0.1:" + port + "/school_" + tag_ + "?sslmode=require";
     // Each process finds its config and data under the test directory, never the user's.
     setenv("XDG_CONFIG_HOME", (dir_ / "config").c_str(), 1);

@@ -4,16 +4,12 @@
 // initialised by its owner. Each call makes its own database; account logins should start with
 // `tag` (roles are cluster-wide).
 
-#include <libpq-fe.h>
-
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <memory>
 #include <random>
 #include <string>
 
 #include "pliant/curriculum/classroom.h"
+#include "test_pg.h"
 
 namespace pliant::test {
 
@@ -29,28 +25,17 @@ struct TestClassroom {
 inline TestClassroom MakeTestClassroom(const std::string& prefix, bool* skip) {
   TestClassroom t;
   *skip = false;
-  const char* pg = std::getenv("PLIANT_TEST_PG_DIR");
-  if (pg == nullptr || !std::filesystem::exists(std::filesystem::path(pg) / "url")) {
+  const std::string su = FixtureClusterUrl();
+  if (su.empty()) {
     *skip = true;
     t.error = "no classroom server: run through ctest, whose fixture classroom_server starts one";
     return t;
   }
-  std::string su;
-  std::getline(std::ifstream(std::filesystem::path(pg) / "url"), su);
   t.tag = prefix.substr(0, 1) + std::to_string(std::random_device{}() % 100000000);
   const std::string db = prefix + "_" + t.tag;
-  PGconn* c = PQconnectdb(su.c_str());
-  if (PQstatus(c) != CONNECTION_OK) {
-    t.error = PQerrorMessage(c);
-    PQfinish(c);
-    return t;
-  }
-  PGresult* r = PQexec(c, ("CREATE DATABASE " + db).c_str());
-  if (PQresultStatus(r) != PGRES_COMMAND_OK) t.error = PQerrorMessage(c);
-  PQclear(r);
-  PQfinish(c);
+  t.error = CreateDatabase(su, db);
   if (!t.error.empty()) return t;
-  t.owner.url = su.substr(0, su.rfind('/') + 1) + db;
+  t.owner.url = WithDatabase(su, db);
   if (core::Status s = curriculum::ClassroomServer::Connect(t.owner, &t.admin); !s.ok()) {
     t.error = s.message();
     return t;

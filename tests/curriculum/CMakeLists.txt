@@ -33,6 +33,7 @@ pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 add_executable(pliant_classroom_tests classroom_test.cpp)
 target_link_libraries(pliant_classroom_tests PRIVATE pliant_curriculum PkgConfig::LIBPQ SQLite::SQLite3 GTest::gtest_main)
 target_compile_definitions(pliant_classroom_tests PRIVATE PLIANT_PG_CLUSTER="${PROJECT_SOURCE_DIR}/scripts/pg-cluster")
+target_include_directories(pliant_classroom_tests PRIVATE ../common)
 pliant_target_defaults(pliant_classroom_tests)
 gtest_discover_tests(pliant_classroom_tests DISCOVERY_TIMEOUT 60
   PROPERTIES FIXTURES_REQUIRED classroom_server ENVIRONMENT "PLIANT_TEST_PG_DIR=${PLIANT_TEST_PG_DIR}")

@@ -30,6 +30,7 @@
 
 #include "pliant/curriculum/database.h"
 #include "pliant/curriculum/recording.h"
+#include "test_pg.h"
 
 namespace pliant::curriculum {
 namespace {
@@ -72,10 +73,6 @@ std::string Query(PGconn* c, const std::string& sql) {
 }
 
 // The superuser URL of a cluster made by scripts/pg-cluster, with its database replaced.
-std::string WithDatabase(const std::string& url, const std::string& db) {
-  return url.substr(0, url.rfind('/') + 1) + db;
-}
-
 haptics::ServoSample Sample(std::int64_t tick) {
   haptics::ServoSample s;
   s.tick = tick;
@@ -243,11 +240,9 @@ class ClassroomTest : public ::testing::Test {
   void Prepare(const Cluster& c) {
     tag_ = RandomHex(8);
     dbname_ = "pliant_t_" + tag_;
-    PGconn* su = PQconnectdb(c.url.c_str());
-    ASSERT_EQ(PQstatus(su), CONNECTION_OK) << PQerrorMessage(su);
-    ASSERT_EQ(Query(su, "CREATE DATABASE " + dbname_), "OK");
-    PQfinish(su);
-    owner_.url = WithDatabase(c.url, dbname_);
+    const std::string error = test::CreateDatabase(c.url, dbname_);
+    ASSERT_TRUE(error.empty()) << error;
+    owner_.url = test::WithDatabase(c.url, dbname_);
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     dir_ = fs::temp_directory_path() / ("pliant_classroom_" + std::to_string(getpid()) + "_" + info->name());
     fs::remove_all(dir_);
