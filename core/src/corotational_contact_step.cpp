@@ -109,8 +109,8 @@ constexpr int kMaxBacktracks = 3;
 constexpr int kFreeRecoveryIterations = 4;
 // Chord steps inside a tick (issue 13). A factor taken earlier in this tick, for the same pressed
 // set, serves the next step too when the last step cut the force residual to at most this
-// fraction: one tangent assembly and factorisation (about 20 us at 20 elements, three times the
-// force evaluation) instead of one per iteration. Why it holds: over one tick the shape moves by
+// fraction: one tangent assembly and factorisation instead of one per iteration (pliant_bench
+// rod at 20 nodes: a Newton iteration with a fresh tangent 26.7 us, with the old factor 7.4 us). Why it holds: over one tick the shape moves by
 // one handle step, so the tangent changes little and a chord step contracts about as a Newton
 // step does, which the last step's contraction shows; where it does not (a contact switching,
 // the rod snapping through), the step before contracted poorly and a fresh factor is taken as
