@@ -81,7 +81,8 @@ constexpr const char* kRunUsage =
     "                  [--replay TRACE.csv] [--rate HZ] [--virtual-time | --realtime]\n"
     "                  [--trace FILE.csv] [--model linear|corotational] [--elements N]\n"
     "                  [--collide-every N] [--refactor-every N] [--newton-iterations N]\n"
-    "                  [--margin M] [--adaptive-budget | --fixed-budget] [--max-ticks N] [--json]\n"
+    "                  [--margin M] [--collision exact|distance_field] [--field-voxel M]\n"
+    "                  [--adaptive-budget | --fixed-budget] [--max-ticks N] [--json]\n"
     "\n"
     "Runs a scene headless: the stylus script drives the device, the servo loop steps the\n"
     "instrument against the anatomy and renders the handle force through the safety layer.\n"
@@ -114,6 +115,11 @@ constexpr const char* kRunUsage =
     "  --margin M            collision margin (m, 0..0.01): contacts are found M before they\n"
     "                        touch; must cover the approach between collisions (default: the\n"
     "                        scene's, usually 0.0001)\n"
+    "  --collision C         exact (capsule-triangle queries) or distance_field (a signed\n"
+    "                        distance field baked from each closed mesh at load: cheaper inside\n"
+    "                        canals and vessels, an approximation `pliant tune` measures)\n"
+    "  --field-voxel M       the field's grid spacing (m, 1e-6..1e-3, default: the scene's or\n"
+    "                        0.0001); with --collision distance_field\n"
     "  --adaptive-budget     collide less often when the tick runs over budget (real time:\n"
     "                        on by default); --fixed-budget keeps the scene's interval\n"
     "  --max-ticks N         stop after N ticks\n"
@@ -131,7 +137,8 @@ int Usage(const std::string& message) {
 
 
 struct RunArgs {
-  std::string scene, stylus, device, replay, trace, model, trainee, cohort, db;
+  std::string scene, stylus, device, replay, trace, model, trainee, cohort, db, collision;
+  double field_voxel_m = -1.0;  // < 0: the scene's
   double rate_hz = 0.0;
   int realtime = -1;  // -1: default (virtual)
   int budget = -1;    // -1: default (adaptive in real time), 0 fixed, 1 adaptive
@@ -174,7 +181,7 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
     if (const std::string error = TakeValuedOption(
             args, &i, {"--stylus", "--trainee", "--cohort", "--db", "--device", "--replay", "--rate", "--trace", "--model",
                        "--elements", "--collide-every", "--refactor-every", "--newton-iterations",
-                       "--margin", "--max-ticks"},
+                       "--margin", "--max-ticks", "--collision", "--field-voxel"},
             &seen, &name, &value);
         !error.empty()) {
       return Usage(error);
@@ -226,8 +233,17 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
         return Usage("--margin must be a number in 0..0.01 m (got \"" + value + "\")");
     } else if (name == "--max-ticks") {
       if (!positive(&a->max_ticks, 1000000000)) return kExitBadInput;
+    } else if (name == "--collision") {
+      if (value != "exact" && value != "distance_field")
+        return Usage("--collision must be exact or distance_field (got \"" + value + "\")");
+      a->collision = value;
+    } else if (name == "--field-voxel") {
+      // The scene file's range for simulation.field_voxel (haptics/src/scene.cpp).
+      if (!ParseFiniteDouble(value, &a->field_voxel_m) || a->field_voxel_m < 1e-6 || a->field_voxel_m > 1e-3)
+        return Usage("--field-voxel must be a number in 1e-6..1e-3 m (got \"" + value + "\")");
     }
   }
+
   if (a->scene.empty()) return Usage("missing SCENE");
   if (!a->db.empty() && a->trainee.empty()) return Usage("--db needs --trainee NAME (a session belongs to a trainee)");
   if (!a->cohort.empty() && a->trainee.empty()) return Usage("--cohort needs --trainee NAME");
@@ -316,6 +332,13 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   if (a.refactor_every > 0) sim.refactor_every = static_cast<int>(a.refactor_every);
   if (a.newton_iterations > 0) sim.newton_iterations = static_cast<int>(a.newton_iterations);
   if (a.margin_m >= 0.0) sim.margin_m = a.margin_m;
+  if (a.collision == "exact") sim.collision = core::CollisionMethod::kExact;
+  if (a.collision == "distance_field") sim.collision = core::CollisionMethod::kDistanceField;
+  if (a.field_voxel_m > 0.0) {
+    if (sim.collision != core::CollisionMethod::kDistanceField)
+      return Usage("--field-voxel is a setting of the distance field: add --collision distance_field");
+    sim.field = core::FieldOptionsForVoxel(a.field_voxel_m);
+  }
   options.client.adaptive_budget = a.budget == 1 || (a.budget == -1 && options.realtime);
   if (options.client.adaptive_budget && !options.realtime && a.budget == 1) {
     std::cerr << "pliant run: note: --adaptive-budget in virtual time makes the trace depend on "
@@ -446,6 +469,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
       {"model", core::ToolModelKindName(options.client.simulation.model)},
       {"elements", r.elements},
       {"margin_m", options.client.simulation.margin_m},
+      {"collision", core::CollisionMethodName(options.client.simulation.collision)},
       {"ticks", s.ticks()},
       {"duration_s", static_cast<double>(s.ticks()) / r.rate_hz},
       {"timing", timing},

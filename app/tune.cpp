@@ -329,6 +329,7 @@ std::string TuneOptionText(const TuneOption& o) {
   if (o.model == core::ToolModelKind::kCorotational) {
     s += ", refactor " + std::to_string(o.refactor_every) + ", newton " + std::to_string(o.newton_iterations);
   }
+  if (o.collision == core::CollisionMethod::kDistanceField) s += ", distance field";
   return s;
 }
 
@@ -340,6 +341,7 @@ TuneOption SceneOption(const haptics::SceneSpec& spec) {
   o.collide_every = d.collide_every;
   o.refactor_every = d.refactor_every;
   o.newton_iterations = d.newton_iterations;
+  o.collision = d.collision;
   return Normalized(o);
 }
 
@@ -349,6 +351,7 @@ void ApplyOption(const TuneOption& o, core::ToolStepDef* def) {
   def->collide_every = o.collide_every;
   def->refactor_every = o.model == core::ToolModelKind::kCorotational ? o.refactor_every : 1;
   if (o.model == core::ToolModelKind::kCorotational) def->newton_iterations = o.newton_iterations;
+  def->collision = o.collision;
 }
 
 int MinimumElements(const core::RodDef& rod) {
@@ -373,6 +376,9 @@ std::vector<TuneOption> StandardTuneOptions(int min_elements) {
     for (const int c : {1, 2, 4})
       for (const int r : {1, 5, 20})
         for (const int n : {1, 2, 3}) options.push_back({e, core::ToolModelKind::kCorotational, r, c, n});
+    constexpr core::CollisionMethod kField = core::CollisionMethod::kDistanceField;
+    options.push_back(Normalized({e, core::ToolModelKind::kLinear, 1, 1, 2, kField}));
+    options.push_back({e, core::ToolModelKind::kCorotational, 1, 1, 2, kField});
   }
   return options;
 }
@@ -729,6 +735,8 @@ Status TunedSceneText(const std::string& scene_text, const TuneResult& result, c
     knobs["refactor_every"] = o.refactor_every;
     knobs["newton_iterations"] = o.newton_iterations;
   }
+  const bool field = o.collision == core::CollisionMethod::kDistanceField;
+  if (field || sim.contains("collision")) knobs["collision"] = core::CollisionMethodName(o.collision);
   OJson rebuilt = OJson::object();
   auto add_new_knobs = [&]() {
     for (auto it = knobs.begin(); it != knobs.end(); ++it)
@@ -741,8 +749,10 @@ Status TunedSceneText(const std::string& scene_text, const TuneResult& result, c
       add_new_knobs();
     } else if (knobs.contains(key)) {
       rebuilt[key] = knobs[key];
-    } else if (key != "refactor_every" && key != "newton_iterations") {
-      rebuilt[key] = it.value();  // everything else as it was (the linear model drops those two)
+    } else if (key != "refactor_every" && key != "newton_iterations" &&
+               !(key == "field_voxel" && !field)) {
+      // Everything else as it was (the linear model drops those two, the exact query the voxel).
+      rebuilt[key] = it.value();
     }
   }
   sim = std::move(rebuilt);

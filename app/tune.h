@@ -117,9 +117,12 @@ struct TuneOption {
   int refactor_every = 1;     ///< co-rotational tangent re-factored every k iterations (1 for linear).
   int collide_every = 1;      ///< full collision every k ticks, >= 1.
   int newton_iterations = 2;  ///< co-rotational Newton iterations per tick (2, unused, for linear).
+  /// Exact queries or the scene's distance field (rod_collision.h); the reference is always exact.
+  core::CollisionMethod collision = core::CollisionMethod::kExact;
   bool operator==(const TuneOption& o) const {
     return elements == o.elements && model == o.model && refactor_every == o.refactor_every &&
-           collide_every == o.collide_every && newton_iterations == o.newton_iterations;
+           collide_every == o.collide_every && newton_iterations == o.newton_iterations &&
+           collision == o.collision;
   }
   bool operator!=(const TuneOption& o) const { return !(*this == o); }
 };
@@ -138,7 +141,8 @@ int MinimumElements(const core::RodDef& rod);
 
 /// The options `pliant tune` measures for a rod that compiles with `min_elements`: elements
 /// {min, 10, 20, 40} (those >= min); linear with collide_every {1, 2, 4}; co-rotational with
-/// collide_every {1, 2, 4} x refactor_every {1, 5, 20} x newton_iterations {1, 2, 3}.
+/// collide_every {1, 2, 4} x refactor_every {1, 5, 20} x newton_iterations {1, 2, 3}; and with
+/// the distance field, linear collide 1 and co-rotational collide 1, refactor 1, newton 2.
 std::vector<TuneOption> StandardTuneOptions(int min_elements);
 
 /// The per-contact force bound of `scene` and how it was derived (file comment).

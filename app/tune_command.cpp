@@ -140,6 +140,7 @@ nlohmann::json OptionJson(const TuneOption& o) {
     j["refactor_every"] = o.refactor_every;
     j["newton_iterations"] = o.newton_iterations;
   }
+  j["collision"] = core::CollisionMethodName(o.collision);
   return j;
 }
 
@@ -428,6 +429,11 @@ int RunTuneCommand(const std::vector<std::string>& argv) {
     return Usage("--write: the scene file " + scene_path + " is not writable");
   haptics::LoadedScene scene;
   if (core::Status st = haptics::LoadScene(spec, &scene); !st.ok()) {
+    std::cerr << "pliant tune: " << st.message() << "\n";
+    return kExitBadInput;
+  }
+  // The distance-field options share one bake (the scene's voxel).
+  if (core::Status st = haptics::PrepareDistanceFields(spec.simulation.field, &scene); !st.ok()) {
     std::cerr << "pliant tune: " << st.message() << "\n";
     return kExitBadInput;
   }

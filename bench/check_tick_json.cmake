@@ -1,7 +1,8 @@
 # Runs `pliant_bench tick --quick --ticks-only --json` and checks the structure of what it reports
 # for issue 13: every shipped scene at 20 elements for both models at 1 kHz, the dental scenes
 # (every scene but the vessel ones) also at 10 kHz, the cost per part of each case, and the
-# targets evaluated on the same run (a value, a limit, met or not, the worst case named). Bad
+# targets evaluated on the same run (a value, a limit, met or not, the worst case named), and the
+# co-rotational rows with the distance field ("collision": "distance_field") beside them. Bad
 # --runs/--elements values exit 2. It asserts no time.
 #   cmake -DBENCH=/path/to/pliant_bench -P check_tick_json.cmake
 cmake_minimum_required(VERSION 3.25)
@@ -26,6 +27,7 @@ if(err OR ncases EQUAL 0)
 endif()
 set(at_1k 0)
 set(at_10k 0)
+set(field 0)
 math(EXPR last "${ncases} - 1")
 foreach(i RANGE ${last})
   string(JSON scene GET "${out}" cases ${i} scene)
@@ -33,6 +35,16 @@ foreach(i RANGE ${last})
   string(JSON p99 GET "${out}" cases ${i} p99_ns)
   string(JSON solve GET "${out}" cases ${i} solve_p99_ns)
   string(JSON coll GET "${out}" cases ${i} collision_p99_ns)
+  string(JSON collision GET "${out}" cases ${i} collision)
+  string(JSON model GET "${out}" cases ${i} model)
+  if(collision STREQUAL "distance_field")
+    if(NOT model STREQUAL "corotational" OR NOT rate EQUAL 1000)
+      message(FATAL_ERROR "check_tick_json: case ${i} (${scene}): the field row is ${model} at ${rate} Hz")
+    endif()
+    math(EXPR field "${field} + 1")
+  elseif(NOT collision STREQUAL "exact")
+    message(FATAL_ERROR "check_tick_json: case ${i} (${scene}): collision '${collision}'")
+  endif()
   if(NOT p99 GREATER 0 OR solve LESS 0 OR coll LESS 0)
     message(FATAL_ERROR "check_tick_json: case ${i} (${scene}) has no cost: p99 ${p99}, parts ${coll}/${solve}")
   endif()
@@ -47,13 +59,14 @@ foreach(i RANGE ${last})
     message(FATAL_ERROR "check_tick_json: case ${i} at ${rate} Hz")
   endif()
 endforeach()
-if(at_1k LESS 4 OR at_10k LESS 2)
-  message(FATAL_ERROR "check_tick_json: ${at_1k} cases at 1 kHz and ${at_10k} at 10 kHz")
+if(at_1k LESS 4 OR at_10k LESS 2 OR field LESS 1)
+  message(FATAL_ERROR "check_tick_json: ${at_1k} cases at 1 kHz, ${at_10k} at 10 kHz, ${field} with the field")
 endif()
 string(JSON ntargets ERROR_VARIABLE err LENGTH "${out}" issue13_targets)
-if(err OR NOT ntargets EQUAL 3)
-  message(FATAL_ERROR "check_tick_json: expected 3 targets at 20 elements (p99 at 1 kHz, 10 kHz, "
-                      "co-rotational over linear), got ${ntargets}: ${err}")
+if(err OR NOT ntargets EQUAL 4)
+  message(FATAL_ERROR "check_tick_json: expected 4 targets at 20 elements (p99 at 1 kHz, 10 kHz, "
+                      "p99 at 1 kHz with the distance field, co-rotational over linear), got "
+                      "${ntargets}: ${err}")
 endif()
 math(EXPR last "${ntargets} - 1")
 foreach(i RANGE ${last})

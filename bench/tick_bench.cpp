@@ -74,6 +74,7 @@ struct TickCase {
   int elements = 0;
   double rate_hz = 0.0;
   std::string model;
+  bool field = false;  // collision by the scene's distance field (else the exact query)
   std::int64_t p50_ns = 0, p99_ns = 0, max_ns = 0;
   // Cost per part (issue 13): the collision on ticks that collide, the rest of the tool tick
   // (prediction, contact set-up, Newton or PGS, filter) on every tick.
@@ -93,11 +94,12 @@ std::int64_t Percentile(std::vector<std::int64_t>* v, double q) {
 // Runs `scene` with its script (scripted device, virtual time) `runs` times; medians of the
 // per-run percentiles.
 TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind model, int runs,
-                     std::int64_t max_ticks, double rate_hz = 0.0) {
+                     std::int64_t max_ticks, double rate_hz = 0.0, bool field = false) {
   TickCase c;
   c.scene = s.name;
   c.elements = elements;
   c.model = core::ToolModelKindName(model);
+  c.field = field;
   std::vector<std::int64_t> p50, p99, mx, cp50, cp99, sp50, sp99;
   for (int r = 0; r < runs; ++r) {
     SceneRunOptions o = DefaultRunOptions(s.spec);
@@ -116,6 +118,7 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
     o.realtime = false;
     o.client.simulation.model = model;
     o.client.simulation.elements = elements;
+    if (field) o.client.simulation.collision = core::CollisionMethod::kDistanceField;
     o.max_ticks = max_ticks;
     if (rate_hz > 0.0) o.rate_hz = rate_hz;
     c.rate_hz = o.rate_hz;
@@ -284,6 +287,7 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
                                         const TickCase* corot_default) {
   std::vector<TickTarget> t;
   // p99 <= limit for every case of one kind; the worst case named.
+  bool with_field = false;  // the targets are the scenes' own (exact) ticks; then the field's rows
   auto worst = [&](const std::string& name, double limit, auto pick) {
     TickTarget x;
     x.name = name;
@@ -291,6 +295,7 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
     bool any = false;
     for (const TickCase& c : cases) {
       if (!pick(c)) continue;
+      if (c.field != with_field) continue;
       const std::string name = c.scene + " " + c.model + " " + std::to_string(c.elements) + " el";
       if (!c.error.empty()) {
         if (x.error.empty()) x.error = name + ": " + c.error;
@@ -315,6 +320,14 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
   worst("p99 <= 50 us, dental scenes, linear, 20 elements, 10 kHz", 50.0, [](const TickCase& c) {
     return c.elements == 20 && c.rate_hz == 10000.0 && c.model == "linear" && IsDentalScene(c.scene);
   });
+  // The same two p99 targets for the co-rotational rows with the distance field (an option, not
+  // a shipped setting: what a scene would get if `pliant tune` chose it).
+  with_field = true;
+  worst("with the distance field (co-rotational): p99 <= 100 us, every scene, 20 elements, 1 kHz", 100.0,
+        [](const TickCase& c) { return c.elements == 20 && c.rate_hz == 1000.0; });
+  worst("with the distance field (co-rotational): p99 <= 250 us, every scene, 50 elements, 1 kHz", 250.0,
+        [](const TickCase& c) { return c.elements == 50 && c.rate_hz == 1000.0; });
+  with_field = false;
   if (linear_default != nullptr && corot_default != nullptr && linear_default->p99_ns > 0) {
     TickTarget x;
     x.name = "default scene: co-rotational p99 <= 2.5 x linear p99";
@@ -348,6 +361,24 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
   for (const ShippedScene& s : scenes)
     for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
       for (const int e : elements) cases.push_back(MeasureTick(s, e, m, runs, max_ticks, 1000.0));
+  // The distance-field option with the co-rotational model (with the linear one its contact solve
+  // grows with the field's several contacts per element: docs/PERFORMANCE.md), one bake per scene
+  // shared by its runs.
+  for (ShippedScene& s : scenes) {
+    const core::Status st = PrepareDistanceFields(s.spec.simulation.field, &s.loaded);
+    for (const int e : elements) {
+      TickCase c = st.ok() ? MeasureTick(s, e, core::ToolModelKind::kCorotational, runs, max_ticks, 1000.0, true)
+                           : TickCase();
+      if (!st.ok()) {
+        c.scene = s.name;
+        c.elements = e;
+        c.model = "corotational";
+        c.field = true;
+        c.error = st.message();
+      }
+      cases.push_back(c);
+    }
+  }
   // 10 kHz for the dental scenes (issue 13: linear at 20 elements; the co-rotational row beside it).
   if (std::find(elements.begin(), elements.end(), 20) != elements.end())
     for (const ShippedScene& s : scenes)
@@ -365,17 +396,18 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
   const TickCase* default_case = nullptr;
   for (const TickCase& c : cases)
     if (c.scene == scenes[0].name && c.model == core::ToolModelKindName(scenes[0].spec.simulation.model) &&
-        c.elements == scenes[0].spec.instrument.rod.elements && c.rate_hz == 1000.0)
+        c.elements == scenes[0].spec.instrument.rod.elements && c.rate_hz == 1000.0 && !c.field)
       default_case = &c;
   if (default_case == nullptr)
     for (const TickCase& c : cases)
-      if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear" && c.rate_hz == 1000.0)
+      if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear" && c.rate_hz == 1000.0 && !c.field)
         default_case = &c;
   // The default scene's two models at the same element count and rate (the 2.5x target).
   const TickCase *linear_default = nullptr, *corot_default = nullptr;
   if (default_case != nullptr)
     for (const TickCase& c : cases)
-      if (c.scene == default_case->scene && c.elements == default_case->elements && c.rate_hz == default_case->rate_hz)
+      if (c.scene == default_case->scene && c.elements == default_case->elements &&
+          c.rate_hz == default_case->rate_hz && !c.field)
         (c.model == "linear" ? linear_default : corot_default) = &c;
   const std::vector<TickTarget> targets = EvaluateTargets(cases, linear_default, corot_default);
 
@@ -393,7 +425,8 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
     nlohmann::json j;
     j["cases"] = nlohmann::json::array();
     for (const TickCase& c : cases) {
-      nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"model", c.model}, {"rate_hz", c.rate_hz},
+      nlohmann::json e = {{"scene", c.scene}, {"elements", c.elements}, {"model", c.model},
+                          {"collision", c.field ? "distance_field" : "exact"}, {"rate_hz", c.rate_hz},
                           {"p50_ns", c.p50_ns}, {"p99_ns", c.p99_ns}, {"max_ns", c.max_ns},
                           {"p99_fraction_of_tick", c.p99_ns / 1e6}, {"ticks", c.ticks},
                           {"collision_p50_ns", c.collision_p50_ns}, {"collision_p99_ns", c.collision_p99_ns},
@@ -443,8 +476,8 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
       << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << std::setw(16)
       << "collide p50/p99" << std::setw(14) << "solve p50/p99" << "\n";
   for (const TickCase& c : cases) {
-    out << std::left << std::setw(21) << c.scene << std::setw(14) << c.model << std::right << std::setw(9)
-        << c.elements << std::setw(7) << static_cast<int>(c.rate_hz);
+    out << std::left << std::setw(21) << c.scene << std::setw(14) << (c.field ? "corot+field" : c.model)
+        << std::right << std::setw(9) << c.elements << std::setw(7) << static_cast<int>(c.rate_hz);
     if (!c.error.empty()) { out << "  error: " << c.error << "\n"; continue; }
     out << std::fixed << std::setprecision(1) << std::setw(11) << c.p50_ns / 1e3 << std::setw(11)
         << c.p99_ns / 1e3 << std::setw(11) << c.max_ns / 1e3 << std::setw(11) << std::setprecision(2)

@@ -21,6 +21,7 @@ add_library(pliant_core STATIC
   src/capsule_mesh_query.cpp
   src/corotational_contact_step.cpp
   src/corotational_rod.cpp
+  src/distance_field.cpp
   src/force_filter.cpp
   src/instrument_preset.cpp
   src/linear_rod.cpp

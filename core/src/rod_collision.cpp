@@ -8,6 +8,14 @@
 
 namespace pliant::core {
 
+const char* CollisionMethodName(CollisionMethod method) {
+  switch (method) {
+    case CollisionMethod::kExact: return "exact";
+    case CollisionMethod::kDistanceField: return "distance_field";
+  }
+  return "unknown";
+}
+
 Status MakeCollisionBody(TriangleMesh mesh, bool closed, CollisionBody* out) {
   const Status valid = ValidateTriangleMesh(mesh);
   if (!valid.ok()) return Status::Error("MakeCollisionBody: mesh: " + valid.message());
@@ -154,7 +162,8 @@ Status RodCollider::Reset(int num_elements, int num_objects, const RodCollisionO
   sources_.clear();
   sources_.reserve(options.max_contacts_per_element + 1);
   pending_.clear();
-  pending_.reserve(options.max_contacts_per_element);
+  // The field path keeps two contacts per sample (CollideElementField).
+  pending_.reserve(std::max(options.max_contacts_per_element, 2 * (kMaxFieldSamples + 1)));
   next_key_ = 1;
   return Status::Ok();
 }
@@ -218,6 +227,8 @@ void RodCollider::Collide(const std::vector<CollisionObject>& objects, const Rod
     object_sphere.radius_m = object.body->sphere.radius_m;
     if (!SpheresOverlap(reach_sphere, object_sphere) && object_begin == object_end) continue;
     ++st->objects_queried;
+    const bool use_field = options_.method == CollisionMethod::kDistanceField &&
+                           object.field != nullptr && !object.field->empty();
 
     std::size_t pe = object_begin;
     for (int e = 0; e < num_elements_; ++e) {
@@ -236,8 +247,13 @@ void RodCollider::Collide(const std::vector<CollisionObject>& objects, const Rod
       }
       if (!SpheresOverlap(element_sphere, object_sphere) && element_begin == element_end) continue;
       ++st->element_queries;
-      CollideElement(object, o, e, rod, static_cast<int>(element_begin),
-                     static_cast<int>(element_end), contacts, st);
+      if (use_field) {
+        CollideElementField(object, o, e, rod, static_cast<int>(element_begin),
+                            static_cast<int>(element_end), contacts, st);
+      } else {
+        CollideElement(object, o, e, rod, static_cast<int>(element_begin),
+                       static_cast<int>(element_end), contacts, st);
+      }
     }
   }
 
@@ -577,6 +593,13 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
   }
 
   // 8. Write to the world, remember in the object frame.
+  WritePending(object, object_index, e, rod, contacts, stats);
+}
+
+void RodCollider::WritePending(const CollisionObject& object, int object_index, int element,
+                               const RodCapsules& rod, std::vector<RodContact>* contacts,
+                               RodCollisionStats* stats) {
+  const int e = element;
   const Eigen::Matrix3d& rot = object.pose.rotation;
   const Eigen::Vector3d& pos = object.pose.position_m;
   const Eigen::Vector3d& wa = rod.node_position_m[e];
@@ -614,8 +637,95 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
     m.segment_t = p.cp.segment_t;
     m.penetration_depth_m = p.cp.penetration_depth_m;
     m.node_merged = p.node_merged;
+    m.side = options_.method == CollisionMethod::kDistanceField ? p.cp.feature_index : 0;
     current_.push_back(m);
   }
+}
+
+// cos 45 degrees: a pressing field contact whose normal turns more than this in one tick keeps
+// last tick's plane (CollideElementField).
+constexpr double kCosCoherentTurn = 0.7071067811865476;
+
+void RodCollider::CollideElementField(const CollisionObject& object, int object_index,
+                                      int element, const RodCapsules& rod, int prev_begin,
+                                      int prev_end, std::vector<RodContact>* contacts,
+                                      RodCollisionStats* stats) {
+  const DistanceField& field = *object.field;
+  const int e = element;
+  const Eigen::Vector3d a = ToObject(object.pose, rod.node_position_m[e]);
+  const Eigen::Vector3d b = ToObject(object.pose, rod.node_position_m[e + 1]);
+  const double ra = rod.radius_a_m[e], rb = rod.radius_b_m[e];
+  // Samples: n from the rest length, so each sample keeps its t (and its keys) while the rod bends.
+  const double rest_length = rod.node_arc_length_m[e + 1] - rod.node_arc_length_m[e];
+  const double spacing = std::max(std::min(ra, rb), 1e-300);
+  const int n = static_cast<int>(std::clamp(std::ceil(std::abs(rest_length) / spacing), 1.0,
+                                            static_cast<double>(kMaxFieldSamples)));
+  pending_.clear();
+  auto add = [&](const Eigen::Vector3d& x, double t, double depth, const Eigen::Vector3d& normal,
+                 double gap, int triangle, int side) {
+    Pending p;
+    p.cp.point_on_segment_m = x;
+    p.cp.point_on_mesh_m = x - gap * normal;
+    p.cp.segment_t = t;
+    p.cp.distance_m = std::abs(gap);
+    p.cp.signed_distance_m = gap;
+    p.cp.penetration_depth_m = depth;
+    p.cp.normal = normal;
+    p.cp.triangle = triangle;
+    p.cp.feature = TriangleFeature::kFace;
+    p.cp.feature_index = side;  // 0: the nearest wall, 1: the far side's (below)
+    // The key of last tick's contact at this sample and side, if any.
+    for (int i = prev_begin; i < prev_end && options_.coherence; ++i) {
+      if (previous_[i].segment_t == t && previous_[i].side == side) {
+        p.key = previous_[i].key;
+        break;
+      }
+    }
+    pending_.push_back(p);
+  };
+  for (int k = e == 0 ? 0 : 1; k <= n; ++k) {
+    const double t = static_cast<double>(k) / n;
+    const Eigen::Vector3d x = a + t * (b - a);
+    const double r = (1.0 - t) * ra + t * rb;
+    // Last tick's contact at this sample on the near side, if it pressed.
+    const Memory* pressed = nullptr;
+    for (int i = prev_begin; i < prev_end && options_.coherence; ++i) {
+      if (previous_[i].segment_t == t && previous_[i].side == 0 && previous_[i].penetration_depth_m > 0.0) {
+        pressed = &previous_[i];
+        break;
+      }
+    }
+    DistanceSample near;
+    const bool sampled = field.Sample(x, &near);
+    // Coherence (the exact path's design note, 4): a pressing sample whose field normal now turns
+    // by more than 45 degrees, or that left the band, has crossed the medial surface of a thin
+    // wall (or gone deeper than the band) rather than slid over a curved one, where the normal
+    // turns by micrometres per tick. It keeps last tick's plane, so the wall keeps pushing it back
+    // the way it came in instead of through.
+    if (pressed != nullptr && (!sampled || near.normal.dot(pressed->normal) < kCosCoherentTurn)) {
+      const double gap = (x - pressed->point_on_mesh_m).dot(pressed->normal);
+      const double depth = r - gap;
+      if (depth > -options_.margin_m) {
+        add(x, t, depth, pressed->normal, gap, sampled ? near.triangle : -1, 0);
+        pending_.back().persisted = true;
+      }
+      continue;
+    }
+    if (!sampled) continue;
+    const double depth = r - near.distance_m;
+    if (depth > -options_.margin_m) add(x, t, depth, near.normal, near.distance_m, near.triangle, 0);
+    // The far side: the capsule's surface point facing away from the nearest wall, against the
+    // wall it may meet there (the other side of a lumen). Its gap along that wall's normal m is
+    // r + d(x + r n) to first order, so its depth is -d(x + r n).
+    DistanceSample far;
+    const Eigen::Vector3d y = x + r * near.normal;
+    if (!field.Sample(y, &far) || !(far.normal.dot(near.normal) < 0.0)) continue;
+    const double far_depth = -far.distance_m;
+    if (far_depth > -options_.margin_m) {
+      add(x, t, far_depth, far.normal, r + far.distance_m, far.triangle, 1);
+    }
+  }
+  WritePending(object, object_index, e, rod, contacts, stats);
 }
 
 void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,

@@ -65,6 +65,8 @@ struct ToolStep::Impl {
   long ticks = 0;
   long full_updates = 0;
   long implausible = 0;
+  // Distance fields baked for objects that came without one (def.collision kDistanceField).
+  std::vector<std::unique_ptr<DistanceField>> fields;
 };
 
 ToolStep::ToolStep() = default;
@@ -98,13 +100,31 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
   st = CompileRod(rod_def, &impl->model);
   if (!st.ok()) return Status::Error("instrument: " + st.message());
 
-  // 3. The model the scene asks for and its contact step.
+  // 3. The distance fields the collision method needs (one bake per distinct body).
+  if (def.collision == CollisionMethod::kDistanceField) {
+    for (std::size_t i = 0; i < objects.size(); ++i) {
+      CollisionObject& o = objects[i];
+      if (o.field != nullptr || o.body == nullptr || !o.body->closed) continue;
+      for (std::size_t j = 0; j < i && o.field == nullptr; ++j) {
+        if (objects[j].body == o.body) o.field = objects[j].field;
+      }
+      if (o.field != nullptr) continue;
+      auto field = std::make_unique<DistanceField>();
+      st = DistanceField::Bake(o.body->mesh, o.body->bvh, def.field, field.get());
+      if (!st.ok()) return Status::Error("simulation: " + st.message());
+      o.field = field.get();
+      impl->fields.push_back(std::move(field));
+    }
+  }
+
+  // 4. The model the scene asks for and its contact step.
   if (def.model == ToolModelKind::kLinear) {
     impl->linear_rod = std::make_unique<LinearRod>();
     st = LinearRod::Create(impl->model, def.solver, impl->linear_rod.get());
     if (!st.ok()) return Status::Error("instrument: " + st.message());
     RodContactStepDef step_def;
     step_def.collision.margin_m = def.margin_m;
+    step_def.collision.method = def.collision;
     step_def.contact.max_contacts = def.max_contacts;
     step_def.contact.scheme = def.scheme;
     step_def.contact.tangential_stiffness_ratio = def.tangential_stiffness_ratio;
@@ -122,6 +142,7 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
     if (!st.ok()) return Status::Error("instrument: " + st.message());
     CorotationalContactStepDef step_def;
     step_def.collision.margin_m = def.margin_m;
+    step_def.collision.method = def.collision;
     step_def.max_contacts = def.max_contacts;
     step_def.newton_iterations = def.newton_iterations;
     step_def.refactor_every = def.refactor_every;

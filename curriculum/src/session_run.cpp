@@ -27,6 +27,8 @@ nlohmann::json SettingsJson(const haptics::SceneRunOptions& o) {
           {"refactor_every", s.refactor_every},
           {"newton_iterations", s.newton_iterations},
           {"margin_m", s.margin_m},
+          {"collision", core::CollisionMethodName(s.collision)},
+          {"field_voxel_m", s.field.voxel_m},
           {"adaptive_budget", o.client.adaptive_budget},
           {"max_collide_every", o.client.max_collide_every},
           {"rate_hz", o.rate_hz},
@@ -274,6 +276,12 @@ Status PrepareReplay(const RecordedSession& recorded, const std::string& instrum
       sim.newton_iterations = settings.at("newton_iterations").get<int>();
       // Sessions recorded before the margin was stored ran with the scene's.
       if (settings.contains("margin_m")) sim.margin_m = settings.at("margin_m").get<double>();
+      // Sessions recorded before the collision method was stored ran the exact query.
+      sim.collision = settings.value("collision", std::string("exact")) == "distance_field"
+                          ? core::CollisionMethod::kDistanceField
+                          : core::CollisionMethod::kExact;
+      if (settings.contains("field_voxel_m"))
+        sim.field = core::FieldOptionsForVoxel(settings.at("field_voxel_m").get<double>());
       if (settings.contains("max_collide_every"))
         run.client.max_collide_every = settings.at("max_collide_every").get<int>();
     } catch (const std::exception& e) {

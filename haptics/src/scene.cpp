@@ -477,7 +477,8 @@ class Checker : public JsonChecker {
     if (!CheckObject(j, f,
                      {"model", "solver", "elements", "collide_every", "refactor_every",
                       "newton_iterations", "margin", "max_contacts", "scheme",
-                      "tangential_stiffness_ratio", "filter", "accuracy"})) {
+                      "tangential_stiffness_ratio", "filter", "accuracy", "collision",
+                      "field_voxel"})) {
       return false;
     }
     if (j.contains("accuracy") && !ReadAccuracy(j["accuracy"], f.Key("accuracy"), accuracy)) {
@@ -513,6 +514,23 @@ class Checker : public JsonChecker {
     if (j.contains("margin") &&
         !ReadNumber(j["margin"], f.Key("margin"), Range{0.0, 0.01, false, false}, &s->margin_m)) {
       return false;
+    }
+    if (j.contains("collision")) {
+      int k = 0;
+      if (!ReadChoice(j["collision"], f.Key("collision"), {"exact", "distance_field"}, &k)) {
+        return false;
+      }
+      s->collision = k == 0 ? core::CollisionMethod::kExact : core::CollisionMethod::kDistanceField;
+    }
+    if (j.contains("field_voxel")) {
+      if (s->collision != core::CollisionMethod::kDistanceField) {
+        return FailText(f.Key("field_voxel"), "is a parameter of \"collision\": \"distance_field\" only");
+      }
+      double voxel = 0.0;
+      if (!ReadNumber(j["field_voxel"], f.Key("field_voxel"), Range{1e-6, 1e-3, false, false}, &voxel)) {
+        return false;
+      }
+      s->field = core::FieldOptionsForVoxel(voxel);
     }
     if (j.contains("scheme")) {
       int k = 0;
@@ -776,11 +794,37 @@ Status LoadScene(const SceneSpec& spec, LoadedScene* out) {
       loaded.objects.push_back(object);
       loaded.bodies.push_back(std::move(body));
     }
+    if (spec.simulation.collision == core::CollisionMethod::kDistanceField) {
+      if (Status s = PrepareDistanceFields(spec.simulation.field, &loaded); !s.ok()) return s;
+    }
     *out = std::move(loaded);
     return Status::Ok();
   } catch (const std::exception& e) {
     return Status::Error(spec.source + ": loading failed: " + e.what());
   }
+}
+
+Status PrepareDistanceFields(const core::DistanceFieldOptions& options, LoadedScene* scene) {
+  const bool same = !scene->fields.empty() && scene->field_options.voxel_m == options.voxel_m &&
+                    scene->field_options.band_m == options.band_m;
+  if (same) return Status::Ok();
+  std::vector<std::unique_ptr<core::DistanceField>> fields(scene->bodies.size());
+  for (std::size_t i = 0; i < scene->bodies.size(); ++i) {
+    const core::CollisionBody& body = *scene->bodies[i];
+    if (!body.closed) continue;
+    fields[i] = std::make_unique<core::DistanceField>();
+    if (Status s = core::DistanceField::Bake(body.mesh, body.bvh, options, fields[i].get()); !s.ok()) {
+      const std::string name = i < scene->spec.objects.size() ? scene->spec.objects[i].name : "";
+      return Status::Error(scene->spec.source + ": objects[" + std::to_string(i) + "] (\"" + name +
+                           "\"): simulation: " + s.message());
+    }
+  }
+  for (std::size_t i = 0; i < scene->objects.size() && i < fields.size(); ++i) {
+    scene->objects[i].field = fields[i].get();
+  }
+  scene->fields = std::move(fields);
+  scene->field_options = options;
+  return Status::Ok();
 }
 
 }  // namespace pliant::haptics

@@ -75,6 +75,12 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
   // 1. Materials within what the device renders passively at this rate (safety.h).
   const DeviceLimits& device = scene.spec.device.limits;
   std::vector<core::CollisionObject> objects = scene.objects;
+  // Fields baked at another resolution than this run's are not this run's: the tool step bakes its
+  // own (PrepareDistanceFields shares one bake between runs).
+  const core::DistanceFieldOptions& want = def.simulation.field;
+  if (scene.field_options.voxel_m != want.voxel_m || scene.field_options.band_m != want.band_m) {
+    for (core::CollisionObject& o : objects) o.field = nullptr;
+  }
   for (size_t i = 0; def.limit_to_passive && i < objects.size(); ++i) {
     core::ContactMaterial& m = objects[i].material;
     const PassiveMaterial passive =

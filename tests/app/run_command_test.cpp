@@ -155,6 +155,27 @@ TEST_F(RunCommand, MarginOverridesTheScenes) {
   EXPECT_NE(narrow["trace_hash"], base["trace_hash"]);
 }
 
+TEST_F(RunCommand, CollisionOverridesTheScenes) {
+  // --collision distance_field bakes the canal tooth's field and runs it; the report names the
+  // method; the same poses give another trace than the exact query's, and a second run the same.
+  const std::string trace = (dir_ / "poses.csv").string();
+  const nlohmann::json exact = RunJson({"canal_niti", "--model", "corotational", "--device", "scripted",
+                                        "--max-ticks", "6000", "--trace", trace});
+  const nlohmann::json field = RunJson({"canal_niti", "--model", "corotational", "--replay", trace,
+                                        "--collision", "distance_field"});
+  const nlohmann::json again = RunJson({"canal_niti", "--model", "corotational", "--replay", trace,
+                                        "--collision", "distance_field", "--field-voxel", "0.0001"});
+  ASSERT_FALSE(exact.is_null());
+  ASSERT_FALSE(field.is_null());
+  ASSERT_FALSE(again.is_null());
+  EXPECT_EQ(exact["collision"], "exact");
+  EXPECT_EQ(field["collision"], "distance_field");
+  EXPECT_EQ(field["ticks"], exact["ticks"]);
+  EXPECT_NE(field["trace_hash"], exact["trace_hash"]);
+  EXPECT_EQ(again["trace_hash"], field["trace_hash"]);  // deterministic; 1e-4 is the default
+  EXPECT_GT(field["contacts"]["ticks_in_contact"].get<long>(), 500);
+}
+
 TEST_F(RunCommand, RealTimeRunReportsJitter) {
   const nlohmann::json j = RunJson({std::string(kDefaultScene), "--realtime", "--max-ticks", "300"});
   ASSERT_FALSE(j.is_null());
@@ -212,6 +233,9 @@ TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {
   expect_error({scene, "--margin", "-1e-5"}, "--margin must be");
   expect_error({scene, "--margin", "0.02"}, "--margin must be");
   expect_error({scene, "--margin", "nan"}, "--margin must be");
+  expect_error({scene, "--collision", "sdf"}, "--collision must be exact or distance_field");
+  expect_error({scene, "--collision", "distance_field", "--field-voxel", "0.01"}, "--field-voxel must be");
+  expect_error({scene, "--field-voxel", "0.0001"}, "--field-voxel is a setting of the distance field");
   expect_error({scene, "--stylus", "nope.json"}, "nope.json");
   expect_error({scene, "--virtual-time", "--realtime"}, "exclude each other");
   expect_error({scene, "--device", "replay"}, "--replay");

@@ -112,6 +112,23 @@ TEST_F(SessionCommands, ReplayVerifyUsesTheRecordedMargin) {
   EXPECT_EQ(rep["trace_hash"], json::parse(run.out)["trace_hash"]);
 }
 
+TEST_F(SessionCommands, ReplayVerifyUsesTheRecordedCollisionMethod) {
+  // A session run with the distance field stores the method and the voxel with its settings; the
+  // replay bakes the same field and reproduces the run bit for bit.
+  const RunResult run = Pliant({"run", "canal_negotiation", "--collision", "distance_field",
+                                "--field-voxel", "0.00012", "--max-ticks", "6000", "--trainee", "T",
+                                "--db", "t.db", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json settings = json::parse(Query("t.db", "SELECT settings FROM sessions WHERE id = 1"));
+  EXPECT_EQ(settings["collision"], "distance_field");
+  EXPECT_DOUBLE_EQ(settings["field_voxel_m"].get<double>(), 1.2e-4);
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--verify", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const json rep = json::parse(r.out);
+  EXPECT_TRUE(rep["bit_identical"].get<bool>());
+  EXPECT_EQ(rep["trace_hash"], json::parse(run.out)["trace_hash"]);
+}
+
 TEST_F(SessionCommands, ReplayVerifyReproducesARealTimeSessionBeforeSafety) {
   // Real time on this loaded machine: deadline misses zero the commanded force and the governor
   // may change the model; the replay follows the recorded rungs and compares the forces before

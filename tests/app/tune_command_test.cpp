@@ -109,7 +109,9 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
   // 2. The rows: the reference (the full-update co-rotational option at its elements) has error
   // exactly 0 (its own poses replayed: determinism); every error is finite and >= 0.
   const nlohmann::json& rows = j["options"];
-  ASSERT_GE(rows.size(), 60u);  // {16, 20, 40} + the scene's 24 x (3 linear + 27 co-rotational) + the reference
+  // {16, 20, 40} + the scene's 24 x (3 linear + 27 co-rotational, + 2 distance field for the
+  // standard counts) + the reference
+  ASSERT_GE(rows.size(), 60u);
   int references = 0, currents = 0, inexact = 0;
   for (const nlohmann::json& row : rows) {
     SCOPED_TRACE(row.dump());
@@ -181,6 +183,7 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
   EXPECT_EQ(core::ToolModelKindName(spec.simulation.model), c["model"].get<std::string>());
   EXPECT_EQ(spec.simulation.elements, c["elements"].get<int>());
   EXPECT_EQ(spec.simulation.collide_every, c["collide_every"].get<int>());
+  EXPECT_EQ(core::CollisionMethodName(spec.simulation.collision), c["collision"].get<std::string>());
   if (c["model"] == "corotational") {
     EXPECT_EQ(spec.simulation.refactor_every, c["refactor_every"].get<int>());
     EXPECT_EQ(spec.simulation.newton_iterations, c["newton_iterations"].get<int>());
@@ -345,9 +348,13 @@ TEST(TuneLibrary, ParetoFrontAndChoiceOnMadeUpRows) {
 
 TEST(TuneLibrary, StandardOptionsAndNormalization) {
   const std::vector<app::TuneOption> o = app::StandardTuneOptions(16);
-  EXPECT_EQ(o.size(), 3u * (3 + 27));  // {16, 20, 40} x (linear x 3 collide + co-rotational x 27)
+  // {16, 20, 40} x (linear x 3 collide + co-rotational x 27 + the distance field with each model)
+  EXPECT_EQ(o.size(), 3u * (3 + 27 + 2));
   const std::vector<app::TuneOption> straight = app::StandardTuneOptions(1);
-  EXPECT_EQ(straight.size(), 4u * 30);  // {1, 10, 20, 40}
+  EXPECT_EQ(straight.size(), 4u * 32);  // {1, 10, 20, 40}
+  int field = 0;
+  for (const app::TuneOption& x : o) field += x.collision == core::CollisionMethod::kDistanceField;
+  EXPECT_EQ(field, 6);
   for (const app::TuneOption& x : o) {
     if (x.model == core::ToolModelKind::kLinear) {
       EXPECT_EQ(x, app::Normalized(x));
@@ -358,6 +365,9 @@ TEST(TuneLibrary, StandardOptionsAndNormalization) {
   EXPECT_EQ(app::Normalized(lin).newton_iterations, 2);
   EXPECT_EQ(app::TuneOptionText({48, core::ToolModelKind::kCorotational, 1, 1, 8}),
             "corotational 48 el, collide 1, refactor 1, newton 8");
+  EXPECT_EQ(app::TuneOptionText({16, core::ToolModelKind::kCorotational, 1, 1, 2,
+                                 core::CollisionMethod::kDistanceField}),
+            "corotational 16 el, collide 1, refactor 1, newton 2, distance field");
 }
 
 TEST(TuneLibrary, PhysicalForceBoundOfCavityMolar) {

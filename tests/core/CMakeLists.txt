@@ -10,6 +10,7 @@ add_executable(pliant_core_tests
   corotational_contact_step_test.cpp
   corotational_element_test.cpp
   corotational_rod_test.cpp
+  distance_field_test.cpp
   force_filter_test.cpp
   instrument_preset_test.cpp
   linear_rod_test.cpp

@@ -409,6 +409,13 @@ TEST_F(SceneTest, EveryRuleNamesFileLineAndField) {
        "s.json:4: simulation.newton_iterations must be an integer in 1..100 (got 2.5)"},
       {Replace(kBase, inst, inst + "  \"simulation\": {\"margin\": -0.001},\n"),
        "s.json:4: simulation.margin must be a finite number in [0, 0.01] (got -0.001)"},
+      {Replace(kBase, inst, inst + "  \"simulation\": {\"collision\": \"sdf\"},\n"),
+       "s.json:4: simulation.collision must be one of \"exact\", \"distance_field\" (got \"sdf\")"},
+      {Replace(kBase, inst, inst + "  \"simulation\": {\"field_voxel\": 1e-4},\n"),
+       "s.json:4: simulation.field_voxel is a parameter of \"collision\": \"distance_field\" only"},
+      {Replace(kBase, inst,
+               inst + "  \"simulation\": {\"collision\": \"distance_field\", \"field_voxel\": 0.01},\n"),
+       "s.json:4: simulation.field_voxel must be a finite number in [1e-06, 0.001] (got 0.01)"},
       {Replace(kBase, inst, inst + "  \"simulation\": {\"scheme\": \"explicit\"},\n"),
        "s.json:4: simulation.scheme must be one of \"implicit\", \"staggered\""},
       {Replace(kBase, inst, inst + "  \"simulation\": {\"tangential_stiffness_ratio\": 0},\n"),
@@ -612,6 +619,57 @@ TEST_F(SceneTest, BakedFileLoadsThroughLoadBakedMesh) {
   EXPECT_NE(s.message().find("s.json:5: objects[0].units applies to raw meshes only"),
             std::string::npos)
       << s.message();
+}
+
+// "collision": "distance_field" bakes one field per closed body at load and points the objects at
+// it; PrepareDistanceFields with the same options keeps that bake, with others replaces it.
+TEST_F(SceneTest, ADistanceFieldSceneBakesItsFieldsAtLoad) {
+  core::BakedMesh baked;
+  core::CollisionBody body;
+  ASSERT_TRUE(core::MakeCollisionBody(core::test::Icosphere(2, 0.004), true, &body).ok());
+  baked.info.source_file = "ball.stl";
+  baked.info.source_format = "stl-binary";
+  baked.info.triangles = body.mesh.num_triangles();
+  baked.info.vertices = body.mesh.num_vertices();
+  baked.info.input_triangles = baked.info.triangles;
+  baked.info.components = 1;
+  baked.info.closed = true;
+  baked.bodies.push_back(body);
+  ASSERT_TRUE(core::SaveBakedMesh(baked, (dir_ / "ball.bin").string()).ok());
+  const std::string inst = "  \"instrument\": {\"preset\": \"periodontal_probe\"},\n";
+  SceneSpec spec;
+  Status s = Parse(Replace(Replace(kBase, "@anatomy/molar_crown.stl", "ball.bin"), inst,
+                           inst + "  \"simulation\": {\"collision\": \"distance_field\", "
+                                  "\"field_voxel\": 0.0002},\n"),
+                   &spec);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(spec.simulation.collision, core::CollisionMethod::kDistanceField);
+  EXPECT_EQ(spec.simulation.field.voxel_m, 0.0002);
+  LoadedScene loaded;
+  ASSERT_TRUE(LoadScene(spec, &loaded).ok());
+  ASSERT_EQ(loaded.fields.size(), 1u);
+  ASSERT_NE(loaded.fields[0], nullptr);
+  EXPECT_EQ(loaded.objects[0].field, loaded.fields[0].get());
+  EXPECT_EQ(loaded.fields[0]->voxel_m(), 0.0002);
+  // On the ball's surface the field reads 0 to within the interpolation (4 mm radius, 0.2 mm
+  // voxels of a faceted ball: a few micrometres).
+  core::DistanceSample sample;
+  ASSERT_TRUE(loaded.fields[0]->Sample(loaded.bodies[0]->mesh.vertices_m[0], &sample));
+  EXPECT_LT(std::abs(sample.distance_m), 2e-5);
+  const core::DistanceField* first = loaded.fields[0].get();
+  ASSERT_TRUE(PrepareDistanceFields(spec.simulation.field, &loaded).ok());
+  EXPECT_EQ(loaded.fields[0].get(), first);
+  const core::DistanceFieldOptions coarser = core::FieldOptionsForVoxel(0.0004);
+  ASSERT_TRUE(PrepareDistanceFields(coarser, &loaded).ok());
+  EXPECT_EQ(loaded.fields[0]->voxel_m(), 0.0004);
+  EXPECT_EQ(loaded.objects[0].field, loaded.fields[0].get());
+  // The exact scene bakes nothing.
+  Status e = Parse(Replace(kBase, "@anatomy/molar_crown.stl", "ball.bin"), &spec);
+  ASSERT_TRUE(e.ok()) << e.message();
+  LoadedScene exact;
+  ASSERT_TRUE(LoadScene(spec, &exact).ok());
+  EXPECT_TRUE(exact.fields.empty());
+  EXPECT_EQ(exact.objects[0].field, nullptr);
 }
 
 // A real intraoral-scan crown (shared meshes, mm OBJ) goes through import + bake + body, with

@@ -111,6 +111,7 @@
 #include "pliant/core/bounding_sphere.h"
 #include "pliant/core/capsule_mesh_query.h"
 #include "pliant/core/contact_material.h"
+#include "pliant/core/distance_field.h"
 #include "pliant/core/rod_model.h"
 #include "pliant/core/rod_solution.h"
 #include "pliant/core/status.h"
@@ -137,7 +138,19 @@ struct CollisionObject {
   const CollisionBody* body = nullptr;  ///< not owned; must outlive the collider's use.
   Pose pose;                            ///< world <- object (rotation, position_m).
   ContactMaterial material;
+  /// The body's baked distance field (not owned, object frame), or null. Used when the collider's
+  /// method is kDistanceField; a null field (an open body) keeps the exact query.
+  const DistanceField* field = nullptr;
 };
+
+/// How the collider finds an element's contacts.
+enum class CollisionMethod {
+  kExact,          ///< exact capsule-triangle features (QueryCapsuleMeshFeatures, this file's note).
+  kDistanceField,  ///< samples along the axis in the object's DistanceField (distance_field.h).
+};
+
+/// "exact", "distance_field".
+const char* CollisionMethodName(CollisionMethod method);
 
 /// The rod's capsules this tick, world frame.
 struct RodCapsules {
@@ -179,6 +192,8 @@ struct RodContact {
 
 /// Most points along an element whose paths the swept test follows.
 constexpr int kMaxSweptSamples = 16;
+/// Most sample points per element of the distance-field path (RodCollider::CollideElementField).
+constexpr int kMaxFieldSamples = 8;
 
 /// Distance, relative to the capsule radius at the node, within which two contacts of adjacent
 /// elements at their shared node (axis points and mesh points) are one contact (design note, 7).
@@ -227,6 +242,9 @@ struct RodCollisionOptions {
   /// local-minimum test, >= 1 (fixed scratch buffers). A swept 2 mm element of radius 0.25 mm
   /// over a 5,600-triangle molar crown reaches a few tens.
   int max_candidate_triangles = 512;
+  /// The exact query, or the distance field where an object has one (design note of
+  /// RodCollider::CollideElementField).
+  CollisionMethod method = CollisionMethod::kExact;
 };
 
 /// Counters of one Collide call.
@@ -285,6 +303,7 @@ class RodCollider {
     double segment_t = 0.0;
     double penetration_depth_m = 0.0;
     bool node_merged = false;  ///< kept in a node merge (design note, 7a): not dropped by 7b.
+    int side = 0;  ///< distance-field contact: 0 the nearest wall, 1 the far side's.
   };
   /// A contact accepted for the current (object, element), object frame, before it is written.
   struct Pending {
@@ -298,6 +317,32 @@ class RodCollider {
   void CollideElement(const CollisionObject& object, int object_index, int element,
                       const RodCapsules& rod, int prev_begin, int prev_end,
                       std::vector<RodContact>* contacts, RodCollisionStats* stats);
+  /// The distance-field counterpart of CollideElement. Design note: sample points x at t = k / n,
+  /// k = 1..n along the element (k = 0 too for element 0; element e's k = 0 is element e - 1's
+  /// k = n, the shared node, so no node contact is counted twice), n the element's rest length over
+  /// its smaller radius, rounded up, at most kMaxFieldSamples. A sample whose interpolated distance
+  /// d is below its radius r plus the margin is a contact with the field's normal n, depth r - d
+  /// and mesh point x - d n. A field knows only the nearest wall of a point, and inside a lumen the
+  /// far wall matters as much: a rod pressed on one side must see the near contact on the other,
+  /// or the solve pushes it through that wall and the next tick bounces it back (measured: a
+  /// period-2 flip of the NiTi file's tip across a 0.3 mm canal, 5.8 N, without it). So each sample
+  /// also probes the capsule's far surface point y = x + r n: where the field there points
+  /// against n and d(y) < margin, a second contact with normal m(y), depth -d(y) (the far wall's
+  /// penetration of that point; to first order r - gap along m). Keys persist per (object,
+  /// element, t, side) while the sample stays in contact, so friction anchors survive; the rest
+  /// length fixes n, so a sample keeps its t. Coherence: a sample that pressed last tick and whose
+  /// field normal now turns by more than 45 degrees (or that left the band) keeps last tick's
+  /// plane (`persisted`), as the exact path keeps an entry-side normal: past the medial surface
+  /// of a thin wall the nearest surface is the far one, and its normal would push the rod
+  /// through. No swept test: a rod moving micrometres a tick cannot pass a wall thicker than
+  /// two voxels between ticks; thinner features are not resolved (docs/ACCURACY.md).
+  void CollideElementField(const CollisionObject& object, int object_index, int element,
+                           const RodCapsules& rod, int prev_begin, int prev_end,
+                           std::vector<RodContact>* contacts, RodCollisionStats* stats);
+  /// Step 8 of the design note: pending_ to the world (contacts) and to memory (current_).
+  void WritePending(const CollisionObject& object, int object_index, int element,
+                    const RodCapsules& rod, std::vector<RodContact>* contacts,
+                    RodCollisionStats* stats);
 
   RodCollisionOptions options_;
   int num_elements_ = 0;

@@ -48,6 +48,11 @@ struct ToolStepDef {
   /// co-rotational one from its last good shape). The servo client sets it from
   /// PhysicalForceBound.
   double force_bound_n = 0.0;
+  /// Exact capsule-triangle queries, or the distance field of each closed body (rod_collision.h,
+  /// distance_field.h): a speed/accuracy option for lumens, measured by `pliant tune`.
+  CollisionMethod collision = CollisionMethod::kExact;
+  /// The field's resolution, for bodies whose object carries no field yet (Create bakes those).
+  DistanceFieldOptions field;
 };
 
 /// The largest handle force a scene can physically produce (N): the contact stiffness times the
@@ -74,7 +79,9 @@ class ToolStep {
 
   /// Compiles `rod` (with def.elements when > 0), builds the model `def` asks for and the contact
   /// step for `objects` (bodies must outlive this). `dt_s` (s) is the servo period the filter and the
-  /// contact dampers use. Allocates.
+  /// contact dampers use. With def.collision kDistanceField, an object of a closed body without a
+  /// field gets one baked here with def.field and owned by the step (seconds for a tooth; pass
+  /// objects whose `field` is set to share one bake, haptics::PrepareDistanceFields). Allocates.
   static Status Create(const RodDef& rod, std::vector<CollisionObject> objects,
                        const ToolStepDef& def, double dt_s, ToolStep* out);
 

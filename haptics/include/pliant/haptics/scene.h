@@ -39,6 +39,8 @@
 ///                    "collide_every": k, "refactor_every": k, "newton_iterations": n,
 ///                    "margin": m, "max_contacts": n, "scheme": "implicit"|"staggered",
 ///                    "tangential_stiffness_ratio": r,
+///                    "collision": "exact"|"distance_field",  // default exact
+///                    "field_voxel": m,  // distance_field only: grid spacing, default 1e-4
 ///                    "filter": {"type": "none"|"linear"|"slew"|"critically_damped",
 ///                               "interpolation_ticks": N | "max_change_per_tick": N |
 ///                               "natural_frequency_hz": Hz},
@@ -163,7 +165,18 @@ struct LoadedScene {
   std::vector<std::unique_ptr<core::CollisionBody>> bodies;  ///< one per object.
   std::vector<core::CollisionObject> objects;  ///< bodies with pose and material (pointers into bodies).
   std::vector<int> triangles;                  ///< per object, after baking.
+  /// Distance fields of the closed bodies (PrepareDistanceFields), one per body or none; objects'
+  /// `field` point into them.
+  std::vector<std::unique_ptr<core::DistanceField>> fields;
+  core::DistanceFieldOptions field_options;  ///< what `fields` were baked with.
 };
+
+/// Bakes the distance field of every closed body of `scene` with `options` (once: a second call with
+/// the same options does nothing; other options re-bake) and points the objects at them, so that
+/// every tool step made from the scene shares one bake. LoadScene calls it when the scene's
+/// simulation asks for "collision": "distance_field". Errors name the scene and the object; on
+/// error `scene` keeps its former fields. Allocates; about 1.7 s for the canal tooth at 0.1 mm.
+core::Status PrepareDistanceFields(const core::DistanceFieldOptions& options, LoadedScene* scene);
 
 /// Loads every object of `spec`: a baked file through LoadBakedMesh (it must hold one body); a raw
 /// one through ImportMesh (merged into one mesh, spec units), BakeMesh (holes filled or left open,

@@ -1,0 +1,181 @@
+#include "pliant/core/distance_field.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "pliant/core/capsule_mesh_query.h"
+
+namespace pliant::core {
+
+Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
+                           const DistanceFieldOptions& options, DistanceField* out) {
+  auto bad = [](const std::string& field, const std::string& rule, double got) {
+    return Status::Error("distance field: \"" + field + "\" " + rule + " (got " +
+                         std::to_string(got) + ")");
+  };
+  const double h = options.voxel_m;
+  if (!(std::isfinite(h) && h >= 1e-6 && h <= 1e-2)) return bad("voxel", "must be in [1e-6, 1e-2] m", h);
+  const double band = options.band_m;
+  if (!(std::isfinite(band) && band >= h && band <= 0.05))
+    return bad("band", "must be in [voxel, 0.05] m", band);
+  if (mesh.triangles.empty() || bvh.nodes().empty() ||
+      mesh.face_normals.size() != mesh.triangles.size() ||
+      mesh.edge_normals.size() != 3 * mesh.triangles.size() ||
+      mesh.vertex_normals.size() != mesh.vertices_m.size()) {
+    return Status::Error("distance field: the mesh needs triangles, a BVH and normals");
+  }
+
+  // The grid: the mesh's box grown by the band and one cell.
+  Eigen::Vector3d lo = mesh.vertices_m[0], hi = mesh.vertices_m[0];
+  for (const Eigen::Vector3d& v : mesh.vertices_m) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  lo.array() -= band + h;
+  hi.array() += band + h;
+  Eigen::Vector3i blocks;
+  double top_cells = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double cells = std::ceil((hi[k] - lo[k]) / h);
+    blocks[k] = static_cast<int>(std::ceil(cells / kDistanceFieldBlock));
+    top_cells *= blocks[k];
+  }
+  if (top_cells > 5e7) return bad("voxel", "gives more than 5e7 blocks over the mesh's box", h);
+
+  DistanceField f;
+  f.voxel_m_ = h;
+  f.band_m_ = band;
+  f.origin_m_ = lo;
+  f.blocks_ = blocks;
+  f.block_index_.assign(static_cast<std::size_t>(top_cells), -1);
+  const double block_m = kDistanceFieldBlock * h;
+  const double half_diagonal = 0.5 * std::sqrt(3.0) * block_m;
+  int tri = -1;
+  SegmentTriangleClosest closest;
+  for (int bz = 0; bz < blocks.z(); ++bz) {
+    for (int by = 0; by < blocks.y(); ++by) {
+      for (int bx = 0; bx < blocks.x(); ++bx) {
+        const Eigen::Vector3d centre = lo + block_m * Eigen::Vector3d(bx + 0.5, by + 0.5, bz + 0.5);
+        // A block is kept when some point of it may lie within the band.
+        if (!bvh.FindClosestTriangle(mesh, centre, centre, band + half_diagonal, &tri, &closest)) {
+          continue;
+        }
+        const long stored = static_cast<long>(f.distance_.size()) + kPerBlock;
+        if (stored > options.max_samples) {
+          return bad("voxel", "needs more than max_samples = " + std::to_string(options.max_samples) +
+                                  " samples for this band",
+                     h);
+        }
+        // The unsigned distance is 1-Lipschitz: each sample's search is bounded by the previous
+        // sample's distance plus their separation (the block centre's for the first), which prunes
+        // the BVH search far more than one bound for the whole block.
+        double previous_distance = closest.distance_m;
+        Eigen::Vector3d previous_point = centre;
+        const int index = static_cast<int>(f.block_origin_.size());
+        f.block_index_[(static_cast<std::size_t>(bz) * blocks.y() + by) * blocks.x() + bx] = index;
+        const Eigen::Vector3i first(bx * kDistanceFieldBlock, by * kDistanceFieldBlock,
+                                    bz * kDistanceFieldBlock);
+        f.block_origin_.push_back(first);
+        for (int z = 0; z < kSide; ++z) {
+          for (int y = 0; y < kSide; ++y) {
+            for (int x = 0; x < kSide; ++x) {
+              const Eigen::Vector3d p = lo + h * (first + Eigen::Vector3i(x, y, z)).cast<double>();
+              int t = -1;
+              SegmentTriangleClosest c;
+              double sd = 0.0;
+              Eigen::Vector3d g = Eigen::Vector3d::UnitZ();
+              const double reach =
+                  (previous_distance + (p - previous_point).norm()) * (1.0 + 1e-9) + 1e-12;
+              if (bvh.FindClosestTriangle(mesh, p, p, reach, &t, &c)) {
+                previous_distance = c.distance_m;
+                previous_point = p;
+                const Eigen::Vector3d pseudo =
+                    FeaturePseudoNormal(mesh, t, c.feature, c.feature_index);
+                if (c.distance_m > kTouchDistanceM) {
+                  const Eigen::Vector3d dir = (p - c.point_on_triangle_m) / c.distance_m;
+                  const bool inside = dir.dot(pseudo) < 0.0;
+                  g = inside ? Eigen::Vector3d(-dir) : dir;
+                  sd = inside ? -c.distance_m : c.distance_m;
+                } else {
+                  g = pseudo;
+                }
+              } else {
+                // Unreachable by the bound above (round-off aside); reads as outside the band.
+                sd = reach;
+              }
+              f.distance_.push_back(static_cast<float>(sd));
+              f.gradient_.push_back(static_cast<float>(g.x()));
+              f.gradient_.push_back(static_cast<float>(g.y()));
+              f.gradient_.push_back(static_cast<float>(g.z()));
+              f.triangle_.push_back(t);
+            }
+          }
+        }
+      }
+    }
+  }
+  *out = std::move(f);
+  return Status::Ok();
+}
+
+bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out) const {
+  if (distance_.empty()) return false;
+  const Eigen::Vector3d g = (p - origin_m_) / voxel_m_;
+  int cell[3];
+  double frac[3];
+  for (int k = 0; k < 3; ++k) {
+    if (!(g[k] >= 0.0)) return false;  // also NaN
+    const double c = std::floor(g[k]);
+    if (c >= static_cast<double>(blocks_[k]) * kDistanceFieldBlock) return false;
+    cell[k] = static_cast<int>(c);
+    frac[k] = g[k] - c;
+  }
+  const int bx = cell[0] / kDistanceFieldBlock, by = cell[1] / kDistanceFieldBlock,
+            bz = cell[2] / kDistanceFieldBlock;
+  const int index =
+      block_index_[(static_cast<std::size_t>(bz) * blocks_.y() + by) * blocks_.x() + bx];
+  if (index < 0) return false;
+  const int lx = cell[0] - bx * kDistanceFieldBlock, ly = cell[1] - by * kDistanceFieldBlock,
+            lz = cell[2] - bz * kDistanceFieldBlock;
+  const std::size_t base =
+      static_cast<std::size_t>(index) * kPerBlock + (static_cast<std::size_t>(lz) * kSide + ly) * kSide + lx;
+  constexpr std::size_t kDy = kSide, kDz = kSide * kSide;
+  const std::size_t corner[8] = {base,           base + 1,           base + kDy,       base + kDy + 1,
+                                 base + kDz,     base + kDz + 1,     base + kDz + kDy, base + kDz + kDy + 1};
+  const double fx = frac[0], fy = frac[1], fz = frac[2];
+  const double w[8] = {(1 - fx) * (1 - fy) * (1 - fz), fx * (1 - fy) * (1 - fz),
+                       (1 - fx) * fy * (1 - fz),       fx * fy * (1 - fz),
+                       (1 - fx) * (1 - fy) * fz,       fx * (1 - fy) * fz,
+                       (1 - fx) * fy * fz,             fx * fy * fz};
+  double d = 0.0;
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  int nearest = 0;
+  for (int c = 0; c < 8; ++c) {
+    const std::size_t s = corner[c];
+    d += w[c] * distance_[s];
+    n += w[c] * Eigen::Vector3d(gradient_[3 * s], gradient_[3 * s + 1], gradient_[3 * s + 2]);
+    if (w[c] > w[nearest]) nearest = c;
+  }
+  const double len = n.norm();
+  if (len > 1e-6) {
+    n /= len;
+  } else {
+    // Gradients that cancel (a medial surface between two walls): the nearest sample's.
+    const std::size_t s = corner[nearest];
+    n = Eigen::Vector3d(gradient_[3 * s], gradient_[3 * s + 1], gradient_[3 * s + 2]).normalized();
+  }
+  out->distance_m = d;
+  out->normal = n;
+  out->triangle = triangle_[corner[nearest]];
+  return true;
+}
+
+long DistanceField::memory_bytes() const {
+  return static_cast<long>(distance_.size() * sizeof(float) + gradient_.size() * sizeof(float) +
+                           triangle_.size() * sizeof(std::int32_t) +
+                           block_index_.size() * sizeof(std::int32_t) +
+                           block_origin_.size() * sizeof(Eigen::Vector3i));
+}
+
+}  // namespace pliant::core

@@ -1,0 +1,260 @@
+// The baked distance field (distance_field.h) against closed forms: a box, where the signed
+// distance near a face's middle is linear and trilinear interpolation reproduces it to float
+// round-off; a sphere, where it meets the voxel^2 / (8 R) bound of the design note once the mesh's
+// own faceting is taken out; the options' errors; and the collider's field path (rod_collision.h)
+// against the exact path and a closed-form slot between two walls.
+
+#include "pliant/core/distance_field.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "pliant/core/rod_collision.h"
+#include "procedural_meshes.h"
+
+namespace pliant::core {
+namespace {
+
+constexpr double kMm = 1e-3;
+
+CollisionBody MakeBody(TriangleMesh mesh) {
+  CollisionBody body;
+  EXPECT_TRUE(MakeCollisionBody(std::move(mesh), true, &body).ok());
+  return body;
+}
+
+// Two boxes of half size `half`, centred at z = -(gap / 2 + half.z) and +(gap / 2 + half.z): a slot
+// of width `gap` between their facing faces (z = -gap / 2 and z = gap / 2), one closed mesh.
+TriangleMesh Slot(const Eigen::Vector3d& half, double gap) {
+  const TriangleMesh box = test::Box(half);
+  std::vector<Eigen::Vector3d> v;
+  std::vector<Eigen::Vector3i> f;
+  for (int side : {-1, 1}) {
+    const int base = static_cast<int>(v.size());
+    for (const Eigen::Vector3d& p : box.vertices_m) {
+      v.push_back(p + Eigen::Vector3d(0, 0, side * (0.5 * gap + half.z())));
+    }
+    for (const Eigen::Vector3i& t : box.triangles) f.push_back(t + Eigen::Vector3i::Constant(base));
+  }
+  TriangleMesh mesh;
+  EXPECT_TRUE(MakeTriangleMesh(v, f, &mesh).ok());
+  return mesh;
+}
+
+TEST(DistanceField, NearABoxFaceItIsTheClosedFormToFloatRoundOff) {
+  // Box 4 x 4 x 2 mm; points over the middle of the top face (|x|, |y| <= 1 mm, 1 mm from every
+  // edge, farther than any distance probed) at heights -0.25..0.25 mm: the signed distance is
+  // z - 1 mm and its gradient +z, both linear, so the interpolation is exact and only the float
+  // storage (relative 6e-8 of 1 mm plus the grid's double round-off) remains: 1e-10 m.
+  const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(2 * kMm, 2 * kMm, 1 * kMm)));
+  DistanceFieldOptions o;
+  o.voxel_m = 0.1 * kMm;
+  o.band_m = 0.3 * kMm;
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &field).ok());
+  EXPECT_GT(field.num_blocks(), 0);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> xy(-1 * kMm, 1 * kMm), z(-0.25 * kMm, 0.25 * kMm);
+  double worst = 0.0, worst_normal = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d p(xy(rng), xy(rng), 1 * kMm + z(rng));
+    DistanceSample s;
+    ASSERT_TRUE(field.Sample(p, &s)) << p.transpose();
+    worst = std::max(worst, std::abs(s.distance_m - (p.z() - 1 * kMm)));
+    worst_normal = std::max(worst_normal, (s.normal - Eigen::Vector3d::UnitZ()).norm());
+    // The top face (z = +1 mm) is triangles 2 and 3 (procedural_meshes.h).
+    EXPECT_TRUE(s.triangle == 2 || s.triangle == 3) << s.triangle;
+  }
+  EXPECT_LT(worst, 1e-10);
+  EXPECT_LT(worst_normal, 1e-6);  // float storage of a unit vector
+}
+
+TEST(DistanceField, OnASphereItMeetsTheInterpolationBound) {
+  // Icosphere of radius 5 mm (5 subdivisions: facets of ~0.17 mm, the mesh within a few um of the
+  // sphere, computed below), voxels of 0.1 mm: the trilinear error near a wall of radius R is about
+  // h^2 / (8 R) = 0.25 um. Against the mesh's exact distance (the BVH's closest point) at 3000
+  // random points within 0.25 mm of the surface the field is within 2 um (measured 1.3 um, five
+  // times the smooth bound: the kinks of a faceted mesh's distance, where facet bisectors meet).
+  const double radius = 5 * kMm;
+  const CollisionBody body = MakeBody(test::Icosphere(5, radius));
+  DistanceFieldOptions o;
+  o.voxel_m = 0.1 * kMm;
+  o.band_m = 0.3 * kMm;
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &field).ok());
+  // The mesh lies inside the sphere by at most the largest sagitta rho^2 / (2 R), rho a triangle's
+  // circumradius (its vertices are on the sphere).
+  double faceting = 0.0, max_rho = 0.0;
+  for (const Eigen::Vector3i& t : body.mesh.triangles) {
+    const Eigen::Vector3d& a = body.mesh.vertices_m[t[0]];
+    const Eigen::Vector3d& b = body.mesh.vertices_m[t[1]];
+    const Eigen::Vector3d& c = body.mesh.vertices_m[t[2]];
+    const double rho = (a - b).norm() * (b - c).norm() * (c - a).norm() /
+                       (2.0 * (b - a).cross(c - a).norm());
+    faceting = std::max(faceting, rho * rho / (2.0 * radius));
+    max_rho = std::max(max_rho, rho);
+  }
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> off(-0.25 * kMm, 0.25 * kMm);
+  double worst = 0.0, worst_angle = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const Eigen::Vector3d p = (radius + off(rng)) * dir;
+    DistanceSample s;
+    ASSERT_TRUE(field.Sample(p, &s));
+    int tri = -1;
+    SegmentTriangleClosest c;
+    ASSERT_TRUE(body.bvh.FindClosestTriangle(body.mesh, p, p, 1 * kMm, &tri, &c));
+    const Eigen::Vector3d pseudo = FeaturePseudoNormal(body.mesh, tri, c.feature, c.feature_index);
+    const bool inside = (p - c.point_on_triangle_m).dot(pseudo) < 0.0;
+    const double exact = inside ? -c.distance_m : c.distance_m;
+    worst = std::max(worst, std::abs(s.distance_m - exact));
+    worst_angle = std::max(worst_angle, std::acos(std::clamp(s.normal.dot(dir), -1.0, 1.0)));
+    // The sphere's closed form |p| - R, within the faceting and the field's 2 um.
+    EXPECT_NEAR(s.distance_m, p.norm() - radius, faceting + 2e-6);
+  }
+  // Measured 1.3 um and 0.017 rad; the normal is compared with the sphere's radial direction, from
+  // which a facet's own normal departs by up to rho / R (0.02 rad).
+  EXPECT_LT(worst, 2e-6);
+  EXPECT_LT(worst_angle, 1.5 * max_rho / radius);
+  std::printf("sphere: faceting %.3g m, field - mesh distance up to %.3g m, normal %.3g rad\n",
+              faceting, worst, worst_angle);
+}
+
+TEST(DistanceField, OutsideTheBlocksAndNonFinitePointsGiveNothing) {
+  const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(4 * kMm, 4 * kMm, 4 * kMm)));
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
+  DistanceSample s;
+  EXPECT_FALSE(field.Sample(Eigen::Vector3d(0.1, 0, 0), &s));  // 10 cm away
+  EXPECT_FALSE(field.Sample(Eigen::Vector3d(std::nan(""), 0, 0), &s));
+  EXPECT_FALSE(field.Sample(Eigen::Vector3d(0, 0, -std::numeric_limits<double>::infinity()), &s));
+  // The box's centre is 4 mm deep, beyond the band and the blocks kept around it (blocks of
+  // 0.8 mm whose centre is within band + half diagonal, 1 mm, of the surface).
+  EXPECT_FALSE(field.Sample(Eigen::Vector3d::Zero(), &s));
+  DistanceField empty;
+  EXPECT_FALSE(empty.Sample(Eigen::Vector3d::Zero(), &s));
+}
+
+TEST(DistanceField, BadOptionsAreErrorsNamingTheField) {
+  const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(1 * kMm, 1 * kMm, 1 * kMm)));
+  DistanceField field;
+  auto message = [&](const DistanceFieldOptions& o) {
+    const Status s = DistanceField::Bake(body.mesh, body.bvh, o, &field);
+    EXPECT_FALSE(s.ok());
+    return s.message();
+  };
+  DistanceFieldOptions o;
+  o.voxel_m = 0.0;
+  EXPECT_NE(message(o).find("\"voxel\" must be in [1e-6, 1e-2] m"), std::string::npos) << message(o);
+  o.voxel_m = std::nan("");
+  EXPECT_NE(message(o).find("\"voxel\""), std::string::npos);
+  o = DistanceFieldOptions();
+  o.band_m = 0.5 * o.voxel_m;
+  EXPECT_NE(message(o).find("\"band\" must be in [voxel, 0.05] m"), std::string::npos) << message(o);
+  o = DistanceFieldOptions();
+  o.max_samples = 1000;  // one block holds 729
+  EXPECT_NE(message(o).find("max_samples = 1000"), std::string::npos) << message(o);
+  EXPECT_TRUE(field.empty());  // nothing partial
+  EXPECT_FALSE(DistanceField::Bake(TriangleMesh(), TriangleBvh(), DistanceFieldOptions(), &field).ok());
+}
+
+// The rod's capsules of a straight rod of n elements from a to b, radius r.
+RodCapsules StraightRod(const Eigen::Vector3d& a, const Eigen::Vector3d& b, int n, double r) {
+  RodCapsules rod;
+  for (int i = 0; i <= n; ++i) {
+    rod.node_position_m.push_back(a + (static_cast<double>(i) / n) * (b - a));
+    rod.node_arc_length_m.push_back((static_cast<double>(i) / n) * (b - a).norm());
+  }
+  rod.radius_a_m.assign(n, r);
+  rod.radius_b_m.assign(n, r);
+  return rod;
+}
+
+TEST(DistanceFieldCollision, ARodInASlotSeesBothWallsWithClosedFormDepths) {
+  // A slot 0.42 mm wide (walls at z = +-0.21 mm); a rod of radius 0.2 mm along x at z = -0.06 mm:
+  // it presses the lower wall 0.05 mm deep (normal +z) and is 0.07 mm from the upper one, inside
+  // the margin of 0.1 mm (a near contact of depth -0.07 mm, normal -z). Every sample of the field
+  // path reports both, with those depths to 1e-9 m (the grid's cells there lie on one side of the
+  // slot's mid-plane, where the distance is linear and its interpolation exact; the float storage
+  // of millimetres is 1e-10 m), keys kept from one tick to the next, and the exact path's deepest
+  // contact agrees.
+  const CollisionBody body = MakeBody(Slot(Eigen::Vector3d(3 * kMm, 3 * kMm, 1 * kMm), 0.42 * kMm));
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
+  CollisionObject object;
+  object.body = &body;
+  object.field = &field;
+  const std::vector<CollisionObject> objects = {object};
+  const RodCapsules rod = StraightRod(Eigen::Vector3d(-1 * kMm, 0.1 * kMm, -0.06 * kMm),
+                                      Eigen::Vector3d(1 * kMm, 0.1 * kMm, -0.06 * kMm), 2, 0.2 * kMm);
+  RodCollisionOptions o;
+  o.margin_m = 0.1 * kMm;
+  o.method = CollisionMethod::kDistanceField;
+  RodCollider collider;
+  ASSERT_TRUE(collider.Reset(2, 1, o).ok());
+  std::vector<RodContact> contacts, again;
+  RodCollisionStats stats;
+  collider.Collide(objects, rod, &contacts, &stats);
+  // n = ceil(1 mm / 0.2 mm) = 5 samples per element, element 0 also at t = 0: 11 points, 2 each.
+  ASSERT_EQ(contacts.size(), 22u);
+  int lower = 0, upper = 0;
+  for (const RodContact& c : contacts) {
+    if (c.normal.z() > 0.0) {
+      ++lower;
+      EXPECT_NEAR(c.penetration_depth_m, 0.05 * kMm, 1e-9);
+      EXPECT_NEAR(c.point_on_mesh_m.z(), -0.21 * kMm, 1e-9);
+    } else {
+      ++upper;
+      EXPECT_NEAR(c.penetration_depth_m, -0.07 * kMm, 1e-9);
+      EXPECT_NEAR(c.point_on_mesh_m.z(), 0.21 * kMm, 1e-9);
+    }
+    EXPECT_LT((c.normal.cwiseAbs() - Eigen::Vector3d::UnitZ()).norm(), 1e-6);
+  }
+  EXPECT_EQ(lower, 11);
+  EXPECT_EQ(upper, 11);
+  collider.Collide(objects, rod, &again, &stats);
+  ASSERT_EQ(again.size(), contacts.size());
+  for (std::size_t i = 0; i < again.size(); ++i) EXPECT_EQ(again[i].key, contacts[i].key);
+
+  RodCollisionOptions exact = o;
+  exact.method = CollisionMethod::kExact;
+  RodCollider exact_collider;
+  ASSERT_TRUE(exact_collider.Reset(2, 1, exact).ok());
+  std::vector<RodContact> exact_contacts;
+  exact_collider.Collide(objects, rod, &exact_contacts, &stats);
+  ASSERT_FALSE(exact_contacts.empty());
+  double deepest = -1.0;
+  for (const RodContact& c : exact_contacts) deepest = std::max(deepest, c.penetration_depth_m);
+  EXPECT_NEAR(deepest, 0.05 * kMm, 1e-15);
+}
+
+TEST(DistanceFieldCollision, WithoutAFieldTheObjectKeepsTheExactQuery) {
+  const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(2 * kMm, 2 * kMm, 1 * kMm)));
+  CollisionObject object;
+  object.body = &body;  // no field
+  const RodCapsules rod = StraightRod(Eigen::Vector3d(-1 * kMm, 0, 1.15 * kMm),
+                                      Eigen::Vector3d(1 * kMm, 0, 1.15 * kMm), 2, 0.2 * kMm);
+  RodCollisionOptions o;
+  o.method = CollisionMethod::kDistanceField;
+  RodCollider field_collider, exact_collider;
+  ASSERT_TRUE(field_collider.Reset(2, 1, o).ok());
+  o.method = CollisionMethod::kExact;
+  ASSERT_TRUE(exact_collider.Reset(2, 1, o).ok());
+  std::vector<RodContact> a, b;
+  field_collider.Collide({object}, rod, &a, nullptr);
+  exact_collider.Collide({object}, rod, &b, nullptr);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_FALSE(a.empty());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].penetration_depth_m, b[i].penetration_depth_m);
+    EXPECT_EQ(a[i].normal, b[i].normal);
+  }
+}
+
+}  // namespace
+}  // namespace pliant::core
