@@ -642,10 +642,6 @@ void RodCollider::WritePending(const CollisionObject& object, int object_index, 
   }
 }
 
-// cos 45 degrees: a pressing field contact whose normal turns more than this in one tick keeps
-// last tick's plane (CollideElementField).
-constexpr double kCosCoherentTurn = 0.7071067811865476;
-
 void RodCollider::CollideElementField(const CollisionObject& object, int object_index,
                                       int element, const RodCapsules& rod, int prev_begin,
                                       int prev_end, std::vector<RodContact>* contacts,
@@ -697,12 +693,14 @@ void RodCollider::CollideElementField(const CollisionObject& object, int object_
     }
     DistanceSample near;
     const bool sampled = field.Sample(x, &near);
-    // Coherence (the exact path's design note, 4): a pressing sample whose field normal now turns
-    // by more than 45 degrees, or that left the band, has crossed the medial surface of a thin
-    // wall (or gone deeper than the band) rather than slid over a curved one, where the normal
-    // turns by micrometres per tick. It keeps last tick's plane, so the wall keeps pushing it back
-    // the way it came in instead of through.
-    if (pressed != nullptr && (!sampled || near.normal.dot(pressed->normal) < kCosCoherentTurn)) {
+    // Coherence (the exact path's design note, 4): a sample whose axis point was inside the solid
+    // last tick (depth > r), or that left the band, keeps last tick's plane. Inside a wall the
+    // field's nearest surface is trustworthy only up to the wall's medial surface; past it the
+    // nearest surface is the far one, and the interpolated normal turns toward it (a degree a tick
+    // as the rod moves micrometres, so no per-tick jump shows it) and would push the rod through.
+    // Measured in sulcus_probe, where the probe tip goes 1.5 mm into a thin gingival margin: the
+    // field's contact turned from +y to -z and the force fell from 0.67 N to 0.26 N.
+    if (pressed != nullptr && (!sampled || pressed->penetration_depth_m > r)) {
       const double gap = (x - pressed->point_on_mesh_m).dot(pressed->normal);
       const double depth = r - gap;
       if (depth > -options_.margin_m) {

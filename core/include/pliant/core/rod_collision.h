@@ -330,11 +330,10 @@ class RodCollider {
   /// against n and d(y) < margin, a second contact with normal m(y), depth -d(y) (the far wall's
   /// penetration of that point; to first order r - gap along m). Keys persist per (object,
   /// element, t, side) while the sample stays in contact, so friction anchors survive; the rest
-  /// length fixes n, so a sample keeps its t. Coherence: a sample that pressed last tick and whose
-  /// field normal now turns by more than 45 degrees (or that left the band) keeps last tick's
-  /// plane (`persisted`), as the exact path keeps an entry-side normal: past the medial surface
-  /// of a thin wall the nearest surface is the far one, and its normal would push the rod
-  /// through. No swept test: a rod moving micrometres a tick cannot pass a wall thicker than
+  /// length fixes n, so a sample keeps its t. Coherence: a sample whose axis point was inside the
+  /// solid last tick (depth > r), or that left the band, keeps last tick's plane (`persisted`),
+  /// as the exact path keeps an entry-side normal: past the medial surface of a thin wall the
+  /// nearest surface is the far one, and its normal would push the rod through. No swept test: a rod moving micrometres a tick cannot pass a wall thicker than
   /// two voxels between ticks; thinner features are not resolved (docs/ACCURACY.md).
   void CollideElementField(const CollisionObject& object, int object_index, int element,
                            const RodCapsules& rod, int prev_begin, int prev_end,
