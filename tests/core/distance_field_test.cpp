@@ -19,6 +19,7 @@ namespace pliant::core {
 namespace {
 
 constexpr double kMm = 1e-3;
+using test::StraightRod;
 
 CollisionBody MakeBody(TriangleMesh mesh) {
   CollisionBody body;
@@ -163,17 +164,6 @@ TEST(DistanceField, BadOptionsAreErrorsNamingTheField) {
   EXPECT_FALSE(DistanceField::Bake(TriangleMesh(), TriangleBvh(), DistanceFieldOptions(), &field).ok());
 }
 
-// The rod's capsules of a straight rod of n elements from a to b, radius r.
-RodCapsules StraightRod(const Eigen::Vector3d& a, const Eigen::Vector3d& b, int n, double r) {
-  RodCapsules rod;
-  for (int i = 0; i <= n; ++i) {
-    rod.node_position_m.push_back(a + (static_cast<double>(i) / n) * (b - a));
-    rod.node_arc_length_m.push_back((static_cast<double>(i) / n) * (b - a).norm());
-  }
-  rod.radius_a_m.assign(n, r);
-  rod.radius_b_m.assign(n, r);
-  return rod;
-}
 
 TEST(DistanceFieldCollision, ARodInASlotSeesBothWallsWithClosedFormDepths) {
   // A slot 0.42 mm wide (walls at z = +-0.21 mm); a rod of radius 0.2 mm along x at z = -0.06 mm:

@@ -1,6 +1,6 @@
 #pragma once
 // Procedural test meshes, generated in code (no files): an icosphere, a flat grid in z = 0 and an
-// axis-aligned box. Shared by the collision tests.
+// axis-aligned box; and a straight rod's capsules. Shared by the collision tests.
 
 #include <gtest/gtest.h>
 
@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "pliant/core/rod_collision.h"
 #include "pliant/core/triangle_mesh.h"
 
 namespace pliant::core::test {
@@ -80,6 +81,18 @@ inline TriangleMesh Box(const Eigen::Vector3d& half) {
   TriangleMesh mesh;
   EXPECT_TRUE(MakeTriangleMesh(v, f, &mesh).ok());
   return mesh;
+}
+
+// The capsules of a straight rod of `n` elements from a to b with constant radius r (m).
+inline RodCapsules StraightRod(const Eigen::Vector3d& a, const Eigen::Vector3d& b, int n, double r) {
+  RodCapsules rod;
+  for (int i = 0; i <= n; ++i) {
+    rod.node_position_m.push_back(a + (static_cast<double>(i) / n) * (b - a));
+    rod.node_arc_length_m.push_back((static_cast<double>(i) / n) * (b - a).norm());
+  }
+  rod.radius_a_m.assign(n, r);
+  rod.radius_b_m.assign(n, r);
+  return rod;
 }
 
 }  // namespace pliant::core::test

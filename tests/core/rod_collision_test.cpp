@@ -27,6 +27,7 @@ namespace pliant::core {
 namespace {
 
 using test::Box;
+using test::StraightRod;
 using test::FlatGrid;
 using test::Icosphere;
 
@@ -38,18 +39,6 @@ constexpr double kPi = 3.14159265358979323846;
 // closest-point direction divides a difference of ~1e-4 m carrying ~1e-18 m of round-off).
 constexpr double kDepthTol = 1e-15;
 constexpr double kNormalTol = 1e-12;
-
-// A straight rod of `n` elements from a to b with constant radius r.
-RodCapsules StraightRod(const Eigen::Vector3d& a, const Eigen::Vector3d& b, int n, double r) {
-  RodCapsules rod;
-  for (int i = 0; i <= n; ++i) {
-    rod.node_position_m.push_back(a + (static_cast<double>(i) / n) * (b - a));
-    rod.node_arc_length_m.push_back((static_cast<double>(i) / n) * (b - a).norm());
-  }
-  rod.radius_a_m.assign(n, r);
-  rod.radius_b_m.assign(n, r);
-  return rod;
-}
 
 // Moves every node of `rod` by `step`.
 void Translate(RodCapsules* rod, const Eigen::Vector3d& step) {

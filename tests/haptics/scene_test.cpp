@@ -60,6 +60,21 @@ class SceneTest : public ::testing::Test {
     std::ofstream(path) << text;
     return path;
   }
+  // Saves a closed 4 mm ball (an icosphere) with SaveBakedMesh as ball.bin in the temporary
+  // directory; `body` gets the body saved.
+  void SaveBall(core::CollisionBody* body) const {
+    core::BakedMesh baked;
+    ASSERT_TRUE(core::MakeCollisionBody(core::test::Icosphere(2, 0.004), true, body).ok());
+    baked.info.source_file = "ball.stl";
+    baked.info.source_format = "stl-binary";
+    baked.info.triangles = body->mesh.num_triangles();
+    baked.info.vertices = body->mesh.num_vertices();
+    baked.info.input_triangles = baked.info.triangles;
+    baked.info.components = 1;
+    baked.info.closed = true;
+    baked.bodies.push_back(*body);
+    ASSERT_TRUE(core::SaveBakedMesh(baked, (dir_ / "ball.bin").string()).ok());
+  }
   // Parses `text` as "s.json" in the temporary directory.
   Status Parse(const std::string& text, SceneSpec* spec) const {
     return ParseSceneText(text, "s.json", dir_.string(), spec);
@@ -591,18 +606,8 @@ TEST_F(SceneTest, ParseSceneFileResolvesMeshesAgainstItsDirectory) {
 // A body written with SaveBakedMesh (under a name without the usual extension: the magic
 // decides) loads bit for bit; raw-mesh options on it are errors.
 TEST_F(SceneTest, BakedFileLoadsThroughLoadBakedMesh) {
-  core::BakedMesh baked;
   core::CollisionBody body;
-  ASSERT_TRUE(core::MakeCollisionBody(core::test::Icosphere(2, 0.004), true, &body).ok());
-  baked.info.source_file = "ball.stl";
-  baked.info.source_format = "stl-binary";
-  baked.info.triangles = body.mesh.num_triangles();
-  baked.info.vertices = body.mesh.num_vertices();
-  baked.info.input_triangles = baked.info.triangles;
-  baked.info.components = 1;
-  baked.info.closed = true;
-  baked.bodies.push_back(body);
-  ASSERT_TRUE(core::SaveBakedMesh(baked, (dir_ / "ball.bin").string()).ok());
+  ASSERT_NO_FATAL_FAILURE(SaveBall(&body));
   SceneSpec spec;
   Status s = Parse(Replace(kBase, "@anatomy/molar_crown.stl", "ball.bin"), &spec);
   ASSERT_TRUE(s.ok()) << s.message();
@@ -624,18 +629,8 @@ TEST_F(SceneTest, BakedFileLoadsThroughLoadBakedMesh) {
 // "collision": "distance_field" bakes one field per closed body at load and points the objects at
 // it; PrepareDistanceFields with the same options keeps that bake, with others replaces it.
 TEST_F(SceneTest, ADistanceFieldSceneBakesItsFieldsAtLoad) {
-  core::BakedMesh baked;
   core::CollisionBody body;
-  ASSERT_TRUE(core::MakeCollisionBody(core::test::Icosphere(2, 0.004), true, &body).ok());
-  baked.info.source_file = "ball.stl";
-  baked.info.source_format = "stl-binary";
-  baked.info.triangles = body.mesh.num_triangles();
-  baked.info.vertices = body.mesh.num_vertices();
-  baked.info.input_triangles = baked.info.triangles;
-  baked.info.components = 1;
-  baked.info.closed = true;
-  baked.bodies.push_back(body);
-  ASSERT_TRUE(core::SaveBakedMesh(baked, (dir_ / "ball.bin").string()).ok());
+  ASSERT_NO_FATAL_FAILURE(SaveBall(&body));
   const std::string inst = "  \"instrument\": {\"preset\": \"periodontal_probe\"},\n";
   SceneSpec spec;
   Status s = Parse(Replace(Replace(kBase, "@anatomy/molar_crown.stl", "ball.bin"), inst,
