@@ -118,7 +118,7 @@ TickCase MeasureTick(const ShippedScene& s, int elements, core::ToolModelKind mo
     o.realtime = false;
     o.client.simulation.model = model;
     o.client.simulation.elements = elements;
-    if (field) o.client.simulation.collision = core::CollisionMethod::kDistanceField;
+    o.client.simulation.collision = field ? core::CollisionMethod::kDistanceField : core::CollisionMethod::kExact;
     o.max_ticks = max_ticks;
     if (rate_hz > 0.0) o.rate_hz = rate_hz;
     c.rate_hz = o.rate_hz;

@@ -223,6 +223,43 @@ TEST(DistanceFieldCollision, ARodInASlotSeesBothWallsWithClosedFormDepths) {
   EXPECT_NEAR(deepest, 0.05 * kMm, 1e-15);
 }
 
+TEST(DistanceFieldCollision, ARodPushedPastAThinPlatesMidPlaneKeepsItsEntrySide) {
+  // A plate 0.4 mm thick (z in [-0.2, 0.2] mm); a rod of radius 0.2 mm along x comes down onto it
+  // 10 um a tick from 0.05 mm above it to its axis 0.1 mm below the mid-plane (z = -0.1 mm).
+  // Past z = 0 the nearest surface of the axis is the bottom face, whose normal points down; the
+  // contacts keep the top face (coherence): normal +z, depth r + 0.2 mm - z to 1e-9 m, every tick.
+  const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(3 * kMm, 3 * kMm, 0.2 * kMm)));
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
+  CollisionObject object;
+  object.body = &body;
+  object.field = &field;
+  RodCollisionOptions o;
+  o.margin_m = 0.1 * kMm;
+  o.method = CollisionMethod::kDistanceField;
+  RodCollider collider;
+  ASSERT_TRUE(collider.Reset(2, 1, o).ok());
+  std::vector<RodContact> contacts;
+  const double r = 0.2 * kMm;
+  int pressing = 0, persisted = 0;
+  for (double z = 0.45 * kMm; z >= -0.1 * kMm - 1e-12; z -= 0.01 * kMm) {
+    const RodCapsules rod = StraightRod(Eigen::Vector3d(-1 * kMm, 0.1 * kMm, z),
+                                        Eigen::Vector3d(1 * kMm, 0.1 * kMm, z), 2, r);
+    RodCollisionStats stats;
+    collider.Collide({object}, rod, &contacts, &stats);
+    const double expected = r + 0.2 * kMm - z;
+    for (const RodContact& c : contacts) {
+      if (c.feature_index != 0) continue;  // far-side probes (none here: nothing below in reach)
+      EXPECT_GT(c.normal.z(), 1.0 - 1e-6) << "z = " << z;
+      EXPECT_NEAR(c.penetration_depth_m, expected, 1e-9) << "z = " << z;
+      pressing += c.penetration_depth_m > 0.0;
+    }
+    persisted += stats.persisted_contacts;
+  }
+  EXPECT_GT(pressing, 100);
+  EXPECT_GT(persisted, 50) << "the axis spent 20 ticks below the top face, 10 past the mid-plane";
+}
+
 TEST(DistanceFieldCollision, WithoutAFieldTheObjectKeepsTheExactQuery) {
   const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(2 * kMm, 2 * kMm, 1 * kMm)));
   CollisionObject object;
