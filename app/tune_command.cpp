@@ -174,19 +174,25 @@ PlotSpec TunePlot(const TuneResult& r, const std::string& scene_name) {
   floor /= 10.0;
   auto X = [](const TuneRow& row) { return std::log10(std::max(1e-3, 1e-3 * static_cast<double>(row.tick_cost_p50_ns))); };
   auto Y = [&](const TuneRow& row) { return std::log10(std::max(floor, 100.0 * row.rms_force_error)); };
-  PlotSeries lin, cor;
+  PlotSeries lin, cor, lin_field, cor_field;
   lin.color = {44, 160, 44};
   lin.label = "linear";
   cor.color = {31, 119, 180};
   cor.label = "co-rotational";
-  for (PlotSeries* s : {&lin, &cor}) {
+  lin_field.color = {188, 189, 34};
+  lin_field.label = "linear, distance field";
+  cor_field.color = {148, 103, 189};
+  cor_field.label = "co-rotational, distance field";
+  for (PlotSeries* s : {&lin, &cor, &lin_field, &cor_field}) {
     s->thickness = 2;
     s->marker_radius = 3;
   }
   const double nan = std::nan("");
   for (const TuneRow& row : r.rows) {
     if (!row.eligible()) continue;
-    PlotSeries& s = row.option.model == core::ToolModelKind::kLinear ? lin : cor;
+    const bool field = row.option.collision == core::CollisionMethod::kDistanceField;
+    PlotSeries& s = row.option.model == core::ToolModelKind::kLinear ? (field ? lin_field : lin)
+                                                                      : (field ? cor_field : cor);
     s.x.push_back(X(row));
     s.y.push_back(Y(row));
     s.x.push_back(nan);  // points, not a line
@@ -201,7 +207,10 @@ PlotSpec TunePlot(const TuneResult& r, const std::string& scene_name) {
     front.x.push_back(X(r.rows[static_cast<std::size_t>(i)]));
     front.y.push_back(Y(r.rows[static_cast<std::size_t>(i)]));
   }
-  p.series = {lin, cor, front};
+  p.series = {lin, cor};
+  for (PlotSeries* s : {&lin_field, &cor_field})
+    if (!s->x.empty()) p.series.push_back(*s);
+  p.series.push_back(front);
   PlotHLine target;
   target.y = std::log10(100.0 * r.target);
   target.color = {214, 39, 40};
