@@ -705,7 +705,9 @@ Status MeasureTune(const LoadedScene& scene, const TuneSettings& settings, TuneR
     // 4. The front and the choice.
     result.pareto = ParetoFront(result.rows);
     for (const int i : result.pareto) result.rows[static_cast<std::size_t>(i)].pareto = true;
-    result.chosen_row = ChooseRow(result.rows, result.target);
+    // Against a reference that did not converge every error is against an unconverged answer (and
+    // the reference row itself has error 0): nothing is chosen.
+    result.chosen_row = result.reference.converged ? ChooseRow(result.rows, result.target) : -1;
     if (result.chosen_row >= 0) result.rows[static_cast<std::size_t>(result.chosen_row)].chosen = true;
     *out = std::move(result);
     return Status::Ok();

@@ -248,7 +248,7 @@ struct TuneResult {
   std::vector<TuneRow> rows;           ///< in the order of the options (the reference added last if absent).
   int reference_row = -1;
   int current_row = -1;                ///< -1 when the scene's option was not measured.
-  int chosen_row = -1;                 ///< -1 when no eligible option meets the target.
+  int chosen_row = -1;  ///< -1 when no eligible option meets the target or the reference did not converge.
   std::vector<int> pareto;             ///< rows on the front, by increasing cost.
   double target = 0.05;                ///< rms error target used.
   double rate_hz = 1000.0;             ///< servo rate.

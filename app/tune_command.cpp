@@ -377,6 +377,8 @@ void PrintText(const TuneResult& r, const std::string& scene_name, const std::st
               << ": p50 " << Fixed(1e-3 * static_cast<double>(c.tick_cost_p50_ns), 1) << " us, rms error "
               << Percent(c.rms_force_error) << " %, max " << Percent(c.max_force_error) << " %, peak "
               << Percent(c.peak_force_error) << " %\n";
+  } else if (!r.reference.converged) {
+    std::cout << "nothing chosen: the reference did not converge\n";
   } else {
     std::cout << "no option meets the target rms error " << Percent(r.target) << " %\n";
   }
