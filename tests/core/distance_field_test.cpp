@@ -12,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "allocation_count.h"
 #include "pliant/core/rod_collision.h"
 #include "procedural_meshes.h"
 
@@ -258,6 +259,52 @@ TEST(DistanceFieldCollision, ARodPushedPastAThinPlatesMidPlaneKeepsItsEntrySide)
   }
   EXPECT_GT(pressing, 100);
   EXPECT_GT(persisted, 50) << "the axis spent 20 ticks below the top face, 10 past the mid-plane";
+}
+
+TEST(DistanceFieldCollision, ATickAllocatesNothingAndRepeatsBitForBit) {
+  // The slot of the first collision test, the rod sliding along x 5 um a tick while it sinks
+  // 1 um a tick into the lower wall: after the first call has reserved the contact list, no tick
+  // allocates, and a second collider on the same input gives the same contacts, bit for bit.
+  const CollisionBody body = MakeBody(Slot(Eigen::Vector3d(3 * kMm, 3 * kMm, 1 * kMm), 0.42 * kMm));
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
+  CollisionObject object;
+  object.body = &body;
+  object.field = &field;
+  const std::vector<CollisionObject> objects = {object};
+  RodCollisionOptions o;
+  o.margin_m = 0.1 * kMm;
+  o.method = CollisionMethod::kDistanceField;
+  RodCollider a, b;
+  ASSERT_TRUE(a.Reset(4, 1, o).ok());
+  ASSERT_TRUE(b.Reset(4, 1, o).ok());
+  auto rod_at = [](int i) {
+    const Eigen::Vector3d shift(5e-6 * i, 0.0, -1e-6 * i);
+    return StraightRod(Eigen::Vector3d(-1 * kMm, 0, -0.02 * kMm) + shift,
+                       Eigen::Vector3d(1 * kMm, 0, -0.02 * kMm) + shift, 4, 0.2 * kMm);
+  };
+  std::vector<RodContact> ca, cb;
+  RodCollisionStats st;
+  a.Collide(objects, rod_at(0), &ca, &st);  // reserves
+  b.Collide(objects, rod_at(0), &cb, &st);
+  std::vector<RodCapsules> rods;
+  for (int i = 1; i <= 100; ++i) rods.push_back(rod_at(i));
+  long total = 0;
+  const long allocations = pliant::test::CountAllocations([&] {
+    for (const RodCapsules& rod : rods) {
+      a.Collide(objects, rod, &ca, &st);
+      total += st.contacts;
+    }
+  });
+  EXPECT_EQ(allocations, 0);
+  EXPECT_GT(total, 1000);  // both walls at every sample
+  for (const RodCapsules& rod : rods) b.Collide(objects, rod, &cb, &st);
+  ASSERT_EQ(ca.size(), cb.size());
+  for (std::size_t i = 0; i < ca.size(); ++i) {
+    EXPECT_EQ(ca[i].penetration_depth_m, cb[i].penetration_depth_m);
+    EXPECT_EQ(ca[i].normal, cb[i].normal);
+    EXPECT_EQ(ca[i].key, cb[i].key);
+  }
 }
 
 TEST(DistanceFieldCollision, WithoutAFieldTheObjectKeepsTheExactQuery) {
