@@ -166,6 +166,28 @@ TEST(DistanceField, BadOptionsAreErrorsNamingTheField) {
 }
 
 
+// A closed body with its baked field (default options) and the object placing it at the origin.
+struct FieldBody {
+  CollisionBody body;
+  DistanceField field;
+  std::vector<CollisionObject> objects;
+  explicit FieldBody(TriangleMesh mesh) : body(MakeBody(std::move(mesh))) {
+    EXPECT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
+    CollisionObject o;
+    o.body = &body;
+    o.field = &field;
+    objects.push_back(o);
+  }
+};
+
+// The field path's options: a 0.1 mm margin.
+RodCollisionOptions FieldOptions() {
+  RodCollisionOptions o;
+  o.margin_m = 0.1 * kMm;
+  o.method = CollisionMethod::kDistanceField;
+  return o;
+}
+
 TEST(DistanceFieldCollision, ARodInASlotSeesBothWallsWithClosedFormDepths) {
   // A slot 0.42 mm wide (walls at z = +-0.21 mm); a rod of radius 0.2 mm along x at z = -0.06 mm:
   // it presses the lower wall 0.05 mm deep (normal +z) and is 0.07 mm from the upper one, inside
@@ -174,18 +196,11 @@ TEST(DistanceFieldCollision, ARodInASlotSeesBothWallsWithClosedFormDepths) {
   // slot's mid-plane, where the distance is linear and its interpolation exact; the float storage
   // of millimetres is 1e-10 m), keys kept from one tick to the next, and the exact path's deepest
   // contact agrees.
-  const CollisionBody body = MakeBody(Slot(Eigen::Vector3d(3 * kMm, 3 * kMm, 1 * kMm), 0.42 * kMm));
-  DistanceField field;
-  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
-  CollisionObject object;
-  object.body = &body;
-  object.field = &field;
-  const std::vector<CollisionObject> objects = {object};
+  const FieldBody slot(Slot(Eigen::Vector3d(3 * kMm, 3 * kMm, 1 * kMm), 0.42 * kMm));
+  const std::vector<CollisionObject>& objects = slot.objects;
   const RodCapsules rod = StraightRod(Eigen::Vector3d(-1 * kMm, 0.1 * kMm, -0.06 * kMm),
                                       Eigen::Vector3d(1 * kMm, 0.1 * kMm, -0.06 * kMm), 2, 0.2 * kMm);
-  RodCollisionOptions o;
-  o.margin_m = 0.1 * kMm;
-  o.method = CollisionMethod::kDistanceField;
+  RodCollisionOptions o = FieldOptions();
   RodCollider collider;
   ASSERT_TRUE(collider.Reset(2, 1, o).ok());
   std::vector<RodContact> contacts, again;
@@ -229,15 +244,8 @@ TEST(DistanceFieldCollision, ARodPushedPastAThinPlatesMidPlaneKeepsItsEntrySide)
   // 10 um a tick from 0.05 mm above it to its axis 0.1 mm below the mid-plane (z = -0.1 mm).
   // Past z = 0 the nearest surface of the axis is the bottom face, whose normal points down; the
   // contacts keep the top face (coherence): normal +z, depth r + 0.2 mm - z to 1e-9 m, every tick.
-  const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(3 * kMm, 3 * kMm, 0.2 * kMm)));
-  DistanceField field;
-  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
-  CollisionObject object;
-  object.body = &body;
-  object.field = &field;
-  RodCollisionOptions o;
-  o.margin_m = 0.1 * kMm;
-  o.method = CollisionMethod::kDistanceField;
+  const FieldBody plate(test::Box(Eigen::Vector3d(3 * kMm, 3 * kMm, 0.2 * kMm)));
+  const RodCollisionOptions o = FieldOptions();
   RodCollider collider;
   ASSERT_TRUE(collider.Reset(2, 1, o).ok());
   std::vector<RodContact> contacts;
@@ -247,7 +255,7 @@ TEST(DistanceFieldCollision, ARodPushedPastAThinPlatesMidPlaneKeepsItsEntrySide)
     const RodCapsules rod = StraightRod(Eigen::Vector3d(-1 * kMm, 0.1 * kMm, z),
                                         Eigen::Vector3d(1 * kMm, 0.1 * kMm, z), 2, r);
     RodCollisionStats stats;
-    collider.Collide({object}, rod, &contacts, &stats);
+    collider.Collide(plate.objects, rod, &contacts, &stats);
     const double expected = r + 0.2 * kMm - z;
     for (const RodContact& c : contacts) {
       if (c.feature_index != 0) continue;  // far-side probes (none here: nothing below in reach)
@@ -265,16 +273,9 @@ TEST(DistanceFieldCollision, ATickAllocatesNothingAndRepeatsBitForBit) {
   // The slot of the first collision test, the rod sliding along x 5 um a tick while it sinks
   // 1 um a tick into the lower wall: after the first call has reserved the contact list, no tick
   // allocates, and a second collider on the same input gives the same contacts, bit for bit.
-  const CollisionBody body = MakeBody(Slot(Eigen::Vector3d(3 * kMm, 3 * kMm, 1 * kMm), 0.42 * kMm));
-  DistanceField field;
-  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
-  CollisionObject object;
-  object.body = &body;
-  object.field = &field;
-  const std::vector<CollisionObject> objects = {object};
-  RodCollisionOptions o;
-  o.margin_m = 0.1 * kMm;
-  o.method = CollisionMethod::kDistanceField;
+  const FieldBody slot(Slot(Eigen::Vector3d(3 * kMm, 3 * kMm, 1 * kMm), 0.42 * kMm));
+  const std::vector<CollisionObject>& objects = slot.objects;
+  const RodCollisionOptions o = FieldOptions();
   RodCollider a, b;
   ASSERT_TRUE(a.Reset(4, 1, o).ok());
   ASSERT_TRUE(b.Reset(4, 1, o).ok());
