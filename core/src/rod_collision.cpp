@@ -637,7 +637,7 @@ void RodCollider::WritePending(const CollisionObject& object, int object_index, 
     m.segment_t = p.cp.segment_t;
     m.penetration_depth_m = p.cp.penetration_depth_m;
     m.node_merged = p.node_merged;
-    m.side = options_.method == CollisionMethod::kDistanceField ? p.cp.feature_index : 0;
+    m.side = p.side;
     current_.push_back(m);
   }
 }
@@ -669,7 +669,8 @@ void RodCollider::CollideElementField(const CollisionObject& object, int object_
     p.cp.normal = normal;
     p.cp.triangle = triangle;
     p.cp.feature = TriangleFeature::kFace;
-    p.cp.feature_index = side;  // 0: the nearest wall, 1: the far side's (below)
+    p.cp.feature_index = 0;
+    p.side = side;  // 0: the nearest wall, 1: the far side's (below)
     // The key of last tick's contact at this sample and side, if any.
     for (int i = prev_begin; i < prev_end && options_.coherence; ++i) {
       if (previous_[i].segment_t == t && previous_[i].side == side) {

@@ -258,7 +258,7 @@ TEST(DistanceFieldCollision, ARodPushedPastAThinPlatesMidPlaneKeepsItsEntrySide)
     collider.Collide(plate.objects, rod, &contacts, &stats);
     const double expected = r + 0.2 * kMm - z;
     for (const RodContact& c : contacts) {
-      if (c.feature_index != 0) continue;  // far-side probes (none here: nothing below in reach)
+      // Every contact is the plate's top (no far-side probe: nothing above the rod in reach).
       EXPECT_GT(c.normal.z(), 1.0 - 1e-6) << "z = " << z;
       EXPECT_NEAR(c.penetration_depth_m, expected, 1e-9) << "z = " << z;
       pressing += c.penetration_depth_m > 0.0;

@@ -312,6 +312,7 @@ class RodCollider {
     bool swept = false;
     bool persisted = false;
     bool node_merged = false;  ///< kept in a node merge (design note, 7a).
+    int side = 0;  ///< distance-field contact: 0 the nearest wall, 1 the far side's.
   };
 
   void CollideElement(const CollisionObject& object, int object_index, int element,
