@@ -18,7 +18,7 @@
 /// gradient trilinearly: both are continuous in the query point, so a contact's normal turns
 /// smoothly as the rod slides over facets, where the exact closest feature's normal jumps at each
 /// facet bisector. The error of a trilinear distance near a wall of curvature radius R is about
-/// voxel^2 / (8 R) (1.7 um for 50 um voxels in a 0.15 mm canal); tests/core/distance_field_test.cpp
+/// voxel^2 / (8 R) (2.1 um for 50 um voxels in a 0.15 mm canal); tests/core/distance_field_test.cpp
 /// measures it on a sphere against the closed form. Beyond the band (or outside every block) a
 /// query reports nothing: a rod that deep inside is already past anything the contact law can
 /// recover from, and the exact path handles scenes that need it.
