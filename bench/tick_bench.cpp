@@ -364,8 +364,29 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
   // The distance-field option with the co-rotational model (with the linear one its contact solve
   // grows with the field's several contacts per element: docs/PERFORMANCE.md), one bake per scene
   // shared by its runs.
+  struct FieldBake {
+    std::string scene;
+    double seconds = 0.0, voxel_m = 0.0, band_m = 0.0;
+    long blocks = 0, samples = 0, bytes = 0;
+  };
+  std::vector<FieldBake> bakes;
   for (ShippedScene& s : scenes) {
+    const auto bake_start = std::chrono::steady_clock::now();
     const core::Status st = PrepareDistanceFields(s.spec.simulation.field, &s.loaded);
+    if (st.ok()) {
+      FieldBake b;
+      b.scene = s.name;
+      b.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - bake_start).count();
+      b.voxel_m = s.loaded.field_options.voxel_m;
+      b.band_m = s.loaded.field_options.band_m;
+      for (const auto& f : s.loaded.fields) {
+        if (!f) continue;
+        b.blocks += f->num_blocks();
+        b.samples += f->num_samples();
+        b.bytes += f->memory_bytes();
+      }
+      bakes.push_back(b);
+    }
     for (const int e : elements) {
       TickCase c = st.ok() ? MeasureTick(s, e, core::ToolModelKind::kCorotational, runs, max_ticks, 1000.0, true)
                            : TickCase();
@@ -453,6 +474,11 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
       jit[c.load == "idle" ? "idle" : "loaded"] = e;
     }
     j["jitter"] = jit;
+    j["field_bakes"] = nlohmann::json::array();
+    for (const FieldBake& b : bakes)
+      j["field_bakes"].push_back({{"scene", b.scene}, {"seconds", b.seconds}, {"voxel_m", b.voxel_m},
+                                  {"band_m", b.band_m}, {"blocks", b.blocks}, {"samples", b.samples},
+                                  {"bytes", b.bytes}});
     j["default_scene"] = scenes[0].name;
     if (default_case != nullptr) {
       j["target"] = {{"default_scene_p99_ns", default_case->p99_ns}, {"limit_ns", 50000},
@@ -486,6 +512,13 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
         << c.collision_p99_ns / 1e3 << std::right << std::setw(7) << c.solve_p50_ns / 1e3 << "/"
         << std::left << std::setw(6) << c.solve_p99_ns / 1e3 << std::right << "\n";
   }
+  out << "\nDistance-field bakes (PrepareDistanceFields, every closed body of the scene, one run)\n";
+  for (const FieldBake& b : bakes)
+    out << std::left << std::setw(21) << b.scene << std::right << std::fixed << std::setprecision(2)
+        << std::setw(7) << b.seconds << " s  voxel " << std::setprecision(3) << 1e3 * b.voxel_m << " mm  band "
+        << 1e3 * b.band_m << " mm  " << b.blocks << " blocks  " << b.samples << " samples  " << std::setprecision(1)
+        << b.bytes / 1e6 << " MB\n";
+  out << "\n";
   if (default_case != nullptr)
     out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3
         << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";

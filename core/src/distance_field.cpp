@@ -2,11 +2,26 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "pliant/core/capsule_mesh_query.h"
 
 namespace pliant::core {
+
+double RodMaxContactRadius(const RodDef& rod) {
+  const SectionDef& s = rod.section;
+  if (s.kind == SectionDef::Kind::kExplicit) return s.area_m2 > 0.0 ? std::sqrt(s.area_m2 / M_PI) : 0.0;
+  return std::max(s.radius_base_m, s.radius_tip_m);
+}
+
+DistanceFieldOptions FieldOptionsForRod(const DistanceFieldOptions& requested, const RodDef& rod,
+                                        double margin_m) {
+  DistanceFieldOptions o = requested;
+  const double reach = RodMaxContactRadius(rod) + std::max(0.0, margin_m);
+  if (std::isfinite(reach) && reach > o.band_m) o.band_m = reach;
+  return o;
+}
 
 Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                            const DistanceFieldOptions& options, DistanceField* out) {
@@ -51,8 +66,17 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
   f.block_index_.assign(static_cast<std::size_t>(top_cells), -1);
   const double block_m = kDistanceFieldBlock * h;
   const double half_diagonal = 0.5 * std::sqrt(3.0) * block_m;
+  // Samples farther than `clamp` from the surface are not searched for: any cell with such a
+  // corner lies entirely beyond the band (the signed distance is 1-Lipschitz and a cell's diagonal
+  // is h sqrt 3), so whatever is stored there above the band interpolates to beyond the band. They
+  // hold +-clamp with their neighbour's sign and gradient. Why the neighbour's sign holds: the
+  // neighbour is h away and |d| > clamp > h, so a sign change would need |d| <= h.
+  const double clamp = band + std::sqrt(3.0) * h;
   int tri = -1;
   SegmentTriangleClosest closest;
+  // Per sample of the current block: a lower bound of |d| (exact where searched), an upper bound
+  // (infinity for a clamped sample), the sign and the gradient.
+  std::vector<double> lower(kPerBlock), upper(kPerBlock);
   for (int bz = 0; bz < blocks.z(); ++bz) {
     for (int by = 0; by < blocks.y(); ++by) {
       for (int bx = 0; bx < blocks.x(); ++bx) {
@@ -67,11 +91,7 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                                   " samples for this band",
                      h);
         }
-        // The unsigned distance is 1-Lipschitz: each sample's search is bounded by the previous
-        // sample's distance plus their separation (the block centre's for the first), which prunes
-        // the BVH search far more than one bound for the whole block.
-        double previous_distance = closest.distance_m;
-        Eigen::Vector3d previous_point = centre;
+        const std::size_t block_base = f.distance_.size();
         const int index = static_cast<int>(f.block_origin_.size());
         f.block_index_[(static_cast<std::size_t>(bz) * blocks.y() + by) * blocks.x() + bx] = index;
         const Eigen::Vector3i first(bx * kDistanceFieldBlock, by * kDistanceFieldBlock,
@@ -80,16 +100,34 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
         for (int z = 0; z < kSide; ++z) {
           for (int y = 0; y < kSide; ++y) {
             for (int x = 0; x < kSide; ++x) {
+              const int local = (z * kSide + y) * kSide + x;
               const Eigen::Vector3d p = lo + h * (first + Eigen::Vector3i(x, y, z)).cast<double>();
+              // The neighbour searched before this sample (h away), or the block centre.
+              const int adj = x > 0 ? local - 1 : y > 0 ? local - kSide : z > 0 ? local - kSide * kSide : -1;
+              const double adj_lower = adj >= 0 ? lower[adj] : closest.distance_m;
+              const double adj_upper = adj >= 0 ? upper[adj] : closest.distance_m;
+              const double sep = adj >= 0 ? h : (p - centre).norm();
+              if (adj >= 0 && adj_lower - sep > clamp) {
+                // Far from the surface by the neighbour's bound alone: clamped without a search.
+                lower[local] = adj_lower - sep;
+                upper[local] = std::numeric_limits<double>::infinity();
+                f.distance_.push_back(f.distance_[block_base + adj] < 0.0f ? static_cast<float>(-clamp)
+                                                                         : static_cast<float>(clamp));
+                for (int k = 0; k < 3; ++k) f.gradient_.push_back(f.gradient_[3 * (block_base + adj) + k]);
+                f.triangle_.push_back(f.triangle_[block_base + adj]);
+                continue;
+              }
+              // The unsigned distance is 1-Lipschitz: the search is bounded by the neighbour's
+              // distance plus their separation, and by the clamp distance.
+              // The block's first sample is searched in full: its sign has no neighbour to copy.
+              const double lipschitz = (adj_upper + sep) * (1.0 + 1e-9) + 1e-12;
+              const double reach = adj >= 0 ? std::min(clamp, lipschitz) : lipschitz;
               int t = -1;
               SegmentTriangleClosest c;
               double sd = 0.0;
               Eigen::Vector3d g = Eigen::Vector3d::UnitZ();
-              const double reach =
-                  (previous_distance + (p - previous_point).norm()) * (1.0 + 1e-9) + 1e-12;
               if (bvh.FindClosestTriangle(mesh, p, p, reach, &t, &c)) {
-                previous_distance = c.distance_m;
-                previous_point = p;
+                lower[local] = upper[local] = c.distance_m;
                 const Eigen::Vector3d pseudo =
                     FeaturePseudoNormal(mesh, t, c.feature, c.feature_index);
                 if (c.distance_m > kTouchDistanceM) {
@@ -100,8 +138,18 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                 } else {
                   g = pseudo;
                 }
+              } else if (adj >= 0 && reach >= clamp) {
+                // Nothing within the clamp distance: clamped, the neighbour's sign and gradient.
+                lower[local] = clamp;
+                upper[local] = std::numeric_limits<double>::infinity();
+                const std::size_t a = block_base + static_cast<std::size_t>(adj);
+                sd = f.distance_[a] < 0.0f ? -clamp : clamp;
+                g = Eigen::Vector3d(f.gradient_[3 * a], f.gradient_[3 * a + 1], f.gradient_[3 * a + 2]);
+                t = f.triangle_[a];
               } else {
                 // Unreachable by the bound above (round-off aside); reads as outside the band.
+                lower[local] = reach;
+                upper[local] = std::numeric_limits<double>::infinity();
                 sd = reach;
               }
               f.distance_.push_back(static_cast<float>(sd));

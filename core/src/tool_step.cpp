@@ -102,15 +102,23 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
 
   // 3. The distance fields the collision method needs (one bake per distinct body).
   if (def.collision == CollisionMethod::kDistanceField) {
+    // The band must hold the rod's contact reach (FieldOptionsForRod); a field given narrower
+    // would lose contacts silently.
+    const DistanceFieldOptions field_options = FieldOptionsForRod(def.field, rod_def, def.margin_m);
     for (std::size_t i = 0; i < objects.size(); ++i) {
       CollisionObject& o = objects[i];
+      if (o.field != nullptr && o.field->band_m() < field_options.band_m) {
+        return Status::Error("simulation: object " + std::to_string(i) + ": its distance field's band (" +
+                             std::to_string(o.field->band_m()) + " m) is narrower than the rod's contact reach (" +
+                             std::to_string(field_options.band_m) + " m: largest radius plus margin)");
+      }
       if (o.field != nullptr || o.body == nullptr || !o.body->closed) continue;
       for (std::size_t j = 0; j < i && o.field == nullptr; ++j) {
         if (objects[j].body == o.body) o.field = objects[j].field;
       }
       if (o.field != nullptr) continue;
       auto field = std::make_unique<DistanceField>();
-      st = DistanceField::Bake(o.body->mesh, o.body->bvh, def.field, field.get());
+      st = DistanceField::Bake(o.body->mesh, o.body->bvh, field_options, field.get());
       if (!st.ok()) return Status::Error("simulation: " + st.message());
       o.field = field.get();
       impl->fields.push_back(std::move(field));

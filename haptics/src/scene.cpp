@@ -804,10 +804,13 @@ Status LoadScene(const SceneSpec& spec, LoadedScene* out) {
   }
 }
 
-Status PrepareDistanceFields(const core::DistanceFieldOptions& options, LoadedScene* scene) {
-  const bool same = !scene->fields.empty() && scene->field_options.voxel_m == options.voxel_m &&
-                    scene->field_options.band_m == options.band_m;
-  if (same) return Status::Ok();
+Status PrepareDistanceFields(const core::DistanceFieldOptions& requested, LoadedScene* scene) {
+  // The band the scene's instrument needs (core::FieldOptionsForRod), as the tool step checks it.
+  const core::DistanceFieldOptions options =
+      core::FieldOptionsForRod(requested, scene->spec.instrument.rod, scene->spec.simulation.margin_m);
+  if (!scene->fields.empty() && core::SameFieldResolution(scene->field_options, options)) {
+    return Status::Ok();
+  }
   std::vector<std::unique_ptr<core::DistanceField>> fields(scene->bodies.size());
   for (std::size_t i = 0; i < scene->bodies.size(); ++i) {
     const core::CollisionBody& body = *scene->bodies[i];

@@ -77,8 +77,9 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
   std::vector<core::CollisionObject> objects = scene.objects;
   // Fields baked at another resolution than this run's are not this run's: the tool step bakes its
   // own (PrepareDistanceFields shares one bake between runs).
-  const core::DistanceFieldOptions& want = def.simulation.field;
-  if (scene.field_options.voxel_m != want.voxel_m || scene.field_options.band_m != want.band_m) {
+  const core::DistanceFieldOptions want =
+      core::FieldOptionsForRod(def.simulation.field, scene.spec.instrument.rod, def.simulation.margin_m);
+  if (!core::SameFieldResolution(scene.field_options, want)) {
     for (core::CollisionObject& o : objects) o.field = nullptr;
   }
   for (size_t i = 0; def.limit_to_passive && i < objects.size(); ++i) {

@@ -78,7 +78,7 @@ TEST(DistanceField, OnASphereItMeetsTheInterpolationBound) {
   // Icosphere of radius 5 mm (5 subdivisions: facets of ~0.17 mm, the mesh within a few um of the
   // sphere, computed below), voxels of 0.1 mm: the trilinear error near a wall of radius R is about
   // h^2 / (8 R) = 0.25 um. Against the mesh's exact distance (the BVH's closest point) at 3000
-  // random points within 0.25 mm of the surface the field is within 2 um (measured 1.3 um, five
+  // random points within 0.3 mm (the band) of the surface the field is within 2 um (measured 1.3 um, five
   // times the smooth bound: the kinks of a faceted mesh's distance, where facet bisectors meet).
   const double radius = 5 * kMm;
   const CollisionBody body = MakeBody(test::Icosphere(5, radius));
@@ -101,7 +101,9 @@ TEST(DistanceField, OnASphereItMeetsTheInterpolationBound) {
   }
   std::mt19937 rng(11);
   std::normal_distribution<double> g(0.0, 1.0);
-  std::uniform_real_distribution<double> off(-0.25 * kMm, 0.25 * kMm);
+  // The whole band: its outer cells take corners up to band + h sqrt 3 away, where the bake's
+  // clamp starts, so this also checks that nothing within the band reads a clamped sample.
+  std::uniform_real_distribution<double> off(-0.3 * kMm, 0.3 * kMm);
   double worst = 0.0, worst_angle = 0.0;
   for (int i = 0; i < 3000; ++i) {
     const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
@@ -119,6 +121,22 @@ TEST(DistanceField, OnASphereItMeetsTheInterpolationBound) {
     // The sphere's closed form |p| - R, within the faceting and the field's 2 um.
     EXPECT_NEAR(s.distance_m, p.norm() - radius, faceting + 2e-6);
   }
+  // Beyond the band (up to 0.9 mm, where blocks still reach) the bake stores clamped values: the
+  // field either has no block there or reads beyond the band, less the interpolation error, with
+  // the right sign, so no contact can start there (a rod's reach is within the band).
+  std::uniform_real_distribution<double> beyond(0.3 * kMm, 0.9 * kMm);
+  int clamped_reads = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const double d = (i % 2 == 0 ? 1.0 : -1.0) * beyond(rng);
+    const Eigen::Vector3d p = (radius + d) * dir;
+    DistanceSample s;
+    if (!field.Sample(p, &s)) continue;
+    ++clamped_reads;
+    EXPECT_GT(s.distance_m * d, 0.0) << "sign at " << d;
+    EXPECT_GT(std::abs(s.distance_m), o.band_m - 2e-6 - faceting) << "at " << d;
+  }
+  EXPECT_GT(clamped_reads, 1000);
   // Measured 1.3 um and 0.017 rad; the normal is compared with the sphere's radial direction, from
   // which a facet's own normal departs by up to rho / R (0.02 rad).
   EXPECT_LT(worst, 2e-6);

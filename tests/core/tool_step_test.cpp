@@ -7,8 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "allocation_count.h"
@@ -60,6 +62,66 @@ Pose PressPose(int i) {
   const double depth = 8e-3 * kDt * (i < 75 ? i : 150 - i);
   p.position_m = Eigen::Vector3d(1e-3, 0.0, 5e-3 + 20e-3 + 0.25e-3 - depth);
   return p;
+}
+
+TEST(ToolStep, AFieldsBandHoldsTheRodsContactReach) {
+  // A 0.9 mm rod (the 0.035 in guidewire's radius, 0.445 mm) with the 0.1 mm margin reaches
+  // 0.545 mm from its axis: a field baked by the step gets that band, and a field baked with the
+  // default 0.3 mm band is refused (its blocks stop short of where the rod's contacts begin).
+  RodDef thick = Probe();
+  thick.section.radius_base_m = thick.section.radius_tip_m = 0.445e-3;
+  ToolStepDef def;
+  def.collision = CollisionMethod::kDistanceField;
+  def.margin_m = 0.1e-3;
+  const DistanceFieldOptions widened = FieldOptionsForRod(def.field, thick, def.margin_m);
+  EXPECT_NEAR(widened.band_m, 0.545e-3, 1e-12);
+  EXPECT_EQ(widened.voxel_m, def.field.voxel_m);
+  // A thin rod (0.15 mm + 0.1 mm < 0.3 mm) keeps the requested band.
+  RodDef thin = Probe();
+  thin.section.radius_base_m = thin.section.radius_tip_m = 0.15e-3;
+  EXPECT_EQ(FieldOptionsForRod(def.field, thin, def.margin_m).band_m, def.field.band_m);
+
+  Ball ball(1000.0);
+  DistanceField narrow;
+  ASSERT_TRUE(DistanceField::Bake(ball.body.mesh, ball.body.bvh, def.field, &narrow).ok());
+  std::vector<CollisionObject> given = ball.objects;
+  given[0].field = &narrow;
+  ToolStep refused;
+  const Status st = ToolStep::Create(thick, given, def, kDt, &refused);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("object 0"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("contact reach"), std::string::npos) << st.message();
+
+  // Baked by the step with the wide band: the press (tip 0.6 mm into the ball's top, 1 mm off the
+  // apex) starts touching on the same tick as the exact query (a missed reach would delay it), and
+  // its peak force agrees within 10 %: the field samples the tip element at the radius' spacing
+  // and the deep tip gets a second contact the exact query's one closest point does not have
+  // (measured 0.521 N against 0.483 N, 7.9 %).
+  ToolStep field_step, exact_step;
+  ASSERT_TRUE(ToolStep::Create(thick, ball.objects, def, kDt, &field_step).ok());
+  ToolStepDef exact_def = def;
+  exact_def.collision = CollisionMethod::kExact;
+  ASSERT_TRUE(ToolStep::Create(thick, ball.objects, exact_def, kDt, &exact_step).ok());
+  RodContactStepOutput a = field_step.MakeOutput(), b = exact_step.MakeOutput();
+  int first_a = -1, first_b = -1;
+  double peak_a = 0.0, peak_b = 0.0;
+  for (int i = 0; i < 150; ++i) {
+    Pose p = PressPose(i);
+    p.position_m.z() += 0.445e-3 - 0.25e-3;  // the same press for the thicker tip
+    field_step.Step(p, &a);
+    exact_step.Step(p, &b);
+    const double fa = a.solve.handle_force_n.norm(), fb = b.solve.handle_force_n.norm();
+    if (first_a < 0 && fa > 0.0) first_a = i;
+    if (first_b < 0 && fb > 0.0) first_b = i;
+    peak_a = std::max(peak_a, fa);
+    peak_b = std::max(peak_b, fb);
+  }
+  ASSERT_GT(first_b, 0);
+  EXPECT_LE(std::abs(first_a - first_b), 1) << "field " << first_a << ", exact " << first_b;
+  EXPECT_GT(peak_b, 0.1);
+  EXPECT_NEAR(peak_a, peak_b, 0.10 * peak_b);
+  std::printf("thick rod press: onset tick field %d exact %d, peak field %.4f N exact %.4f N\n", first_a,
+              first_b, peak_a, peak_b);
 }
 
 TEST(ToolStep, LinearModelRunsExactlyTheContactStepItWraps) {

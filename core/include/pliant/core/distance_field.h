@@ -31,6 +31,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "pliant/core/rod_model.h"
 #include "pliant/core/status.h"
 #include "pliant/core/triangle_bvh.h"
 #include "pliant/core/triangle_mesh.h"
@@ -49,15 +50,31 @@ struct DistanceFieldOptions {
   long max_samples = 40'000'000;
 };
 
+/// Same resolution (voxel and band; max_samples is a limit of the bake, not of the field).
+inline bool SameFieldResolution(const DistanceFieldOptions& a, const DistanceFieldOptions& b) {
+  return a.voxel_m == b.voxel_m && a.band_m == b.band_m;
+}
+
 /// The options of a scene's "field_voxel": that spacing and a band of 0.3 mm or two voxels,
-/// whichever is wider (the band must hold a rod's radius plus the margin; 0.3 mm covers every
-/// shipped instrument's working end).
+/// whichever is wider. A rod widens it further (FieldOptionsForRod).
 inline DistanceFieldOptions FieldOptionsForVoxel(double voxel_m) {
   DistanceFieldOptions o;
   o.voxel_m = voxel_m;
   o.band_m = voxel_m * 2.0 > o.band_m ? voxel_m * 2.0 : o.band_m;
   return o;
 }
+
+/// The largest contact radius of `rod` (m): the wider end of a tapered circle, sqrt(A / pi) for
+/// an explicit section (RodModel's rule).
+double RodMaxContactRadius(const RodDef& rod);
+
+/// `requested` with its band widened to the rod's contact reach (largest radius plus the
+/// collision margin): a contact starts where the axis comes within that reach of a wall, so every
+/// such axis point must lie in the band (beyond the band the bake keeps only clamped values and
+/// the blocks stop). Why it matters: the 0.035 in guidewire's radius is 0.445 mm; with the former
+/// fixed 0.3 mm band its contacts began only where a stored block happened to reach.
+DistanceFieldOptions FieldOptionsForRod(const DistanceFieldOptions& requested, const RodDef& rod,
+                                        double margin_m);
 
 /// What Sample returns at a point.
 struct DistanceSample {

@@ -80,8 +80,10 @@ class ToolStep {
   /// Compiles `rod` (with def.elements when > 0), builds the model `def` asks for and the contact
   /// step for `objects` (bodies must outlive this). `dt_s` (s) is the servo period the filter and the
   /// contact dampers use. With def.collision kDistanceField, an object of a closed body without a
-  /// field gets one baked here with def.field and owned by the step (seconds for a tooth; pass
-  /// objects whose `field` is set to share one bake, haptics::PrepareDistanceFields). Allocates.
+  /// field gets one baked here with def.field, its band widened to the rod's contact reach
+  /// (FieldOptionsForRod), and owned by the step (a second for a tooth; pass objects whose `field`
+  /// is set to share one bake, haptics::PrepareDistanceFields). A given field whose band is
+  /// narrower than that reach is an error naming the object. Allocates.
   static Status Create(const RodDef& rod, std::vector<CollisionObject> objects,
                        const ToolStepDef& def, double dt_s, ToolStep* out);
 

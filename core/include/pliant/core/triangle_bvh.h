@@ -169,6 +169,8 @@ inline double PrunedSegmentBoxDistanceSquared(const Eigen::Vector3d& a, const Ei
                                               const Eigen::Vector3d& upper, double limit2) {
   const double bound = BoxBoxDistanceSquared(seg_lower, seg_upper, lower, upper);
   if (bound > limit2) return bound;
+  // A point (a distance field's bake): the box-box distance is the exact point-box distance.
+  if (seg_lower == seg_upper) return bound;
   if (SegmentCrossesBox(a, b, lower, upper)) return 0.0;
   return SegmentBoxDistanceSquared(a, b, lower, upper);
 }

@@ -168,11 +168,13 @@ struct LoadedScene {
   /// Distance fields of the closed bodies (PrepareDistanceFields), one per body or none; objects'
   /// `field` point into them.
   std::vector<std::unique_ptr<core::DistanceField>> fields;
-  core::DistanceFieldOptions field_options;  ///< what `fields` were baked with.
+  core::DistanceFieldOptions field_options;  ///< what `fields` were baked with (the band widened).
 };
 
-/// Bakes the distance field of every closed body of `scene` with `options` (once: a second call with
-/// the same options does nothing; other options re-bake) and points the objects at them, so that
+/// Bakes the distance field of every closed body of `scene` with `options`, its band widened to the
+/// scene instrument's contact reach (core::FieldOptionsForRod, with the scene's margin), once: a
+/// second call with the same options does nothing; other options re-bake. Points the objects at
+/// the fields, so that
 /// every tool step made from the scene shares one bake. LoadScene calls it when the scene's
 /// simulation asks for "collision": "distance_field". Errors name the scene and the object; on
 /// error `scene` keeps its former fields. Allocates; about 1.7 s for the canal tooth at 0.1 mm.
