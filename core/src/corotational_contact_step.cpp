@@ -45,6 +45,13 @@
 // world plane (point_on_mesh, normal) and element/segment_t, and the depth is that of the tangent
 // plane at the current shape (objects are static): the intermediate model. Exact for a flat patch.
 //
+// Distance-field contacts of the nearest wall (RodContact::field_side 0) are not kept on their plane:
+// each evaluation re-samples the field at the contact's current axis point (gap r - d(x), normal
+// the interpolated gradient), and the tangent takes the field's exact derivative, k_n n (dd/dx)^T
+// - lambda dn/dx. Why: inside a lumen the nearest wall's normal turns by about the axis offset
+// over the clearance, so planes fixed per tick are the staggered scheme again along the wall (a
+// period-2 swing of 30 degrees in canal_niti). Far-side and coherence-kept contacts keep planes.
+//
 // Friction (rod_contact.h's law): a tangential spring K_t = ratio K from a world anchor set where
 // the contact first appears; stick while |F_t| <= mu_s lambda_n, else slip at mu_d lambda_n with
 // the break-away latched for the rest of the tick (Newton cannot cycle between the two), and the
@@ -68,6 +75,7 @@
 #include <string>
 #include <utility>
 
+#include "pliant/core/distance_field.h"
 #include "pliant/core/rotation.h"
 
 namespace pliant::core {
@@ -153,6 +161,16 @@ struct Slot {
   Vector3d n_h = Vector3d::UnitZ();
   double plane_h = 0.0;
   Vector3d anchor_h = Vector3d::Zero();
+  // A nearest-wall contact of the distance field, re-sampled at each evaluation (see Impl::
+  // EvaluateContacts): the field, object <- handle, the capsule radius at t, and the last sample's
+  // d n / d x (handle frame) while it holds.
+  const DistanceField* field = nullptr;
+  Matrix3d to_object = Matrix3d::Identity();
+  Vector3d to_object_m = Vector3d::Zero();
+  double radius = 0.0;
+  bool resampled = false;
+  Matrix3d curvature_h = Matrix3d::Zero();
+  Vector3d distance_gradient_h = Vector3d::Zero();  // d distance / d x of the last sample
   // Last evaluation.
   Vector3d x_h = Vector3d::Zero();  // contact point (m)
   double pen = 0.0;
@@ -197,6 +215,8 @@ struct CorotationalContactStep::Impl {
   std::vector<int> order;
   int num_prev = 0;
   std::vector<double> weights;  // contact length weights (ContactLengthWeights)
+  double resample_gap_m = 0.0;  // a quarter of the collision margin (EvaluateContacts)
+  std::vector<int> weight_order;  // ContactLengthWeights' scratch
   NodalLoads contact_loads;  // nodal equivalents of the contact forces, handle frame
   const std::vector<LoadDef> no_loads{};  // the step applies no loads but the contacts'
   // The evaluation of the current shape (forces only, no contacts) kept for the next iteration.
@@ -344,6 +364,8 @@ Status CorotationalContactStep::Create(const CorotationalRod& rod,
   impl->next.assign(def.max_contacts, Record());
   impl->order.assign(def.max_contacts, 0);
   impl->weights.reserve(def.max_contacts);
+  impl->weight_order.reserve(def.max_contacts);
+  impl->resample_gap_m = 0.25 * std::max(impl->def.collision.margin_m, 1e-6);
   impl->contact_loads.Resize(model.num_nodes);
   impl->cached_residual.setZero(6 * model.num_elements);
   impl->good_displacement = impl->state.displacement_m;
@@ -376,6 +398,40 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     if (!c.valid) continue;
     // 1. Point on the chord, gap, normal force.
     c.x_h = (1.0 - c.t) * s.position_m[c.element] + c.t * s.position_m[c.element + 1];
+    // Only contacts near pressing are re-sampled: one the last plane puts more than a quarter of
+    // the margin away cannot press within the step, and its force is zero either way (most of a
+    // canal's 70-90 contacts are such margin contacts; re-sampling them all cost about 15 us an
+    // evaluation at 20 elements).
+    if (c.field != nullptr && c.plane_h - c.n_h.dot(c.x_h) > -resample_gap_m) {
+      // The wall as the field has it at this iterate, not the plane of the collided shape: inside
+      // a lumen the wall's normal turns fast with the axis point (by about the offset over the gap
+      // left between rod and wall), and planes fixed per tick then move the rod along themselves
+      // until the next tick's normal pushes it back. Measured in canal_niti at 20 elements: the
+      // nearest-wall normals swung 30 degrees in a period-2 cycle, and 397 of 10 001 ticks ran
+      // recovery iterations. Kept to the plane last found where the axis is inside the solid
+      // (d <= 0: the nearest surface is untrustworthy past a wall's medial surface) or outside the
+      // blocks.
+      // The derivatives only for a contact that presses (a few of them): a second, full sample.
+      DistanceSample ds;
+      const Vector3d x_o = c.to_object * c.x_h + c.to_object_m;
+      if (c.field->Sample(x_o, &ds) && ds.distance_m > 0.0) {
+        c.n_h = c.to_object.transpose() * ds.normal;
+        c.plane_h = c.radius - ds.distance_m + c.n_h.dot(c.x_h);
+        c.resampled = true;
+        if (c.k_n * (c.radius - ds.distance_m) - c.b_hat > 0.0 || (freeze && c.frozen_on)) {
+          c.field->Sample(x_o, &ds, true);
+          c.curvature_h = c.to_object.transpose() * ds.normal_jacobian * c.to_object;
+          c.distance_gradient_h = c.to_object.transpose() * ds.distance_gradient;
+        } else {
+          c.curvature_h.setZero();
+          c.distance_gradient_h = c.n_h;
+        }
+      } else {
+        c.resampled = false;
+      }
+    } else {
+      c.resampled = false;
+    }
     c.pen = c.plane_h - c.n_h.dot(c.x_h);
     const double ln = c.k_n * c.pen - c.b_hat;
     c.on_cone = false;
@@ -389,7 +445,16 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     }
     c.lambda_n = ln;
     const Matrix3d nn = c.n_h * c.n_h.transpose();
-    c.a = c.k_n * nn;
+    if (c.field != nullptr && c.resampled) {
+      // A re-sampled wall: -d(lambda n)/dx = k_n n (d d/dx)^T - lambda dn/dx, the exact derivative
+      // of the interpolated field. The gap's own gradient, not n: near a lumen's medial surface the
+      // stored gradients disagree and d changes far slower than along n (with n n^T Newton crept
+      // there by 0.6-0.7 a step). The curvature term: a concave wall stiffens the rod toward the
+      // lumen's axis; left out, Newton overshoots along the wall as the fixed planes did.
+      c.a = c.k_n * c.n_h * c.distance_gradient_h.transpose() - ln * c.curvature_h;
+    } else {
+      c.a = c.k_n * nn;
+    }
     // 2. Friction: stick trial from the anchor, radial return onto the disk when outside.
     if (c.mu_s > 0.0 && ln > 0.0) {
       const Vector3d d = c.x_h - c.anchor_h;
@@ -620,7 +685,8 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   //    contact: ContactLengthWeights), its history by key, in the handle frame.
   const int count = static_cast<int>(m.contacts.size());
   ContactLengthWeights(m.contacts, m.def.contact_patch_m,
-                       m.def.collision.margin_m > 0.0 ? m.def.collision.margin_m : 1e-5, &m.weights);
+                       m.def.collision.margin_m > 0.0 ? m.def.collision.margin_m : 1e-5, &m.weights,
+                       &m.weight_order);
   for (int i = 0; i < count; ++i) {
     const RodContact& c = m.contacts[i];
     Slot& sl = m.slots[i];
@@ -663,6 +729,16 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     sl.n_h = rot.transpose() * sl.n_w;
     sl.plane_h = sl.plane_w - sl.n_w.dot(pos);
     sl.anchor_h = rot.transpose() * (sl.anchor_w - pos);
+    sl.field = nullptr;
+    sl.resampled = false;
+    const CollisionObject& object = m.objects[c.object];
+    if (c.field_side == 0 && !c.persisted && object.field != nullptr) {
+      // object <- handle: x_o = R_o^T (rot x_h + pos - p_o).
+      sl.field = object.field;
+      sl.to_object = object.pose.rotation.transpose() * rot;
+      sl.to_object_m = object.pose.rotation.transpose() * (pos - object.pose.position_m);
+      sl.radius = (1.0 - sl.t) * m.capsules.radius_a_m[c.element] + sl.t * m.capsules.radius_b_m[c.element];
+    }
     if (!collide) {
       // The kept contact as it stands at the predicted shape.
       const Vector3d x = (1.0 - sl.t) * m.capsules.node_position_m[c.element] +

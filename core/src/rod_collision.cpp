@@ -625,6 +625,7 @@ void RodCollider::WritePending(const CollisionObject& object, int object_index, 
     c.key = p.key != 0 ? p.key : next_key_++;
     c.swept = p.swept;
     c.persisted = p.persisted;
+    c.field_side = p.field ? p.side : -1;
     contacts->push_back(c);
     stats->swept_contacts += c.swept;
     stats->persisted_contacts += c.persisted;
@@ -671,6 +672,7 @@ void RodCollider::CollideElementField(const CollisionObject& object, int object_
     p.cp.feature = TriangleFeature::kFace;
     p.cp.feature_index = 0;
     p.side = side;  // 0: the nearest wall, 1: the far side's (below)
+    p.field = true;
     // The key of last tick's contact at this sample and side, if any.
     for (int i = prev_begin; i < prev_end && options_.coherence; ++i) {
       if (previous_[i].segment_t == t && previous_[i].side == side) {
@@ -756,6 +758,80 @@ void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_
         right = std::min(right, eff);
       } else {
         left = std::min(left, eff);
+      }
+    }
+    const double w = 0.5 * (left + right) / patch_m;
+    (*weights)[i] = std::isfinite(w) ? std::clamp(w, kMinContactWeight, 1.0) : 1.0;
+  }
+}
+
+namespace {
+
+// The neighbour rule of ContactLengthWeights for contact i against j: updates left and right.
+inline void WeighNeighbour(const std::vector<RodContact>& contacts, int i, int j, double patch_m,
+                           double inv_blend, double* left, double* right) {
+  const RodContact& a = contacts[i];
+  const RodContact& b = contacts[j];
+  if (b.object != a.object || !(a.normal.dot(b.normal) > 0.5)) return;
+  const double d = b.arc_length_m - a.arc_length_m;
+  const double g = std::abs(d);
+  if (!(g < patch_m)) return;
+  const double s = std::clamp(b.penetration_depth_m * inv_blend, 0.0, 1.0);
+  const double eff = g + (1.0 - s) * (patch_m - g);
+  // Equal arc lengths (two features of one element end): split between the sides by index.
+  if (d > 0.0 || (d == 0.0 && j > i)) {
+    *right = std::min(*right, eff);
+  } else {
+    *left = std::min(*left, eff);
+  }
+}
+
+}  // namespace
+
+void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
+                          std::vector<double>* weights, std::vector<int>* order) {
+  if (order == nullptr) {
+    ContactLengthWeights(contacts, patch_m, blend_m, weights);
+    return;
+  }
+  constexpr double kMinContactWeight = 1e-3;
+  const int m = static_cast<int>(contacts.size());
+  weights->resize(m);
+  if (!(patch_m > 0.0)) {
+    for (int i = 0; i < m; ++i) (*weights)[i] = 1.0;
+    return;
+  }
+  const double inv_blend = blend_m > 0.0 ? 1.0 / blend_m : 1e300;
+  // Arc-length order by insertion sort: the collider writes contacts element by element, so the
+  // list is nearly sorted already (O(m) then). NaN arc lengths sort last and meet no neighbour,
+  // as in the full scan (g < P is false for them).
+  order->resize(m);
+  auto before = [&contacts](int x, int y) {
+    const double ax = contacts[x].arc_length_m, ay = contacts[y].arc_length_m;
+    return ax < ay || (!std::isnan(ax) && std::isnan(ay));
+  };
+  for (int i = 0; i < m; ++i) {
+    int k = i;
+    while (k > 0 && before(i, (*order)[k - 1])) {
+      (*order)[k] = (*order)[k - 1];
+      --k;
+    }
+    (*order)[k] = i;
+  }
+  for (int r = 0; r < m; ++r) {
+    const int i = (*order)[r];
+    const double arc = contacts[i].arc_length_m;
+    double left = patch_m, right = patch_m;
+    if (std::isfinite(arc)) {
+      for (int q = r - 1; q >= 0; --q) {
+        const int j = (*order)[q];
+        if (!(arc - contacts[j].arc_length_m < patch_m)) break;
+        WeighNeighbour(contacts, i, j, patch_m, inv_blend, &left, &right);
+      }
+      for (int q = r + 1; q < m; ++q) {
+        const int j = (*order)[q];
+        if (!(contacts[j].arc_length_m - arc < patch_m)) break;
+        WeighNeighbour(contacts, i, j, patch_m, inv_blend, &left, &right);
       }
     }
     const double w = 0.5 * (left + right) / patch_m;

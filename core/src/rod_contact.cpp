@@ -246,6 +246,7 @@ struct RodContactState::Data {
   AlignedVector<Slot> slots;
   std::vector<int> active;  // slots that passed validation
   std::vector<double> weights;  // contact length weights (ContactLengthWeights)
+  std::vector<int> weight_order;  // ContactLengthWeights' scratch
   Eigen::MatrixXd a;        // 3m x 3m: W + penalty compliance (contact frames)
   // The PGS polish (Pgs): the equations of one stick/slip classification, fixed capacity.
   PolishMatrix polish_m;
@@ -337,6 +338,7 @@ RodContactState RodContactModel::MakeState() const {
   d.polish_slip.assign(m, 0);
   d.polish_dir.assign(m, Eigen::Vector3d::Zero());
   d.weights.reserve(m);
+  d.weight_order.reserve(m);
   d.active.assign(m, 0);
   d.a.setZero(3 * m, 3 * m);
   return state;
@@ -641,7 +643,8 @@ void RodContactModel::Impl::SolveT(const Pose& handle, const NodalLoads& externa
   }
   // 3. Validate each contact and set up its frame, J^T columns, material (its stiffness shared
   //    along a line contact: ContactLengthWeights) and history.
-  ContactLengthWeights(contacts, options.contact_patch_m, options.contact_blend_m, &s->weights);
+  ContactLengthWeights(contacts, options.contact_patch_m, options.contact_blend_m, &s->weights,
+                       &s->weight_order);
   s->active.clear();
   out->contacts.resize(count);
   for (int i = 0; i < count; ++i) {

@@ -145,6 +145,54 @@ TEST(DistanceField, OnASphereItMeetsTheInterpolationBound) {
               faceting, worst, worst_angle);
 }
 
+TEST(DistanceField, TheNormalsJacobianIsItsDerivative) {
+  // On a 5 mm sphere (the wall's curvature is what a contact step re-sampling the field needs):
+  // d normal / d p from Sample against central differences of
+  // the normal over 1 nm steps, which stay within one cell except where a step crosses a cell
+  // face (the interpolated gradient is only C0 there: those points are skipped). Agreement to 1e-6
+  // of the Jacobian's norm plus 1 / m (the differences' round-off: 1e-16 / 1e-9).
+  const CollisionBody body = MakeBody(test::Icosphere(5, 5 * kMm));
+  DistanceField field;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, DistanceFieldOptions(), &field).ok());
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> off(-0.25 * kMm, 0.25 * kMm);
+  const double step = 1e-9, h = field.voxel_m();
+  int checked = 0;
+  double worst_curvature = 0.0;
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const Eigen::Vector3d p = (5 * kMm + off(rng)) * dir;
+    bool near_face = false;
+    for (int k = 0; k < 3; ++k) {
+      const double f = p[k] / h - std::floor(p[k] / h);
+      near_face = near_face || f < 1e-3 || f > 1 - 1e-3;
+    }
+    DistanceSample s;
+    ASSERT_TRUE(field.Sample(p, &s, true));
+    if (near_face) continue;
+    Eigen::Matrix3d fd;
+    for (int k = 0; k < 3; ++k) {
+      DistanceSample a, b;
+      ASSERT_TRUE(field.Sample(p + step * Eigen::Vector3d::Unit(k), &a));
+      ASSERT_TRUE(field.Sample(p - step * Eigen::Vector3d::Unit(k), &b));
+      fd.col(k) = (a.normal - b.normal) / (2 * step);
+    }
+    EXPECT_LT((fd - s.normal_jacobian).norm(), 1e-6 * s.normal_jacobian.norm() + 1.0) << "at " << p.transpose();
+    worst_curvature = std::max(worst_curvature, s.normal_jacobian.norm());
+    ++checked;
+  }
+  EXPECT_GT(checked, 400);
+  // A sphere's d n / d p is (I - n n^T) / |p|: norm sqrt 2 / 5 mm = 283 / m; the interpolated
+  // field's stays of that order (facets and the trilinear blend bend it locally).
+  EXPECT_GT(worst_curvature, 100.0);
+  EXPECT_LT(worst_curvature, 1e4);
+  // Without the flag the Jacobian is left zero.
+  DistanceSample plain;
+  ASSERT_TRUE(field.Sample(5 * kMm * Eigen::Vector3d::UnitX(), &plain));
+  EXPECT_EQ(plain.normal_jacobian, Eigen::Matrix3d::Zero());
+}
+
 TEST(DistanceField, OutsideTheBlocksAndNonFinitePointsGiveNothing) {
   const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(4 * kMm, 4 * kMm, 4 * kMm)));
   DistanceField field;

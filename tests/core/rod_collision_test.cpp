@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -977,6 +978,36 @@ TEST(ContactLengthWeights, IsolatedContactKeepsKAndALineSharesItPerMetre) {
   ContactLengthWeights({WeightContact(0.010, 1e-4), WeightContact(0.0101, 1e-4)}, 0.0, 1e-4, &w);
   EXPECT_DOUBLE_EQ(w[0], 1.0);
   EXPECT_DOUBLE_EQ(w[1], 1.0);
+}
+
+// The arc-length window (with the order scratch) is the full scan to the bit: random contacts of
+// two objects on both sides of the rod, some at equal arc lengths (an element end's two features),
+// one at a NaN arc length, in shuffled order; and the scratch's capacity is enough to allocate
+// nothing.
+TEST(ContactLengthWeights, TheArcLengthWindowIsTheFullScanToTheBit) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> arc(0.0, 0.02), depth(-1e-4, 3e-4);
+  std::uniform_int_distribution<int> coin(0, 1);
+  for (int trial = 0; trial < 50; ++trial) {
+    std::vector<RodContact> c;
+    for (int i = 0; i < 90; ++i) {
+      const double a = i % 7 == 3 && !c.empty() ? c.back().arc_length_m : arc(rng);
+      c.push_back(WeightContact(a, depth(rng), coin(rng),
+                                coin(rng) ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(0.6, 0, 0.8)));
+    }
+    c[17].arc_length_m = std::numeric_limits<double>::quiet_NaN();
+    std::shuffle(c.begin(), c.end(), rng);
+    std::vector<double> full, windowed;
+    windowed.reserve(c.size());
+    std::vector<int> order;
+    order.reserve(c.size());
+    ContactLengthWeights(c, 1e-3, 1e-4, &full);
+    const long before = pliant::test::AllocationCount();
+    ContactLengthWeights(c, 1e-3, 1e-4, &windowed, &order);
+    EXPECT_EQ(pliant::test::AllocationCount(), before);
+    ASSERT_EQ(full.size(), windowed.size());
+    for (std::size_t i = 0; i < full.size(); ++i) EXPECT_EQ(full[i], windowed[i]) << trial << " " << i;
+  }
 }
 
 // A neighbour phases in with its own depth: the weight of a contact is continuous (Lipschitz with

@@ -81,6 +81,12 @@ struct DistanceSample {
   double distance_m = 0.0;  ///< signed distance to the surface (m), negative inside.
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< unit, the way out (interpolated gradient).
   int triangle = -1;  ///< closest triangle of the nearest grid sample.
+  /// d normal / d p (1/m), when asked for: the derivative of the interpolated, normalised gradient
+  /// within the cell (the wall's curvature as the field resolves it; zero along a flat wall).
+  Eigen::Matrix3d normal_jacobian = Eigen::Matrix3d::Zero();
+  /// d distance / d p, when asked for: the gradient of the interpolated distance, which departs
+  /// from `normal` where the stored gradients disagree (near a medial surface it is much shorter).
+  Eigen::Vector3d distance_gradient = Eigen::Vector3d::Zero();
 };
 
 /// A baked field (model data, object frame). Queries read it and allocate nothing.
@@ -94,7 +100,8 @@ class DistanceField {
 
   /// The interpolated distance and normal at `p` (object frame, m); false where `p` lies outside
   /// the stored blocks or the interpolated distance is beyond the band (nothing near).
-  bool Sample(const Eigen::Vector3d& p, DistanceSample* out) const;
+  /// With `jacobian`, also out->normal_jacobian and out->distance_gradient (about twice the cost).
+  bool Sample(const Eigen::Vector3d& p, DistanceSample* out, bool jacobian = false) const;
 
   double voxel_m() const { return voxel_m_; }
   double band_m() const { return band_m_; }

@@ -188,6 +188,10 @@ struct RodContact {
   /// An entry-side plane contact kept by temporal coherence (design note, 4): normal from last
   /// tick, point_on_mesh on that plane, `triangle` the one nearest to it.
   bool persisted = false;
+  /// -1 from the exact query; from the distance-field path 0 for the nearest wall and 1 for the
+  /// far side's probe (RodCollider::CollideElementField). A contact step may re-sample a side-0
+  /// contact's field at its current axis point instead of keeping its plane.
+  int field_side = -1;
 };
 
 /// Most points along an element whose paths the swept test follows.
@@ -304,6 +308,7 @@ class RodCollider {
     double penetration_depth_m = 0.0;
     bool node_merged = false;  ///< kept in a node merge (design note, 7a): not dropped by 7b.
     int side = 0;  ///< distance-field contact: 0 the nearest wall, 1 the far side's.
+    bool field = false;  ///< from the distance-field path.
   };
   /// A contact accepted for the current (object, element), object frame, before it is written.
   struct Pending {
@@ -313,6 +318,7 @@ class RodCollider {
     bool persisted = false;
     bool node_merged = false;  ///< kept in a node merge (design note, 7a).
     int side = 0;  ///< distance-field contact: 0 the nearest wall, 1 the far side's.
+    bool field = false;  ///< from the distance-field path.
   };
 
   void CollideElement(const CollisionObject& object, int object_index, int element,
@@ -376,8 +382,13 @@ class RodCollider {
 /// proportion to how far it presses, s = clamp(depth / blend_m, 0, 1) (the collider's depth):
 /// g_eff = g + (1 - s) (P - g) for g < P, so a neighbour appearing at the margin changes the
 /// weight continuously, not by a jump. `weights` is resized to contacts.size() (capacity reserved:
-/// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. O(m^2) in the contacts
-/// (m <= max_contacts).
+/// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. With `order` (capacity
+/// reserved to max_contacts: no allocation) the contacts are put in arc-length order first and
+/// each one looks only at the neighbours within P of it: O(m k) for k contacts within a patch
+/// (the distance field's 70-90 contacts in a canal cost 20 % of the tick with the O(m^2) scan);
+/// the weights are the same to the bit (a minimum over the same neighbours). Without it O(m^2).
+void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
+                          std::vector<double>* weights, std::vector<int>* order);
 void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
                           std::vector<double>* weights);
 
