@@ -583,15 +583,15 @@ std::vector<int> ParetoFront(const std::vector<TuneRow>& rows) {
     for (std::size_t j = 0; j < rows.size() && !dominated; ++j) {
       const TuneRow& b = rows[j];
       if (j == i || !b.eligible()) continue;
-      dominated = b.tick_cost_p50_ns <= a.tick_cost_p50_ns && b.rms_force_error <= a.rms_force_error &&
-                  (b.tick_cost_p50_ns < a.tick_cost_p50_ns || b.rms_force_error < a.rms_force_error);
+      dominated = b.tick_cost_p99_ns <= a.tick_cost_p99_ns && b.rms_force_error <= a.rms_force_error &&
+                  (b.tick_cost_p99_ns < a.tick_cost_p99_ns || b.rms_force_error < a.rms_force_error);
     }
     if (!dominated) front.push_back(static_cast<int>(i));
   }
   std::sort(front.begin(), front.end(), [&](int x, int y) {
     const TuneRow& a = rows[static_cast<std::size_t>(x)];
     const TuneRow& b = rows[static_cast<std::size_t>(y)];
-    if (a.tick_cost_p50_ns != b.tick_cost_p50_ns) return a.tick_cost_p50_ns < b.tick_cost_p50_ns;
+    if (a.tick_cost_p99_ns != b.tick_cost_p99_ns) return a.tick_cost_p99_ns < b.tick_cost_p99_ns;
     if (a.rms_force_error != b.rms_force_error) return a.rms_force_error < b.rms_force_error;
     return x < y;
   });
@@ -609,8 +609,11 @@ int ChooseRow(const std::vector<TuneRow>& rows, double target) {
       continue;
     }
     const TuneRow& b = rows[static_cast<std::size_t>(best)];
-    if (r.tick_cost_p50_ns < b.tick_cost_p50_ns ||
-        (r.tick_cost_p50_ns == b.tick_cost_p50_ns && r.rms_force_error < b.rms_force_error)) {
+    // Cheapest by p99, the cost the servo must budget for (ties: p50, then the smaller error).
+    if (r.tick_cost_p99_ns < b.tick_cost_p99_ns ||
+        (r.tick_cost_p99_ns == b.tick_cost_p99_ns &&
+         (r.tick_cost_p50_ns < b.tick_cost_p50_ns ||
+          (r.tick_cost_p50_ns == b.tick_cost_p50_ns && r.rms_force_error < b.rms_force_error)))) {
       best = static_cast<int>(i);
     }
   }
@@ -762,6 +765,7 @@ Status TunedSceneText(const std::string& scene_text, const TuneResult& result, c
   acc["rms_force_error"] = result.target;
   acc["measured_rms_force_error"] = Significant4(chosen.rms_force_error);
   acc["measured_tick_p50_us"] = Significant4(1e-3 * static_cast<double>(chosen.tick_cost_p50_ns));
+  acc["measured_tick_p99_us"] = Significant4(1e-3 * static_cast<double>(chosen.tick_cost_p99_ns));
   acc["reference_elements"] = result.reference.option.elements;
   acc["tuned"] = tuned;
   sim["accuracy"] = acc;

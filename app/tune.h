@@ -270,14 +270,16 @@ core::Status ComputeReference(const haptics::LoadedScene& scene, const TuneSetti
                               Reference* out, const std::function<void(double)>& progress = {},
                               const std::atomic<bool>* cancel = nullptr);
 
-/// The rows on the Pareto front of (p50 cost, rms error), eligible rows only, by increasing cost
+/// The rows on the Pareto front of (p99 cost, rms error), eligible rows only, by increasing cost
 /// (ties by error). A row is off the front when another eligible row is no worse in both and
 /// better in one.
 std::vector<int> ParetoFront(const std::vector<TuneRow>& rows);
-/// The cheapest eligible row whose rms error is <= target and whose p99 cost fits in the servo
-/// period (p99_fraction_of_tick <= 1: a scene must run its option at its rate, and the servo
-/// trusts its worst case, not its median; periodontal_probing's 800-element reference has p50
-/// 487 us but p99 8.7 ms) (ties: the smaller error); -1 if none.
+/// The cheapest eligible row by p99 cost whose rms error is <= target and whose p99 cost fits in
+/// the servo period (p99_fraction_of_tick <= 1: a scene must run its option at its rate, and the
+/// servo budgets for its worst case, not its median; periodontal_probing's 800-element reference
+/// has p50 487 us but p99 8.7 ms; cavity_molar's co-rotational 16 elements with the field has the
+/// lowest p50, 3.8 us, but p99 55 us, where the linear model's 16 has 6.8 and 16.9 us) (ties: the
+/// lower p50, then the smaller error); -1 if none.
 int ChooseRow(const std::vector<TuneRow>& rows, double target);
 
 /// The whole measurement (file comment). `progress` (may be empty) gets the fraction done;
@@ -291,6 +293,7 @@ core::Status MeasureTune(const haptics::LoadedScene& scene, const TuneSettings& 
 /// elements, collide_every, and for the co-rotational model refactor_every and
 /// newton_iterations; the linear model's are removed) and "simulation.accuracy" set to the
 /// target and the measurement ({rms_force_error, measured_rms_force_error, measured_tick_p50_us,
+/// measured_tick_p99_us,
 /// reference_elements, tuned}). Every other key keeps its value and place; objects are written
 /// two-space indented, arrays without objects on one line (the shipped files' layout). Errors:
 /// the text is not a JSON object, or its "simulation" is not an object.

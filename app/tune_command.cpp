@@ -45,8 +45,9 @@ constexpr const char* kTuneUsage =
     "settings and the reference. Per option: the tick cost (p50, p99; wall time on\n"
     "this machine), the rms and largest force error relative to the reference's rms force, the\n"
     "peak-force error, and whether the force ever left the physical bound (a diverged solve).\n"
-    "Prints the table, the Pareto front (cost against rms error) and the cheapest option whose rms\n"
-    "error meets the scene's target (simulation.accuracy.rms_force_error, default 0.05).\n"
+    "Prints the table, the Pareto front (p99 cost against rms error) and the option of lowest p99\n"
+    "(the servo budgets for its worst case) whose rms error meets the scene's target\n"
+    "(simulation.accuracy.rms_force_error, default 0.05) and whose p99 fits in the servo period.\n"
     "\n"
     "SCENE is a scene file or the name of a shipped scene (assets/scenes/NAME.json); SCRIPT a\n"
     "script file or the name of a shipped one. Without --stylus the scene's demo script of the\n"
@@ -56,7 +57,8 @@ constexpr const char* kTuneUsage =
     "  --stylus SCRIPT   the stylus script driving the reference (docs/SCRIPTS.md)\n"
     "  --max-ticks N     compare the first N ticks of the script (default: all of it)\n"
     "  --seconds S       the same in seconds of the script (S x servo rate ticks)\n"
-    "  --runs N          replays per option, the cost is the median of their p50s (1..20, default 1)\n"
+    "  --runs N          replays per option, the costs are the medians of their p50s and p99s\n"
+    "                    (1..20, default 1)\n"
     "  --target X        the rms force error target, a fraction in (0, 1] (default: the scene's)\n"
     "  --json            print one JSON object instead of the table\n"
     "  --plot FILE.png   draw cost against error (log-log), the front, the choice, the target\n"
@@ -168,13 +170,13 @@ PlotSpec TunePlot(const TuneResult& r, const std::string& scene_name) {
   p.title = scene_name + ": tick cost against force error (" + std::to_string(r.ticks) + " ticks; reference " +
             std::to_string(r.reference.option.elements) + " el co-rotational" +
             (r.reference.converged ? "" : ", NOT converged") + ")";
-  p.x_label = "tick cost p50, log10(us)";
+  p.x_label = "tick cost p99, log10(us)";
   p.y_label = "rms force error, log10(% of the reference's rms force)";
   double floor = 100.0 * r.target;
   for (const TuneRow& row : r.rows)
     if (row.eligible() && row.rms_force_error > 0.0) floor = std::min(floor, 100.0 * row.rms_force_error);
   floor /= 10.0;
-  auto X = [](const TuneRow& row) { return std::log10(std::max(1e-3, 1e-3 * static_cast<double>(row.tick_cost_p50_ns))); };
+  auto X = [](const TuneRow& row) { return std::log10(std::max(1e-3, 1e-3 * static_cast<double>(row.tick_cost_p99_ns))); };
   auto Y = [&](const TuneRow& row) { return std::log10(std::max(floor, 100.0 * row.rms_force_error)); };
   PlotSeries lin, cor, lin_field, cor_field;
   lin.color = {44, 160, 44};
@@ -364,17 +366,18 @@ void PrintText(const TuneResult& r, const std::string& scene_name, const std::st
               << Percent(row.rms_force_error) << std::setw(11) << Percent(row.max_force_error) << std::setw(12)
               << Percent(row.peak_force_error) << "  " << flags << "\n";
   }
-  std::cout << "\nPareto front (cost against rms error), cheapest first:\n";
+  std::cout << "\nPareto front (p99 cost against rms error), cheapest first:\n";
   for (const int i : r.pareto) {
     const TuneRow& row = r.rows[static_cast<std::size_t>(i)];
-    std::cout << "  " << std::setw(3) << i << "  " << std::setw(8) << Fixed(1e-3 * static_cast<double>(row.tick_cost_p50_ns), 1)
+    std::cout << "  " << std::setw(3) << i << "  " << std::setw(8) << Fixed(1e-3 * static_cast<double>(row.tick_cost_p99_ns), 1)
               << " us  " << std::setw(9) << Percent(row.rms_force_error) << " %  " << TuneOptionText(row.option)
               << (row.chosen ? "  <- chosen" : "") << "\n";
   }
   if (r.chosen_row >= 0) {
     const TuneRow& c = r.rows[static_cast<std::size_t>(r.chosen_row)];
-    std::cout << "chosen (cheapest with rms error <= " << Percent(r.target) << " %): " << TuneOptionText(c.option)
-              << ": p50 " << Fixed(1e-3 * static_cast<double>(c.tick_cost_p50_ns), 1) << " us, rms error "
+    std::cout << "chosen (cheapest p99 with rms error <= " << Percent(r.target) << " %): " << TuneOptionText(c.option)
+              << ": p99 " << Fixed(1e-3 * static_cast<double>(c.tick_cost_p99_ns), 1) << " us, p50 "
+              << Fixed(1e-3 * static_cast<double>(c.tick_cost_p50_ns), 1) << " us, rms error "
               << Percent(c.rms_force_error) << " %, max " << Percent(c.max_force_error) << " %, peak "
               << Percent(c.peak_force_error) << " %\n";
   } else if (!r.reference.converged) {
@@ -387,7 +390,8 @@ void PrintText(const TuneResult& r, const std::string& scene_name, const std::st
     std::cout << "the scene's current option (" << TuneOptionText(c.option) << "): ";
     if (!c.error.empty()) std::cout << "ERROR " << c.error << "\n";
     else
-      std::cout << "p50 " << Fixed(1e-3 * static_cast<double>(c.tick_cost_p50_ns), 1) << " us, rms error "
+      std::cout << "p99 " << Fixed(1e-3 * static_cast<double>(c.tick_cost_p99_ns), 1) << " us, p50 "
+                << Fixed(1e-3 * static_cast<double>(c.tick_cost_p50_ns), 1) << " us, rms error "
                 << Percent(c.rms_force_error) << " %\n";
   }
 }

@@ -1035,7 +1035,7 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
     ImGui::TableSetupColumn(_("elements"));
     ImGui::TableSetupColumn(_("model"));
     ImGui::TableSetupColumn(_("refactor"));
-    ImGui::TableSetupColumn(_("p50 (us)"));
+    ImGui::TableSetupColumn(_("p99 (us)"));
     ImGui::TableSetupColumn(_("of tick"));
     ImGui::TableSetupColumn(error_header.c_str());
     ImGui::TableSetupColumn("");
@@ -1058,9 +1058,10 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
         continue;
       }
       ImGui::TableNextColumn();
-      ImGui::TextUnformatted(LocalNumber(1e-3 * static_cast<double>(r.tick_cost_p50_ns), 1).c_str());
+      // The servo budgets for the worst case: p99, as `pliant tune` chooses by it.
+      ImGui::TextUnformatted(LocalNumber(1e-3 * static_cast<double>(r.tick_cost_p99_ns), 1).c_str());
       ImGui::TableNextColumn();
-      ImGui::Text("%s %%", LocalNumber(100.0 * r.fraction_of_tick, 1).c_str());
+      ImGui::Text("%s %%", LocalNumber(100.0 * r.p99_fraction_of_tick, 1).c_str());
       ImGui::TableNextColumn();
       // The error; the front in orange, the option meeting the target at the least cost in green,
       // a diverged one (non-finite or over the physical bound) in red.
@@ -1100,7 +1101,7 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
   double cost_lo = 1e9, cost_hi = 0.0, err_lo = target_pct, err_hi = target_pct;
   for (const SpeedAccuracyRow& r : table_.rows) {
     if (!r.eligible()) continue;
-    const double c = std::max(1e-3, 1e-3 * static_cast<double>(r.tick_cost_p50_ns));
+    const double c = std::max(1e-3, 1e-3 * static_cast<double>(r.tick_cost_p99_ns));
     cost_lo = std::min(cost_lo, c);
     cost_hi = std::max(cost_hi, c);
     if (r.rms_force_error > 0.0) {
@@ -1126,12 +1127,12 @@ void InstructorScreen::DrawSpeedAccuracy(AppContext& ctx) {
   for (size_t k = 1; k < table_.pareto.size(); ++k) {
     const SpeedAccuracyRow& a = table_.rows[static_cast<size_t>(table_.pareto[k - 1])];
     const SpeedAccuracyRow& b = table_.rows[static_cast<size_t>(table_.pareto[k])];
-    dl->AddLine(ImVec2(px(1e-3 * a.tick_cost_p50_ns), py(100.0 * a.rms_force_error)),
-                ImVec2(px(1e-3 * b.tick_cost_p50_ns), py(100.0 * b.rms_force_error)), IM_COL32(255, 127, 14, 255), 1.5f);
+    dl->AddLine(ImVec2(px(1e-3 * a.tick_cost_p99_ns), py(100.0 * a.rms_force_error)),
+                ImVec2(px(1e-3 * b.tick_cost_p99_ns), py(100.0 * b.rms_force_error)), IM_COL32(255, 127, 14, 255), 1.5f);
   }
   for (const SpeedAccuracyRow& r : table_.rows) {
     if (!r.eligible()) continue;
-    const ImVec2 c(px(1e-3 * r.tick_cost_p50_ns), py(100.0 * r.rms_force_error));
+    const ImVec2 c(px(1e-3 * r.tick_cost_p99_ns), py(100.0 * r.rms_force_error));
     const ImU32 col = r.reference ? IM_COL32(240, 200, 60, 255)
                       : r.option.model == core::ToolModelKind::kCorotational ? IM_COL32(90, 170, 250, 255)
                                                                               : IM_COL32(120, 220, 120, 255);
@@ -1169,6 +1170,7 @@ void InstructorScreen::Annotate(const AppContext& ctx, nlohmann::json* out) cons
     for (const SpeedAccuracyRow& r : table_.rows) {
       nlohmann::json row = OptionJson(r.option);
       row["tick_cost_us_p50"] = 1e-3 * static_cast<double>(r.tick_cost_p50_ns);
+      row["tick_cost_us_p99"] = 1e-3 * static_cast<double>(r.tick_cost_p99_ns);
       row["fraction_of_tick"] = r.fraction_of_tick;
       row["force_error_n"] = FiniteJson(r.force_error_n);
       row["max_force_error_n"] = FiniteJson(r.max_force_error_n);

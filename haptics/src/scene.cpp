@@ -445,7 +445,7 @@ class Checker : public JsonChecker {
   bool ReadAccuracy(const Json& j, const Field& f, SceneAccuracySpec* a) {
     if (!CheckObject(j, f,
                      {"rms_force_error", "measured_rms_force_error", "measured_tick_p50_us",
-                      "reference_elements", "tuned"})) {
+                      "measured_tick_p99_us", "reference_elements", "tuned"})) {
       return false;
     }
     if (j.contains("rms_force_error") &&
@@ -461,6 +461,11 @@ class Checker : public JsonChecker {
     if (j.contains("measured_tick_p50_us") &&
         !ReadNumber(j["measured_tick_p50_us"], f.Key("measured_tick_p50_us"), kNonNegative,
                     &a->measured_tick_p50_us)) {
+      return false;
+    }
+    if (j.contains("measured_tick_p99_us") &&
+        !ReadNumber(j["measured_tick_p99_us"], f.Key("measured_tick_p99_us"), kNonNegative,
+                    &a->measured_tick_p99_us)) {
       return false;
     }
     if (j.contains("reference_elements") &&

@@ -235,7 +235,9 @@ TEST_F(RunCommand, BadInputExitsTwoNamingTheProblem) {
   expect_error({scene, "--margin", "nan"}, "--margin must be");
   expect_error({scene, "--collision", "sdf"}, "--collision must be exact or distance_field");
   expect_error({scene, "--collision", "distance_field", "--field-voxel", "0.01"}, "--field-voxel must be");
-  expect_error({scene, "--field-voxel", "0.0001"}, "--field-voxel is a setting of the distance field");
+  // The voxel of a field the run does not use (the default scene is on the field; canal_niti is not).
+  expect_error({scene, "--collision", "exact", "--field-voxel", "0.0001"}, "--field-voxel is a setting of the distance field");
+  expect_error({"canal_niti", "--field-voxel", "0.0001"}, "--field-voxel is a setting of the distance field");
   expect_error({scene, "--stylus", "nope.json"}, "nope.json");
   expect_error({scene, "--virtual-time", "--realtime"}, "exclude each other");
   expect_error({scene, "--device", "replay"}, "--replay");

@@ -2,7 +2,7 @@
 // 1.5 s of approach, then the press): the converged reference reproduces itself exactly, its
 // convergence (without friction) ends with a change under 1 %, the reference runs with the
 // scene's friction and its friction path change is reported, every error is >= 0, the Pareto front is
-// non-dominated, --write stores the cheapest option meeting the target in a scene that parses,
+// non-dominated, --write stores the cheapest option (by p99) meeting the target in a scene that parses,
 // --plot writes a PNG, and bad flags exit 2 naming the flag. The library (app/tune.h) directly:
 // the physical bound's formula, the front and the choice on made-up rows, the scene text rewrite.
 
@@ -36,11 +36,27 @@ class TuneCommand : public CliTest {
     fs::copy_file(fs::path(PLIANT_ASSET_DIR) / "scenes" / file, dir_ / file);
     return file;
   }
+  // cavity_molar as it shipped before `pliant tune --write` chose its settings: the instrument's
+  // 24 elements and the exact query. The reference's doubling starts at the scene's count, and on
+  // the short slices here it converges from 24 (24 ... 768) but not from the tuned 16 (16 ... 800:
+  // 2.9 % at the cap), a property of the slice, not of the command.
+  std::string CopyUntunedMolar() {
+    const std::string file = CopyScene("cavity_molar");
+    std::string text = ReadAll(dir_ / file);
+    for (const std::string& key : {std::string("    \"elements\": 16,\n"),
+                                   std::string("    \"collision\": \"distance_field\",\n")}) {
+      const std::size_t at = text.find(key);
+      EXPECT_NE(at, std::string::npos) << key;
+      if (at != std::string::npos) text.erase(at, key.size());
+    }
+    std::ofstream(dir_ / file, std::ios::binary | std::ios::trunc) << text;
+    return file;
+  }
 };
 
-// Row a dominates row b in (p50 cost, rms error).
+// Row a dominates row b in (p99 cost, rms error).
 bool Dominates(const nlohmann::json& a, const nlohmann::json& b) {
-  const auto ca = a["tick_cost"]["p50_ns"].get<std::int64_t>(), cb = b["tick_cost"]["p50_ns"].get<std::int64_t>();
+  const auto ca = a["tick_cost"]["p99_ns"].get<std::int64_t>(), cb = b["tick_cost"]["p99_ns"].get<std::int64_t>();
   const double ea = a["rms_force_error"].get<double>(), eb = b["rms_force_error"].get<double>();
   return ca <= cb && ea <= eb && (ca < cb || ea < eb);
 }
@@ -50,7 +66,7 @@ bool Eligible(const nlohmann::json& row) {
 }
 
 TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
-  const std::string scene = CopyScene("cavity_molar");
+  const std::string scene = CopyUntunedMolar();
   const std::string original = ReadAll(dir_ / scene);
   // Target 25 %: no option of the grid (<= 40 elements, h >= 0.68 mm > P) meets 5 % against a
   // reference that must reach h <= P / 2; the write path is what is tested here.
@@ -155,8 +171,8 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
     EXPECT_EQ(rows[i]["pareto"].get<bool>(), on) << "row " << i;
   }
   for (std::size_t k = 1; k < front.size(); ++k) {
-    EXPECT_LE(rows[front[k - 1]]["tick_cost"]["p50_ns"].get<std::int64_t>(),
-              rows[front[k]]["tick_cost"]["p50_ns"].get<std::int64_t>());
+    EXPECT_LE(rows[front[k - 1]]["tick_cost"]["p99_ns"].get<std::int64_t>(),
+              rows[front[k]]["tick_cost"]["p99_ns"].get<std::int64_t>());
   }
 
   // 4. The choice: the cheapest row meeting the target within the servo period, on the front.
@@ -170,7 +186,7 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
   EXPECT_TRUE(c["pareto"].get<bool>());
   for (const nlohmann::json& row : rows) {
     if (row["rms_force_error"].get<double>() <= target && row["p99_fraction_of_tick"].get<double>() <= 1.0) {
-      EXPECT_GE(row["tick_cost"]["p50_ns"].get<std::int64_t>(), c["tick_cost"]["p50_ns"].get<std::int64_t>());
+      EXPECT_GE(row["tick_cost"]["p99_ns"].get<std::int64_t>(), c["tick_cost"]["p99_ns"].get<std::int64_t>());
     }
   }
 
@@ -193,6 +209,8 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
   EXPECT_NEAR(spec.accuracy.measured_rms_force_error, c["rms_force_error"].get<double>(),
               1e-3 * c["rms_force_error"].get<double>());
   EXPECT_NEAR(spec.accuracy.measured_tick_p50_us, 1e-3 * c["tick_cost"]["p50_ns"].get<double>(), 0.05);
+  EXPECT_NEAR(spec.accuracy.measured_tick_p99_us, 1e-3 * c["tick_cost"]["p99_ns"].get<double>(),
+              1e-3 * spec.accuracy.measured_tick_p99_us);
   EXPECT_EQ(spec.accuracy.reference_elements, ref["elements"].get<int>());
   EXPECT_NE(spec.accuracy.tuned.find("pliant tune"), std::string::npos) << spec.accuracy.tuned;
   const std::string written = ReadAll(dir_ / scene);
@@ -216,7 +234,8 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
 }
 
 TEST_F(TuneCommand, TextReportNamesTheReferenceTheFrontAndTheChoice) {
-  const RunResult r = Pliant({"tune", "cavity_molar", "--max-ticks", "1800", "--target", "0.25"});
+  const std::string scene = CopyUntunedMolar();
+  const RunResult r = Pliant({"tune", scene, "--stylus", "cavity_molar", "--max-ticks", "1800", "--target", "0.25"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* want : {"reference:", "(converged)", "physical bound", "Pareto front", "chosen (cheapest",
                            "the scene's current option"}) {
@@ -225,7 +244,7 @@ TEST_F(TuneCommand, TextReportNamesTheReferenceTheFrontAndTheChoice) {
 }
 
 TEST_F(TuneCommand, BadFlagsExitTwoNamingTheFlag) {
-  const std::string scene = CopyScene("cavity_molar");
+  const std::string scene = CopyUntunedMolar();
   struct Case {
     std::vector<std::string> args;
     std::string want;
@@ -287,6 +306,7 @@ TEST_F(TuneCommand, SceneAccuracyBlockIsValidated) {
            {"{\"rms_force_error\": \"5%\"}", "simulation.accuracy.rms_force_error"},
            {"{\"measured_rms_force_error\": -0.1}", "simulation.accuracy.measured_rms_force_error must be a finite number >= 0"},
            {"{\"measured_tick_p50_us\": -3}", "simulation.accuracy.measured_tick_p50_us"},
+           {"{\"measured_tick_p99_us\": -3}", "simulation.accuracy.measured_tick_p99_us"},
            {"{\"reference_elements\": 0}", "simulation.accuracy.reference_elements"},
            {"{\"tuned\": 5}", "simulation.accuracy.tuned must be a string"},
            {"{\"rms_error\": 0.05}", "unknown key simulation.accuracy.rms_error"},
@@ -302,12 +322,14 @@ TEST_F(TuneCommand, SceneAccuracyBlockIsValidated) {
   haptics::SceneSpec spec;
   core::Status st = haptics::ParseSceneText(
       with("{\"rms_force_error\": 0.02, \"measured_rms_force_error\": 0.013, \"measured_tick_p50_us\": 3.5, "
+           "\"measured_tick_p99_us\": 17.25, "
            "\"reference_elements\": 48, \"tuned\": \"today\"}"),
       "s.json", PLIANT_ASSET_DIR, &spec);
   ASSERT_TRUE(st.ok()) << st.message();
   EXPECT_EQ(spec.accuracy.rms_force_error, 0.02);
   EXPECT_EQ(spec.accuracy.measured_rms_force_error, 0.013);
   EXPECT_EQ(spec.accuracy.measured_tick_p50_us, 3.5);
+  EXPECT_EQ(spec.accuracy.measured_tick_p99_us, 17.25);
   EXPECT_EQ(spec.accuracy.reference_elements, 48);
   EXPECT_EQ(spec.accuracy.tuned, "today");
   st = haptics::ParseSceneText(original, "s.json", PLIANT_ASSET_DIR, &spec);
@@ -322,6 +344,7 @@ TEST_F(TuneCommand, SceneAccuracyBlockIsValidated) {
 app::TuneRow Row(std::int64_t cost_ns, double error, bool eligible = true) {
   app::TuneRow r;
   r.tick_cost_p50_ns = cost_ns;
+  r.tick_cost_p99_ns = 3 * cost_ns;
   r.rms_force_error = error;
   r.out_of_bound = !eligible;
   return r;

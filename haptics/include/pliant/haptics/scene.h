@@ -46,7 +46,8 @@
 ///                               "natural_frequency_hz": Hz},
 ///                    "accuracy": {"rms_force_error": (0, 1],       // target, default 0.05
 ///                                 "measured_rms_force_error": x,   // written by `pliant tune`
-///                                 "measured_tick_p50_us": us, "reference_elements": N,
+///                                 "measured_tick_p50_us": us, "measured_tick_p99_us": us,
+///                                 "reference_elements": N,
 ///                                 "tuned": "text"}}
 ///   }
 ///
@@ -120,6 +121,7 @@ struct SceneAccuracySpec {
   /// Measured by `pliant tune --write` (NaN / 0 / empty when the file does not say):
   double measured_rms_force_error = std::numeric_limits<double>::quiet_NaN();  ///< same ratio, >= 0.
   double measured_tick_p50_us = std::numeric_limits<double>::quiet_NaN();      ///< tick cost (us), >= 0.
+  double measured_tick_p99_us = std::numeric_limits<double>::quiet_NaN();      ///< its p99 (us), >= 0.
   int reference_elements = 0;  ///< elements of the converged reference, 0 = not given.
   std::string tuned;           ///< when and by what the settings were chosen (free text).
 };
