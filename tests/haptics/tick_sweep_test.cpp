@@ -73,12 +73,14 @@ struct Cell {
   int elements = 0;
   double rate_hz = 1000.0;
   int collide_every = 1, refactor_every = 1, newton_iterations = 2;
+  core::CollisionMethod collision = core::CollisionMethod::kExact;
 };
 
 std::string Name(const Cell& c) {
   char buf[160];
-  std::snprintf(buf, sizeof(buf), "%s %d el %.0f Hz c%d r%d n%d", core::ToolModelKindName(c.model),
-                c.elements, c.rate_hz, c.collide_every, c.refactor_every, c.newton_iterations);
+  std::snprintf(buf, sizeof(buf), "%s %d el %.0f Hz c%d r%d n%d %s", core::ToolModelKindName(c.model),
+                c.elements, c.rate_hz, c.collide_every, c.refactor_every, c.newton_iterations,
+                core::CollisionMethodName(c.collision));
   return buf;
 }
 
@@ -121,7 +123,10 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
 
     // The matrix: both models at the rod's minimum, 20 and 50 elements, the scene's rate; at 20
     // elements also 500 and 10000 Hz and the governor's rungs (collide every 4 and 8; the
-    // co-rotational tangent every 20 iterations, one Newton iteration).
+    // co-rotational tangent every 20 iterations, one Newton iteration). Each cell runs the
+    // scene's own collision method; then both models at 20 and 50 elements with the other one
+    // (the distance field where the scene is exact, and the exact query where it is on the field),
+    // the field baked once per scene.
     const int min_e = std::max(1, MinimumElements(spec.instrument.rod));
     std::vector<Cell> matrix;
     for (const core::ToolModelKind model : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational}) {
@@ -146,6 +151,15 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
       matrix.push_back(Cell{model, e20, spec.servo_rate_hz, 4, corot ? 20 : 1, corot ? 1 : 2});
       matrix.push_back(Cell{model, e20, spec.servo_rate_hz, 8, corot ? 5 : 1, 2});
     }
+    for (Cell& c : matrix) c.collision = spec.simulation.collision;
+    const core::CollisionMethod other = spec.simulation.collision == core::CollisionMethod::kExact
+                                            ? core::CollisionMethod::kDistanceField
+                                            : core::CollisionMethod::kExact;
+    for (const core::ToolModelKind model : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
+      for (const int e : {std::max(min_e, 20), std::max(min_e, 50)})
+        matrix.push_back(Cell{model, e, spec.servo_rate_hz, 1, 1, 2, other});
+    st = PrepareDistanceFields(spec.simulation.field, &scene);
+    ASSERT_TRUE(st.ok()) << st.message();
 
     for (const Cell& c : matrix) {
       SCOPED_TRACE(Name(c));
@@ -161,6 +175,7 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
       run.client.simulation.collide_every = c.collide_every;
       run.client.simulation.refactor_every = c.refactor_every;
       run.client.simulation.newton_iterations = c.newton_iterations;
+      run.client.simulation.collision = c.collision;
       // 10 kHz: the first 0.4 s of contact only (4000 ticks of the window's 15000).
       if (c.rate_hz > 5000.0) run.max_ticks = static_cast<std::int64_t>((0.3 + 0.4) * c.rate_hz);
       core::RodDef rod = spec.instrument.rod;
@@ -194,7 +209,7 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
       }
     }
   }
-  EXPECT_GE(cells, 7 * 10);
+  EXPECT_GE(cells, 7 * 14);
 }
 
 }  // namespace
