@@ -75,6 +75,7 @@ struct TickCase {
   double rate_hz = 0.0;
   std::string model;
   bool field = false;  // collision by the scene's distance field (else the exact query)
+  bool shipped = false;  // the default scene at its own settings (printed with a "*")
   std::int64_t p50_ns = 0, p99_ns = 0, max_ns = 0;
   // Cost per part (issue 13): the collision on ticks that collide, the rest of the tool tick
   // (prediction, contact set-up, Newton or PGS, filter) on every tick.
@@ -294,7 +295,7 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
     x.limit = limit;
     bool any = false;
     for (const TickCase& c : cases) {
-      if (!pick(c)) continue;
+      if (!pick(c) || c.shipped) continue;
       if (c.field != with_field) continue;
       const std::string name = c.scene + " " + c.model + " " + std::to_string(c.elements) + " el";
       if (!c.error.empty()) {
@@ -320,8 +321,8 @@ std::vector<TickTarget> EvaluateTargets(const std::vector<TickCase>& cases, cons
   worst("p99 <= 50 us, dental scenes, linear, 20 elements, 10 kHz", 50.0, [](const TickCase& c) {
     return c.elements == 20 && c.rate_hz == 10000.0 && c.model == "linear" && IsDentalScene(c.scene);
   });
-  // The same two p99 targets for the co-rotational rows with the distance field (an option, not
-  // a shipped setting: what a scene would get if `pliant tune` chose it).
+  // The same two p99 targets for the co-rotational rows with the distance field (an option; the
+  // default scene ships on it with the linear model, its own row above).
   with_field = true;
   worst("with the distance field (co-rotational): p99 <= 100 us, every scene, 20 elements, 1 kHz", 100.0,
         [](const TickCase& c) { return c.elements == 20 && c.rate_hz == 1000.0; });
@@ -367,6 +368,7 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
   struct FieldBake {
     std::string scene;
     double seconds = 0.0, voxel_m = 0.0, band_m = 0.0;
+    bool at_load = false;  // the scene asks for the field: LoadScene baked it, not timed here
     long blocks = 0, samples = 0, bytes = 0;
   };
   std::vector<FieldBake> bakes;
@@ -377,6 +379,7 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
       FieldBake b;
       b.scene = s.name;
       b.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - bake_start).count();
+      b.at_load = s.spec.simulation.collision == core::CollisionMethod::kDistanceField;
       b.voxel_m = s.loaded.field_options.voxel_m;
       b.band_m = s.loaded.field_options.band_m;
       for (const auto& f : s.loaded.fields) {
@@ -406,6 +409,16 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
       if (IsDentalScene(s.name))
         for (const core::ToolModelKind m : {core::ToolModelKind::kLinear, core::ToolModelKind::kCorotational})
           cases.push_back(MeasureTick(s, 20, m, runs, max_ticks < 0 ? -1 : 10 * max_ticks, 10000.0));
+  // The default scene as it ships (its model, elements and collision method, as `pliant tune
+  // --write` chose them): the default-scene target's row.
+  {
+    const ShippedScene& d = scenes[0];
+    const int e = d.spec.simulation.elements > 0 ? d.spec.simulation.elements : d.spec.instrument.rod.elements;
+    const bool field = d.spec.simulation.collision == core::CollisionMethod::kDistanceField;
+    TickCase c = MeasureTick(d, e, d.spec.simulation.model, runs, max_ticks, 1000.0, field);
+    c.shipped = true;
+    cases.push_back(c);
+  }
   std::vector<BudgetCase> budget;
   std::vector<JitterCase> jitter;
   if (!options.ticks_only) {
@@ -414,21 +427,21 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
     jitter = {MeasureJitter(scenes[0], jitter_s, 0), MeasureJitter(scenes[0], jitter_s, 1)};
   }
 
+  const TickCase* shipped_case = nullptr;
+  for (const TickCase& c : cases)
+    if (c.shipped) shipped_case = &c;
+  // The 2.5x target compares the two models on the default scene at 20 elements, exact query.
   const TickCase* default_case = nullptr;
   for (const TickCase& c : cases)
-    if (c.scene == scenes[0].name && c.model == core::ToolModelKindName(scenes[0].spec.simulation.model) &&
-        c.elements == scenes[0].spec.instrument.rod.elements && c.rate_hz == 1000.0 && !c.field)
+    if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear" && c.rate_hz == 1000.0 && !c.field &&
+        !c.shipped)
       default_case = &c;
-  if (default_case == nullptr)
-    for (const TickCase& c : cases)
-      if (c.scene == scenes[0].name && c.elements == 20 && c.model == "linear" && c.rate_hz == 1000.0 && !c.field)
-        default_case = &c;
   // The default scene's two models at the same element count and rate (the 2.5x target).
   const TickCase *linear_default = nullptr, *corot_default = nullptr;
   if (default_case != nullptr)
     for (const TickCase& c : cases)
       if (c.scene == default_case->scene && c.elements == default_case->elements &&
-          c.rate_hz == default_case->rate_hz && !c.field)
+          c.rate_hz == default_case->rate_hz && !c.field && !c.shipped)
         (c.model == "linear" ? linear_default : corot_default) = &c;
   const std::vector<TickTarget> targets = EvaluateTargets(cases, linear_default, corot_default);
 
@@ -454,6 +467,7 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
                           {"solve_p50_ns", c.solve_p50_ns}, {"solve_p99_ns", c.solve_p99_ns},
                           {"contact_ticks", c.contact_ticks}, {"peak_force_n", c.peak_force_n}};
       if (!c.error.empty()) e["error"] = c.error;
+      if (c.shipped) e["shipped_default"] = true;
       j["cases"].push_back(e);
     }
     j["budget"] = nlohmann::json::array();
@@ -476,13 +490,16 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
     j["jitter"] = jit;
     j["field_bakes"] = nlohmann::json::array();
     for (const FieldBake& b : bakes)
-      j["field_bakes"].push_back({{"scene", b.scene}, {"seconds", b.seconds}, {"voxel_m", b.voxel_m},
+      j["field_bakes"].push_back({{"scene", b.scene}, {"seconds", b.at_load ? nlohmann::json(nullptr) : nlohmann::json(b.seconds)},
+                                  {"baked_at_load", b.at_load}, {"voxel_m", b.voxel_m},
                                   {"band_m", b.band_m}, {"blocks", b.blocks}, {"samples", b.samples},
                                   {"bytes", b.bytes}});
     j["default_scene"] = scenes[0].name;
-    if (default_case != nullptr) {
-      j["target"] = {{"default_scene_p99_ns", default_case->p99_ns}, {"limit_ns", 50000},
-                     {"met", default_case->p99_ns <= 50000}};
+    if (shipped_case != nullptr) {
+      j["target"] = {{"default_scene_p99_ns", shipped_case->p99_ns}, {"limit_ns", 50000},
+                     {"met", shipped_case->p99_ns <= 50000}, {"model", shipped_case->model},
+                     {"elements", shipped_case->elements},
+                     {"collision", shipped_case->field ? "distance_field" : "exact"}};
     }
     j["issue13_targets"] = nlohmann::json::array();
     for (const TickTarget& t : targets)
@@ -502,7 +519,8 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
       << "max (us)" << std::setw(12) << "p99/tick" << std::setw(10) << "contact" << std::setw(16)
       << "collide p50/p99" << std::setw(14) << "solve p50/p99" << "\n";
   for (const TickCase& c : cases) {
-    out << std::left << std::setw(21) << c.scene << std::setw(14) << (c.field ? "corot+field" : c.model)
+    const std::string label = c.field ? (c.model == "corotational" ? std::string("corot") : c.model) + "+field" : c.model;
+    out << std::left << std::setw(21) << (c.shipped ? c.scene + "*" : c.scene) << std::setw(14) << label
         << std::right << std::setw(9) << c.elements << std::setw(7) << static_cast<int>(c.rate_hz);
     if (!c.error.empty()) { out << "  error: " << c.error << "\n"; continue; }
     out << std::fixed << std::setprecision(1) << std::setw(11) << c.p50_ns / 1e3 << std::setw(11)
@@ -513,15 +531,19 @@ int RunTickBench(const TickBenchOptions& options, std::ostream& out) {
         << std::left << std::setw(6) << c.solve_p99_ns / 1e3 << std::right << "\n";
   }
   out << "\nDistance-field bakes (PrepareDistanceFields, every closed body of the scene, one run)\n";
-  for (const FieldBake& b : bakes)
-    out << std::left << std::setw(21) << b.scene << std::right << std::fixed << std::setprecision(2)
-        << std::setw(7) << b.seconds << " s  voxel " << std::setprecision(3) << 1e3 * b.voxel_m << " mm  band "
-        << 1e3 * b.band_m << " mm  " << b.blocks << " blocks  " << b.samples << " samples  " << std::setprecision(1)
-        << b.bytes / 1e6 << " MB\n";
+  for (const FieldBake& b : bakes) {
+    out << std::left << std::setw(21) << b.scene << std::right << std::fixed << std::setprecision(2);
+    if (b.at_load) out << "at load (LoadScene)  voxel ";
+    else out << std::setw(7) << b.seconds << " s  voxel ";
+    out << std::setprecision(3) << 1e3 * b.voxel_m << " mm  band " << 1e3 * b.band_m << " mm  " << b.blocks
+        << " blocks  " << b.samples << " samples  " << std::setprecision(1) << b.bytes / 1e6 << " MB\n";
+  }
   out << "\n";
-  if (default_case != nullptr)
-    out << "target: default scene " << scenes[0].name << " p99 " << default_case->p99_ns / 1e3
-        << " us <= 50 us: " << (default_case->p99_ns <= 50000 ? "PASS" : "MISS") << "\n";
+  if (shipped_case != nullptr)
+    out << "target: default scene " << scenes[0].name << " as shipped (" << shipped_case->model << ", "
+        << shipped_case->elements << " el" << (shipped_case->field ? ", distance field" : "") << ") p99 "
+        << shipped_case->p99_ns / 1e3 << " us <= 50 us: " << (shipped_case->p99_ns <= 50000 ? "PASS" : "MISS")
+        << "\n";
   for (const TickTarget& t : targets)
     out << "target (issue 13): " << t.name << ": " << std::setprecision(t.ratio ? 2 : 1) << t.value
         << (t.ratio ? "x" : " us") << " (" << t.where << "): " << (t.met ? "PASS" : "MISS")
