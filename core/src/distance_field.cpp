@@ -85,13 +85,13 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
         if (!bvh.FindClosestTriangle(mesh, centre, centre, band + half_diagonal, &tri, &closest)) {
           continue;
         }
-        const long stored = static_cast<long>(f.distance_.size()) + kPerBlock;
+        const long stored = static_cast<long>(f.sample_.size()) + kPerBlock;
         if (stored > options.max_samples) {
           return bad("voxel", "needs more than max_samples = " + std::to_string(options.max_samples) +
                                   " samples for this band",
                      h);
         }
-        const std::size_t block_base = f.distance_.size();
+        const std::size_t block_base = f.sample_.size();
         const int index = static_cast<int>(f.block_origin_.size());
         f.block_index_[(static_cast<std::size_t>(bz) * blocks.y() + by) * blocks.x() + bx] = index;
         const Eigen::Vector3i first(bx * kDistanceFieldBlock, by * kDistanceFieldBlock,
@@ -111,9 +111,9 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                 // Far from the surface by the neighbour's bound alone: clamped without a search.
                 lower[local] = adj_lower - sep;
                 upper[local] = std::numeric_limits<double>::infinity();
-                f.distance_.push_back(f.distance_[block_base + adj] < 0.0f ? static_cast<float>(-clamp)
-                                                                         : static_cast<float>(clamp));
-                for (int k = 0; k < 3; ++k) f.gradient_.push_back(f.gradient_[3 * (block_base + adj) + k]);
+                Packed q = f.sample_[block_base + adj];
+                q.distance = q.distance < 0.0f ? static_cast<float>(-clamp) : static_cast<float>(clamp);
+                f.sample_.push_back(q);
                 f.triangle_.push_back(f.triangle_[block_base + adj]);
                 continue;
               }
@@ -143,8 +143,8 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                 lower[local] = clamp;
                 upper[local] = std::numeric_limits<double>::infinity();
                 const std::size_t a = block_base + static_cast<std::size_t>(adj);
-                sd = f.distance_[a] < 0.0f ? -clamp : clamp;
-                g = Eigen::Vector3d(f.gradient_[3 * a], f.gradient_[3 * a + 1], f.gradient_[3 * a + 2]);
+                sd = f.sample_[a].distance < 0.0f ? -clamp : clamp;
+                g = Eigen::Vector3d(f.sample_[a].gx, f.sample_[a].gy, f.sample_[a].gz);
                 t = f.triangle_[a];
               } else {
                 // Unreachable by the bound above (round-off aside); reads as outside the band.
@@ -152,10 +152,8 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                 upper[local] = std::numeric_limits<double>::infinity();
                 sd = reach;
               }
-              f.distance_.push_back(static_cast<float>(sd));
-              f.gradient_.push_back(static_cast<float>(g.x()));
-              f.gradient_.push_back(static_cast<float>(g.y()));
-              f.gradient_.push_back(static_cast<float>(g.z()));
+              f.sample_.push_back({static_cast<float>(sd), static_cast<float>(g.x()), static_cast<float>(g.y()),
+                                   static_cast<float>(g.z())});
               f.triangle_.push_back(t);
             }
           }
@@ -168,7 +166,7 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
 }
 
 bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool jacobian) const {
-  if (distance_.empty()) return false;
+  if (sample_.empty()) return false;
   const Eigen::Vector3d g = (p - origin_m_) / voxel_m_;
   int cell[3];
   double frac[3];
@@ -201,8 +199,9 @@ bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool j
   int nearest = 0;
   for (int c = 0; c < 8; ++c) {
     const std::size_t s = corner[c];
-    d += w[c] * distance_[s];
-    n += w[c] * Eigen::Vector3d(gradient_[3 * s], gradient_[3 * s + 1], gradient_[3 * s + 2]);
+    const Packed& q = sample_[s];
+    d += w[c] * q.distance;
+    n += w[c] * Eigen::Vector3d(q.gx, q.gy, q.gz);
     if (w[c] > w[nearest]) nearest = c;
   }
   if (jacobian) {
@@ -211,7 +210,7 @@ bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool j
     for (int c = 0; c < 8; ++c) {
       const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
       const double wx = cx ? fx : 1 - fx, wy = cy ? fy : 1 - fy, wz = cz ? fz : 1 - fz;
-      dd += distance_[corner[c]] * inv_h *
+      dd += sample_[corner[c]].distance * inv_h *
             Eigen::Vector3d((cx ? 1.0 : -1.0) * wy * wz, (cy ? 1.0 : -1.0) * wx * wz, (cz ? 1.0 : -1.0) * wx * wy);
     }
     out->distance_gradient = dd;
@@ -230,7 +229,7 @@ bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool j
         const double sx = cx ? 1.0 : -1.0, sy = cy ? 1.0 : -1.0, sz = cz ? 1.0 : -1.0;
         const Eigen::Vector3d dw(sx * wy * wz * inv_h, sy * wx * wz * inv_h, sz * wx * wy * inv_h);
         const std::size_t s = corner[c];
-        dg += Eigen::Vector3d(gradient_[3 * s], gradient_[3 * s + 1], gradient_[3 * s + 2]) * dw.transpose();
+        dg += Eigen::Vector3d(sample_[s].gx, sample_[s].gy, sample_[s].gz) * dw.transpose();
       }
       out->normal_jacobian = (Eigen::Matrix3d::Identity() - n * n.transpose()) * dg / len;
     }
@@ -238,7 +237,7 @@ bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool j
     if (jacobian) out->normal_jacobian.setZero();
     // Gradients that cancel (a medial surface between two walls): the nearest sample's.
     const std::size_t s = corner[nearest];
-    n = Eigen::Vector3d(gradient_[3 * s], gradient_[3 * s + 1], gradient_[3 * s + 2]).normalized();
+    n = Eigen::Vector3d(sample_[s].gx, sample_[s].gy, sample_[s].gz).normalized();
   }
   out->distance_m = d;
   out->normal = n;
@@ -247,7 +246,7 @@ bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool j
 }
 
 long DistanceField::memory_bytes() const {
-  return static_cast<long>(distance_.size() * sizeof(float) + gradient_.size() * sizeof(float) +
+  return static_cast<long>(sample_.size() * sizeof(Packed) +
                            triangle_.size() * sizeof(std::int32_t) +
                            block_index_.size() * sizeof(std::int32_t) +
                            block_origin_.size() * sizeof(Eigen::Vector3i));

@@ -106,10 +106,10 @@ class DistanceField {
   double voxel_m() const { return voxel_m_; }
   double band_m() const { return band_m_; }
   int num_blocks() const { return static_cast<int>(block_origin_.size()); }
-  long num_samples() const { return static_cast<long>(distance_.size()); }
+  long num_samples() const { return static_cast<long>(sample_.size()); }
   /// Bytes held by the samples and the block index.
   long memory_bytes() const;
-  bool empty() const { return distance_.empty(); }
+  bool empty() const { return sample_.empty(); }
 
  private:
   static constexpr int kSide = kDistanceFieldBlock + 1;
@@ -121,8 +121,13 @@ class DistanceField {
   Eigen::Vector3i blocks_ = Eigen::Vector3i::Zero();    ///< blocks along x, y, z.
   std::vector<std::int32_t> block_index_;  ///< per block cell: its stored block, or -1.
   std::vector<Eigen::Vector3i> block_origin_;  ///< first cell of each stored block.
-  std::vector<float> distance_;   ///< kPerBlock per stored block (m).
-  std::vector<float> gradient_;   ///< 3 kPerBlock per stored block (unit).
+  /// One grid sample: the signed distance (m) and the unit gradient, interleaved so that a corner
+  /// is one 16-byte load (a query reads 8 corners: 4 cache-line pairs instead of 8-12 lines from
+  /// two arrays; Sample was a third of the canal's field tick).
+  struct Packed {
+    float distance, gx, gy, gz;
+  };
+  std::vector<Packed> sample_;  ///< kPerBlock per stored block.
   std::vector<std::int32_t> triangle_;  ///< kPerBlock per stored block.
 };
 
