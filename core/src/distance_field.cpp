@@ -204,35 +204,28 @@ bool DistanceField::Sample(const Eigen::Vector3d& p, DistanceSample* out, bool j
     n += w[c] * Eigen::Vector3d(q.gx, q.gy, q.gz);
     if (w[c] > w[nearest]) nearest = c;
   }
+  // With `jacobian`: d d / d p and d g / d p of d = sum_c w_c d_c, g = sum_c w_c g_c, from the
+  // trilinear weights' derivatives (1 / voxel per unit fraction).
+  Eigen::Matrix3d dg = Eigen::Matrix3d::Zero();
   if (jacobian) {
     Eigen::Vector3d dd = Eigen::Vector3d::Zero();
     const double inv_h = 1.0 / voxel_m_;
     for (int c = 0; c < 8; ++c) {
       const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
       const double wx = cx ? fx : 1 - fx, wy = cy ? fy : 1 - fy, wz = cz ? fz : 1 - fz;
-      dd += sample_[corner[c]].distance * inv_h *
-            Eigen::Vector3d((cx ? 1.0 : -1.0) * wy * wz, (cy ? 1.0 : -1.0) * wx * wz, (cz ? 1.0 : -1.0) * wx * wy);
+      const Eigen::Vector3d dw((cx ? inv_h : -inv_h) * wy * wz, (cy ? inv_h : -inv_h) * wx * wz,
+                               (cz ? inv_h : -inv_h) * wx * wy);
+      const Packed& q = sample_[corner[c]];
+      dd += q.distance * dw;
+      dg += Eigen::Vector3d(q.gx, q.gy, q.gz) * dw.transpose();
     }
     out->distance_gradient = dd;
   }
   const double len = n.norm();
   if (len > 1e-6) {
     n /= len;
-    if (jacobian) {
-      // d g / d p of g = sum_c w_c g_c, with d w_c / d p from the trilinear weights (1 / voxel per
-      // unit fraction), then the normalisation's (I - n n^T) / |g|.
-      Eigen::Matrix3d dg = Eigen::Matrix3d::Zero();
-      const double inv_h = 1.0 / voxel_m_;
-      for (int c = 0; c < 8; ++c) {
-        const int cx = c & 1, cy = (c >> 1) & 1, cz = (c >> 2) & 1;
-        const double wx = cx ? fx : 1 - fx, wy = cy ? fy : 1 - fy, wz = cz ? fz : 1 - fz;
-        const double sx = cx ? 1.0 : -1.0, sy = cy ? 1.0 : -1.0, sz = cz ? 1.0 : -1.0;
-        const Eigen::Vector3d dw(sx * wy * wz * inv_h, sy * wx * wz * inv_h, sz * wx * wy * inv_h);
-        const std::size_t s = corner[c];
-        dg += Eigen::Vector3d(sample_[s].gx, sample_[s].gy, sample_[s].gz) * dw.transpose();
-      }
-      out->normal_jacobian = (Eigen::Matrix3d::Identity() - n * n.transpose()) * dg / len;
-    }
+    // The normalisation's (I - n n^T) / |g|.
+    if (jacobian) out->normal_jacobian = (Eigen::Matrix3d::Identity() - n * n.transpose()) * dg / len;
   } else {
     if (jacobian) out->normal_jacobian.setZero();
     // Gradients that cancel (a medial surface between two walls): the nearest sample's.

@@ -729,42 +729,6 @@ void RodCollider::CollideElementField(const CollisionObject& object, int object_
   WritePending(object, object_index, e, rod, contacts, stats);
 }
 
-void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
-                          std::vector<double>* weights) {
-  // A floor: the contact solves divide by the stiffness (compliance 1 / k, anchors F / k_t).
-  constexpr double kMinContactWeight = 1e-3;
-  const int m = static_cast<int>(contacts.size());
-  weights->resize(m);
-  if (!(patch_m > 0.0)) {
-    for (int i = 0; i < m; ++i) (*weights)[i] = 1.0;
-    return;
-  }
-  const double inv_blend = blend_m > 0.0 ? 1.0 / blend_m : 1e300;
-  for (int i = 0; i < m; ++i) {
-    const RodContact& a = contacts[i];
-    // Effective gap to the nearest pressing neighbour on each side (rest arc length, m).
-    double left = patch_m, right = patch_m;
-    for (int j = 0; j < m; ++j) {
-      if (j == i) continue;
-      const RodContact& b = contacts[j];
-      if (b.object != a.object || !(a.normal.dot(b.normal) > 0.5)) continue;
-      const double d = b.arc_length_m - a.arc_length_m;
-      const double g = std::abs(d);
-      if (!(g < patch_m)) continue;
-      const double s = std::clamp(b.penetration_depth_m * inv_blend, 0.0, 1.0);
-      const double eff = g + (1.0 - s) * (patch_m - g);
-      // Equal arc lengths (two features of one element end): split between the sides by index.
-      if (d > 0.0 || (d == 0.0 && j > i)) {
-        right = std::min(right, eff);
-      } else {
-        left = std::min(left, eff);
-      }
-    }
-    const double w = 0.5 * (left + right) / patch_m;
-    (*weights)[i] = std::isfinite(w) ? std::clamp(w, kMinContactWeight, 1.0) : 1.0;
-  }
-}
-
 namespace {
 
 // The neighbour rule of ContactLengthWeights for contact i against j: updates left and right.
@@ -789,11 +753,13 @@ inline void WeighNeighbour(const std::vector<RodContact>& contacts, int i, int j
 }  // namespace
 
 void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
+                          std::vector<double>* weights) {
+  ContactLengthWeights(contacts, patch_m, blend_m, weights, nullptr);
+}
+
+void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
                           std::vector<double>* weights, std::vector<int>* order) {
-  if (order == nullptr) {
-    ContactLengthWeights(contacts, patch_m, blend_m, weights);
-    return;
-  }
+  // A floor: the contact solves divide by the stiffness (compliance 1 / k, anchors F / k_t).
   constexpr double kMinContactWeight = 1e-3;
   const int m = static_cast<int>(contacts.size());
   weights->resize(m);
@@ -802,36 +768,39 @@ void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_
     return;
   }
   const double inv_blend = blend_m > 0.0 ? 1.0 / blend_m : 1e300;
-  // Arc-length order by insertion sort: the collider writes contacts element by element, so the
-  // list is nearly sorted already (O(m) then). NaN arc lengths sort last and meet no neighbour,
-  // as in the full scan (g < P is false for them).
-  order->resize(m);
-  auto before = [&contacts](int x, int y) {
-    const double ax = contacts[x].arc_length_m, ay = contacts[y].arc_length_m;
-    return ax < ay || (!std::isnan(ax) && std::isnan(ay));
-  };
-  for (int i = 0; i < m; ++i) {
-    int k = i;
-    while (k > 0 && before(i, (*order)[k - 1])) {
-      (*order)[k] = (*order)[k - 1];
-      --k;
+  if (order != nullptr) {
+    // Arc-length order by insertion sort: the collider writes contacts element by element, so the
+    // list is nearly sorted already (O(m) then). NaN arc lengths sort last and meet no neighbour,
+    // as in the full scan (g < P is false for them).
+    order->resize(m);
+    auto before = [&contacts](int x, int y) {
+      const double ax = contacts[x].arc_length_m, ay = contacts[y].arc_length_m;
+      return ax < ay || (!std::isnan(ax) && std::isnan(ay));
+    };
+    for (int i = 0; i < m; ++i) {
+      int k = i;
+      while (k > 0 && before(i, (*order)[k - 1])) {
+        (*order)[k] = (*order)[k - 1];
+        --k;
+      }
+      (*order)[k] = i;
     }
-    (*order)[k] = i;
   }
   for (int r = 0; r < m; ++r) {
-    const int i = (*order)[r];
-    const double arc = contacts[i].arc_length_m;
+    const int i = order != nullptr ? (*order)[r] : r;
+    // Effective gap to the nearest pressing neighbour on each side (rest arc length, m).
     double left = patch_m, right = patch_m;
-    if (std::isfinite(arc)) {
-      for (int q = r - 1; q >= 0; --q) {
-        const int j = (*order)[q];
-        if (!(arc - contacts[j].arc_length_m < patch_m)) break;
-        WeighNeighbour(contacts, i, j, patch_m, inv_blend, &left, &right);
+    if (order == nullptr) {
+      for (int j = 0; j < m; ++j) {
+        if (j != i) WeighNeighbour(contacts, i, j, patch_m, inv_blend, &left, &right);
       }
-      for (int q = r + 1; q < m; ++q) {
-        const int j = (*order)[q];
-        if (!(contacts[j].arc_length_m - arc < patch_m)) break;
-        WeighNeighbour(contacts, i, j, patch_m, inv_blend, &left, &right);
+    } else if (const double arc = contacts[i].arc_length_m; std::isfinite(arc)) {
+      // Only the neighbours within the patch, outward from i in arc-length order.
+      for (int q = r - 1; q >= 0 && arc - contacts[(*order)[q]].arc_length_m < patch_m; --q) {
+        WeighNeighbour(contacts, i, (*order)[q], patch_m, inv_blend, &left, &right);
+      }
+      for (int q = r + 1; q < m && contacts[(*order)[q]].arc_length_m - arc < patch_m; ++q) {
+        WeighNeighbour(contacts, i, (*order)[q], patch_m, inv_blend, &left, &right);
       }
     }
     const double w = 0.5 * (left + right) / patch_m;
