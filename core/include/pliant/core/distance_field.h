@@ -19,13 +19,17 @@
 /// smoothly as the rod slides over facets, where the exact closest feature's normal jumps at each
 /// facet bisector. The error of a trilinear distance near a wall of curvature radius R is about
 /// voxel^2 / (8 R) (2.1 um for 50 um voxels in a 0.15 mm canal); tests/core/distance_field_test.cpp
-/// measures it on a sphere against the closed form. Beyond the band (or outside every block) a
-/// query reports nothing: a rod that deep inside is already past anything the contact law can
-/// recover from, and the exact path handles scenes that need it.
+/// measures it on a sphere against the closed form. Outside every block a query reports nothing.
+/// Inside a block but beyond the band it reads beyond the band (less the interpolation error): the
+/// bake clamps samples farther than band + voxel sqrt 3 to that distance with their neighbour's
+/// sign instead of searching (any cell with such a corner lies beyond the band, the distance being
+/// 1-Lipschitz), so no contact can start there while the band holds the rod's contact reach
+/// (FieldOptionsForRod; a tool step checks it). A rod deeper inside a wall than the band is past
+/// anything the contact law can recover from; the collider's coherence keeps last tick's plane.
 /// Rejected alternative: OpenVDB's meshToLevelSet (Debian libopenvdb-dev). It builds the same band
 /// faster, but brings TBB threads and a large header cost into core (DESIGN: no threads there), and
 /// the query needs gradients and closest triangles OpenVDB does not keep; the bake here is the
-/// BVH's own closest-point query per sample, exact to round-off.
+/// BVH's own closest-point query per sample, exact to round-off within band + voxel sqrt 3.
 
 #include <Eigen/Core>
 #include <cstdint>
