@@ -211,7 +211,7 @@ struct TuneSettings {
   /// Options; empty: StandardTuneOptions(MinimumElements(rod)) plus the scene's own. The
   /// reference option is added when absent (last).
   std::vector<TuneOption> options;
-  int runs = 1;                  ///< replays per option; the cost is the median of their p50s, >= 1.
+  int runs = 1;                  ///< replays per option; the costs are the medians of their p50s and p99s, >= 1.
   double tolerance = kConvergenceTolerance;  ///< of the reference's convergence, > 0.
   double target = -1.0;          ///< rms error target, (0, 1]; <= 0: the scene's accuracy target.
 };
@@ -222,7 +222,7 @@ struct TuneRow {
   bool reference = false;             ///< the reference option.
   bool current = false;               ///< the scene's own option.
   bool pareto = false;                ///< on the Pareto front.
-  bool chosen = false;                ///< the cheapest option meeting the target.
+  bool chosen = false;                ///< the option of lowest p99 meeting the target (ChooseRow).
   std::int64_t tick_cost_p50_ns = 0;  ///< median tick cost (wall time, this machine) (ns).
   std::int64_t tick_cost_p99_ns = 0;  ///< (ns).
   double fraction_of_tick = 0.0;      ///< p50 / servo period.

@@ -400,8 +400,8 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     c.x_h = (1.0 - c.t) * s.position_m[c.element] + c.t * s.position_m[c.element + 1];
     // Only contacts near pressing are re-sampled: one the last plane puts more than a quarter of
     // the margin away cannot press within the step, and its force is zero either way (most of a
-    // canal's 70-90 contacts are such margin contacts; re-sampling them all cost about 15 us an
-    // evaluation at 20 elements).
+    // canal's 70-90 contacts are such margin contacts; re-sampling them all: the canal_niti tick's
+    // p50 20.4 us, against 17.0 us like this, co-rotational, 20 elements).
     if (c.field != nullptr && c.plane_h - c.n_h.dot(c.x_h) > -resample_gap_m) {
       // The wall as the field has it at this iterate, not the plane of the collided shape: inside
       // a lumen the wall's normal turns fast with the axis point (by about the offset over the gap
@@ -445,11 +445,11 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     }
     c.lambda_n = ln;
     const Matrix3d nn = c.n_h * c.n_h.transpose();
-    if (c.field != nullptr && c.resampled) {
+    if (c.resampled) {
       // A re-sampled wall: -d(lambda n)/dx = k_n n (d d/dx)^T - lambda dn/dx, the exact derivative
       // of the interpolated field. The gap's own gradient, not n: near a lumen's medial surface the
       // stored gradients disagree and d changes far slower than along n (with n n^T Newton crept
-      // there by 0.6-0.7 a step). The curvature term: a concave wall stiffens the rod toward the
+      // there by 0.57-0.73 a step). The curvature term: a concave wall stiffens the rod toward the
       // lumen's axis; left out, Newton overshoots along the wall as the fixed planes did.
       c.a = c.k_n * c.n_h * c.distance_gradient_h.transpose() - ln * c.curvature_h;
     } else {

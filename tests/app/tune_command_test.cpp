@@ -367,6 +367,16 @@ TEST(TuneLibrary, ParetoFrontAndChoiceOnMadeUpRows) {
   EXPECT_EQ(app::ChooseRow(slow, 0.05), 2);
   slow[3].p99_fraction_of_tick = 1.0;
   EXPECT_EQ(app::ChooseRow(slow, 1e-4), 3);
+  // p50 and p99 disagree (the rows above keep p99 = 3 p50, so their order is the same by
+  // either): 0 has the lower median, 1 the lower worst case; the servo's choice and the front
+  // are by p99. 2 ties 1's p99 with a higher p50 and the same error: 1 is chosen.
+  std::vector<app::TuneRow> spiky = {Row(10, 0.03), Row(20, 0.03), Row(25, 0.03)};
+  spiky[0].tick_cost_p99_ns = 100;
+  spiky[1].tick_cost_p99_ns = 40;
+  spiky[2].tick_cost_p99_ns = 40;
+  EXPECT_EQ(app::ChooseRow(spiky, 0.05), 1);
+  // 0 is dominated by p99; 1 and 2 tie in (p99, error), so neither dominates (as 2 and 5 above).
+  EXPECT_EQ(app::ParetoFront(spiky), (std::vector<int>{1, 2}));
 }
 
 TEST(TuneLibrary, StandardOptionsAndNormalization) {

@@ -103,7 +103,7 @@ class DistanceField {
                      const DistanceFieldOptions& options, DistanceField* out);
 
   /// The interpolated distance and normal at `p` (object frame, m); false where `p` lies outside
-  /// the stored blocks or the interpolated distance is beyond the band (nothing near).
+  /// the stored blocks (beyond the band inside a block it reads beyond the band: the design note).
   /// With `jacobian`, also out->normal_jacobian and out->distance_gradient (about twice the cost).
   bool Sample(const Eigen::Vector3d& p, DistanceSample* out, bool jacobian = false) const;
 
@@ -126,8 +126,8 @@ class DistanceField {
   std::vector<std::int32_t> block_index_;  ///< per block cell: its stored block, or -1.
   std::vector<Eigen::Vector3i> block_origin_;  ///< first cell of each stored block.
   /// One grid sample: the signed distance (m) and the unit gradient, interleaved so that a corner
-  /// is one 16-byte load (a query reads 8 corners: 4 cache-line pairs instead of 8-12 lines from
-  /// two arrays; Sample was a third of the canal's field tick).
+  /// is one 16-byte load rather than one from each of two arrays (the canal's field tick p50 went
+  /// 16.7 -> 12.3 us with it, docs/PERFORMANCE.md).
   struct Packed {
     float distance, gx, gy, gz;
   };

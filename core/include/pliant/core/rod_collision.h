@@ -385,7 +385,7 @@ class RodCollider {
 /// no allocation), each in [1e-3, 1]; `patch_m` <= 0 gives every weight 1. With `order` (capacity
 /// reserved to max_contacts: no allocation) the contacts are put in arc-length order first and
 /// each one looks only at the neighbours within P of it: O(m k) for k contacts within a patch
-/// (the distance field's 70-90 contacts in a canal cost 20 % of the tick with the O(m^2) scan);
+/// (with the distance field's 70-90 contacts in canal_niti the tick's p99 went 161 -> 143 us);
 /// the weights are the same to the bit (a minimum over the same neighbours). Without it O(m^2).
 void ContactLengthWeights(const std::vector<RodContact>& contacts, double patch_m, double blend_m,
                           std::vector<double>* weights, std::vector<int>* order);
