@@ -225,6 +225,13 @@ constexpr int kPolishMaxUnknowns = 60;
 using PolishMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kPolishMaxUnknowns,
                                    kPolishMaxUnknowns>;
 using PolishVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kPolishMaxUnknowns, 1>;
+// PGS also stops once no force component changed by more than this (N) in a sweep, whatever the
+// largest force: a nanonewton, as the co-rotational step's absolute floor
+// (corotational_contact_step.cpp), six orders below the device's force resolution. Without it
+// many coupled stiff contacts crept on at 1e-12..1e-10 N a sweep, far under the relative
+// tolerance's reach, and ran out of sweeps: canal_niti, linear, 50 elements, 59 of 10 001 ticks
+// (all of them 200 sweeps, 0.6 % of the ticks: inside the p99).
+constexpr double kPgsAbsoluteChangeN = 1e-9;
 // Sweeps before the first polish, sweeps between two, and the most polishes per tick.
 constexpr int kPolishFirstSweep = 3;
 constexpr int kPolishEvery = 2;
@@ -255,6 +262,8 @@ struct RodContactState::Data {
   std::vector<int> polish_col;  // per active contact: first unknown, -1 inactive
   std::vector<int> polish_slip;  // per active contact: 1 when it slides (one unknown)
   AlignedVector<Eigen::Vector3d> polish_dir;  // sliding contact: lambda / lambda_n
+  // Per active contact: 1 while its force is non-zero. Pgs skips the zero ones' columns.
+  std::vector<unsigned char> loaded;
 
   void Forget() {
     num_prev = 0;
@@ -337,6 +346,7 @@ RodContactState RodContactModel::MakeState() const {
   d.polish_col.assign(m, -1);
   d.polish_slip.assign(m, 0);
   d.polish_dir.assign(m, Eigen::Vector3d::Zero());
+  d.loaded.assign(m, 0);
   d.weights.reserve(m);
   d.weight_order.reserve(m);
   d.active.assign(m, 0);
@@ -578,6 +588,15 @@ void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out)
   out->converged = (m == 0);
   out->sweeps = 0;
   int polishes = 0;
+  // Only loaded contacts enter another's q: a released one's force is exactly zero, and most
+  // contacts of a lumen are margin contacts that never press (canal_niti, linear, field, 20
+  // elements: 91 contacts, 23 loaded, at the median tick). The sum keeps its order, so the
+  // iterates are those of the full sum.
+  unsigned char* loaded = s->loaded.data();
+  const auto refresh_loaded = [&]() {
+    for (int a = 0; a < m; ++a) loaded[a] = !s->slots[s->active[a]].lambda.isZero(0.0);
+  };
+  refresh_loaded();
   for (int sweep = 1; sweep <= options.max_sweeps && m > 0; ++sweep) {
     change = 0.0;
     double largest = 0.0;
@@ -586,22 +605,26 @@ void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out)
       // q = r_i - sum_{j != i} A_ij lambda_j.
       Eigen::Vector3d q = si.r;
       for (int b = 0; b < m; ++b) {
-        if (b == a) continue;
+        if (b == a || !loaded[b]) continue;
         q.noalias() -= s->a.block<3, 3>(3 * a, 3 * b) * s->slots[s->active[b]].lambda;
       }
       const Eigen::Vector3d next = LocalSolve(s->a.block<3, 3>(3 * a, 3 * a), q, &si);
       change = std::max(change, (next - si.lambda).cwiseAbs().maxCoeff());
       largest = std::max(largest, next.cwiseAbs().maxCoeff());
       si.lambda = next;
+      loaded[a] = !next.isZero(0.0);
     }
     out->sweeps = sweep;
-    if (change <= options.relative_tolerance * largest) {
+    if (change <= options.relative_tolerance * largest || change <= kPgsAbsoluteChangeN) {
       out->converged = true;
       break;
     }
     if (sweep >= kPolishFirstSweep && (sweep - kPolishFirstSweep) % kPolishEvery == 0 &&
         polishes < kMaxPolishes && sweep < options.max_sweeps) {
-      polishes += Polish(s, m) ? 1 : 0;
+      if (Polish(s, m)) {
+        ++polishes;
+        refresh_loaded();
+      }
     }
   }
   out->max_force_change_n = change;
@@ -611,6 +634,7 @@ void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out)
     const Slot& si = s->slots[s->active[a]];
     Eigen::Vector3d w = -si.r;
     for (int b = 0; b < m; ++b) {
+      if (!loaded[b]) continue;
       w.noalias() += s->a.block<3, 3>(3 * a, 3 * b) * s->slots[s->active[b]].lambda;
     }
     res = std::max(res, std::abs(std::min(s->a(3 * a, 3 * a) * si.lambda[0], w[0])));

@@ -34,12 +34,12 @@ struct GoldenHash {
 };
 
 // Trace hashes (FNV-1a of every tick's commanded force) of the virtual-time runs, from the first
-// merged run, updated for the converged tick of issue 13 and its chord steps (they equal `pliant run NAME --stylus
-// assets/scripts/NAME-KIND.json --json`). A change
+// merged run, updated for the converged tick of issue 13, its chord steps and the PGS nanonewton
+// floor (they equal `pliant run NAME --stylus assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
-    {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "c21bfd4eeaffe748"},
-    {"periodontal_probing", "good", "4419d8cc26b0ca52"}, {"periodontal_probing", "bad", "859d6e785e7a6b9b"},
+    {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "3e2ee113f8bf5c6f"},
+    {"periodontal_probing", "good", "2c20bbafcc28c0cf"}, {"periodontal_probing", "bad", "cced750a1a473fa1"},
     {"canal_negotiation", "good", "fe097e66e0c9a62a"},   {"canal_negotiation", "bad", "ba7d257e3a1288c2"},
     {"vessel_navigation", "good", "5e0d9b0b62c3d18b"},   {"vessel_navigation", "bad", "f8a8d435f72a82b9"},
 };

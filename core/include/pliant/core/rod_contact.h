@@ -120,7 +120,8 @@ struct RodContactOptions {
   int dense_max_unknowns = 600;  ///< kAuto: dense K^-1 up to this many rod unknowns, >= 0.
   int max_sweeps = 200;          ///< PGS sweeps per tick, >= 1; running out is counted.
   /// PGS stops when no force component changed by more than this times the largest force
-  /// component in a sweep (> 0). Linear convergence at rate rho leaves about tol rho/(1-rho).
+  /// component in a sweep (> 0), or by more than 1e-9 N whatever the largest (the .cpp says
+  /// why). Linear convergence at rate rho leaves about tol rho/(1-rho).
   double relative_tolerance = 1e-13;
   double tangential_stiffness_ratio = 1.0;  ///< K_t / K of the friction spring, > 0.
   double restick_speed_m_per_s = 1e-3;      ///< slip slower than this re-sticks (m/s), >= 0.
