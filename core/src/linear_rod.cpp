@@ -179,6 +179,14 @@ void LinearRod::DenseCompliance(Eigen::MatrixXd* out) const {
   *out = sym;
 }
 
+template <int B>
+const BlockTridiagonal<B>* LinearRod::stiffness() const {
+  const auto* p = dynamic_cast<const LinearRodImpl<B>*>(impl_.get());
+  return p != nullptr ? &p->k : nullptr;
+}
+template const BlockTridiagonal<5>* LinearRod::stiffness<5>() const;
+template const BlockTridiagonal<6>* LinearRod::stiffness<6>() const;
+
 const RodModel& LinearRod::model() const { return impl_->model; }
 int LinearRod::dof_per_node() const { return impl_->dof; }
 LinearSolverKind LinearRod::solver() const { return impl_->kind; }

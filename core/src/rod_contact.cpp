@@ -232,6 +232,12 @@ using PolishVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kPolishMaxUnkno
 // tolerance's reach, and ran out of sweeps: canal_niti, linear, 50 elements, 59 of 10 001 ticks
 // (all of them 200 sweeps, 0.6 % of the ticks: inside the p99).
 constexpr double kPgsAbsoluteChangeN = 1e-9;
+// The storage of the banded polish for B DOF per node (PolishBanded).
+template <int B>
+struct BandPolish {
+  BlockTridiagonal<B> m;
+  BlockLU<B> lu;
+};
 // Sweeps before the first polish, sweeps between two, and the most polishes per tick.
 constexpr int kPolishFirstSweep = 3;
 constexpr int kPolishEvery = 2;
@@ -264,6 +270,10 @@ struct RodContactState::Data {
   AlignedVector<Eigen::Vector3d> polish_dir;  // sliding contact: lambda / lambda_n
   // Per active contact: 1 while its force is non-zero. Pgs skips the zero ones' columns.
   std::vector<unsigned char> loaded;
+  // The banded polish (PolishBanded): K plus the contacts' springs, its factor, rhs and solution.
+  BandPolish<5> band5;
+  BandPolish<6> band6;
+  Eigen::VectorXd band_rhs, band_x;
 
   void Forget() {
     num_prev = 0;
@@ -300,6 +310,7 @@ struct RodContactModel::Impl {
               RodContactState::Data* s, RodContactResult* out) const;
   template <int B>
   void BuildDelassus(RodContactState::Data* s) const;
+  template <int B>
   void Pgs(RodContactState::Data* s, RodContactResult* out) const;
   bool Predict(const Pose& handle, const NodalLoads& external, RodContactState::Data* s,
                RodSolution* predicted) const;
@@ -347,6 +358,16 @@ RodContactState RodContactModel::MakeState() const {
   d.polish_slip.assign(m, 0);
   d.polish_dir.assign(m, Eigen::Vector3d::Zero());
   d.loaded.assign(m, 0);
+  // Sized here so that the polish allocates nothing (only the rod's own DOF count is used).
+  if (impl_->rod->dof_per_node() == 5) {
+    d.band5.m.Resize(nodes - 1);
+    d.band5.lu.Reserve(nodes - 1);
+  } else {
+    d.band6.m.Resize(nodes - 1);
+    d.band6.lu.Reserve(nodes - 1);
+  }
+  d.band_rhs.setZero(n);
+  d.band_x.setZero(n);
   d.weights.reserve(m);
   d.weight_order.reserve(m);
   d.active.assign(m, 0);
@@ -515,16 +536,20 @@ Eigen::Vector3d LocalSolve(const Eigen::Matrix3d& a, const Eigen::Vector3d& q, S
 // the current iterate (released: lambda_n <= 0; sticking: inside its cone; sliding: on the cone,
 // lambda = lambda_n d with d = lambda / lambda_n fixed) and solves the linear equations that state
 // implies, A lambda = r in the sticking contacts' three rows and the sliding contacts' normal
-// row, by one dense LU. When the state is the solution's, that is the fixed point of the sweeps
+// row, by one dense LU (PolishDense; above kPolishMaxUnknowns PolishBanded solves the same
+// equations in the rod's unknowns). When the state is the solution's, that is the fixed point of the sweeps
 // (each local solve returns it again), reached at once instead of at the rate of Gauss-Seidel,
 // which is slow for stiff contacts coupled through the rod (a file pressed on both walls of a
 // canal: measured, canal_niti linear at 20 elements, 1 470 of 5 229 solves took 101-199 sweeps at
 // about 11 contacts). A sliding direction that is not yet right is corrected by the next sweep and
 // polish (a fixed-point iteration on the directions). Returns false, leaving the iterate alone,
-// when the state has no unknowns, more than kPolishMaxUnknowns, a singular or non-finite solve,
-// or a solution that releases a contact it held (lambda_n <= 0): the sweeps then go on as before.
-// The convergence test stays the sweeps' own, so a polished answer meets the same tolerance.
-static bool Polish(RodContactState::Data* s, int m) {
+// when the state has no unknowns, a singular or non-finite solve, or a solution that releases a
+// contact it held (lambda_n <= 0): the sweeps then go on as before. The convergence test stays
+// the sweeps' own, so a polished answer meets the same tolerance.
+//
+// Classifies each active contact for the polish (polish_col, polish_slip, polish_dir); returns
+// the number of unknowns.
+static int ClassifyForPolish(RodContactState::Data* s, int m) {
   int n = 0;
   for (int a = 0; a < m; ++a) {
     const Slot& si = s->slots[s->active[a]];
@@ -540,7 +565,11 @@ static bool Polish(RodContactState::Data* s, int m) {
       n += 3;
     }
   }
-  if (n == 0 || n > kPolishMaxUnknowns) return false;
+  return n;
+}
+
+// The polish's equations by one dense LU in the held contacts' forces (n <= kPolishMaxUnknowns).
+static bool PolishDense(RodContactState::Data* s, int m, int n) {
   s->polish_m.setZero(n, n);
   s->polish_b.resize(n);
   for (int a = 0; a < m; ++a) {
@@ -582,6 +611,104 @@ static bool Polish(RodContactState::Data* s, int m) {
   return true;
 }
 
+template <int B>
+BandPolish<B>& BandOf(RodContactState::Data* s) {
+  if constexpr (B == 5) {
+    return s->band5;
+  } else {
+    return s->band6;
+  }
+}
+
+// The same equations as PolishDense, in the rod's unknowns instead of the contacts' forces, for
+// more held contacts than the dense polish takes (a lumen's line contact: canal_niti, linear,
+// distance field, 20 elements, up to 48 loaded contacts at once; the dense polish skipped every
+// such tick and PGS ran out of sweeps on 2 274 of 10 001). With W = J K^-1 J^T, C the penalty
+// compliance diag(1/k_n, 1/k_t, 1/k_t) and d = K^-1 J^T lambda, the held rows J_i d + C_i lambda_i =
+// r_i give lambda_i = C_i^-1 (r_i - J_i d) for a sticking contact and, for a sliding one,
+// lambda_i = k_n (r_i,n - (J_i d)_n) dir_i; so
+//   (K + sum_stick J_i^T C_i^-1 J_i + sum_slide J_i^T k_n dir_i e_n^T J_i) d
+//       = sum_stick J_i^T C_i^-1 r_i + sum_slide J_i^T k_n r_i,n dir_i.
+// Each J_i touches its element's two nodes, so the matrix stays block tridiagonal (unsymmetric
+// through the sliding terms: block LU): O(nodes) whatever the number of contacts, against O(n^3)
+// for the dense one. The same acceptance rule (every held contact still pressed).
+template <int B>
+bool PolishBanded(const LinearRod& rod, RodContactState::Data* s, int m) {
+  const BlockTridiagonal<B>* k = rod.stiffness<B>();
+  if (k == nullptr) return false;
+  BandPolish<B>& band = BandOf<B>(s);
+  if (band.m.num_blocks() != k->num_blocks()) return false;
+  for (int i = 0; i < k->num_blocks(); ++i) {
+    band.m.diag(i) = k->diag(i);
+    if (i + 1 < k->num_blocks()) {
+      band.m.lower(i) = k->lower(i);
+      band.m.upper(i) = k->upper(i);
+    }
+  }
+  s->band_rhs.setZero();
+  using GB = Eigen::Matrix<double, B, 3>;
+  for (int a = 0; a < m; ++a) {
+    if (s->polish_col[a] < 0) continue;
+    const Slot& si = s->slots[s->active[a]];
+    Eigen::Matrix3d mi = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d ri;
+    if (s->polish_slip[a]) {
+      mi.col(0) = si.k_n * s->polish_dir[a];
+      ri = (si.k_n * si.r[0]) * s->polish_dir[a];
+    } else {
+      mi.diagonal() << si.k_n, si.k_t, si.k_t;
+      ri = mi.diagonal().cwiseProduct(si.r);
+    }
+    const GB g1 = si.g1.template topRows<B>();
+    const GB g1m = g1 * mi;
+    band.m.diag(si.block1).noalias() += g1m * g1.transpose();
+    s->band_rhs.template segment<B>(si.block1 * B).noalias() += g1 * ri;
+    if (si.block0 >= 0) {
+      const GB g0 = si.g0.template topRows<B>();
+      const GB g0m = g0 * mi;
+      band.m.diag(si.block0).noalias() += g0m * g0.transpose();
+      band.m.upper(si.block0).noalias() += g0m * g1.transpose();
+      band.m.lower(si.block0).noalias() += g1m * g0.transpose();
+      s->band_rhs.template segment<B>(si.block0 * B).noalias() += g0 * ri;
+    }
+  }
+  if (!band.lu.Factor(band.m)) return false;
+  band.lu.Solve(s->band_rhs, &s->band_x);
+  if (!s->band_x.allFinite()) return false;
+  // Forces from the solved shape; rejected (iterate untouched) unless every held one presses.
+  for (int a = 0; a < m; ++a) {
+    if (s->polish_col[a] < 0) continue;
+    const Slot& si = s->slots[s->active[a]];
+    const Eigen::Vector3d u = ApplyJ<B>(si, s->band_x);
+    if (!(si.k_n * (si.r[0] - u[0]) > 0.0)) return false;
+  }
+  for (int a = 0; a < m; ++a) {
+    Slot& si = s->slots[s->active[a]];
+    if (s->polish_col[a] < 0) {
+      si.lambda.setZero();
+      continue;
+    }
+    const Eigen::Vector3d u = ApplyJ<B>(si, s->band_x);
+    const double ln = si.k_n * (si.r[0] - u[0]);
+    if (s->polish_slip[a]) {
+      si.lambda = ln * s->polish_dir[a];
+    } else {
+      si.lambda << ln, si.k_t * (si.r[1] - u[1]), si.k_t * (si.r[2] - u[2]);
+    }
+  }
+  return true;
+}
+
+// One polish of the PGS iterate: dense in the contacts' forces up to kPolishMaxUnknowns, banded
+// in the rod's unknowns above. False leaves the iterate alone.
+template <int B>
+bool Polish(const LinearRod& rod, RodContactState::Data* s, int m) {
+  const int n = ClassifyForPolish(s, m);
+  if (n == 0) return false;
+  return n <= kPolishMaxUnknowns ? PolishDense(s, m, n) : PolishBanded<B>(rod, s, m);
+}
+
+template <int B>
 void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out) const {
   const int m = static_cast<int>(s->active.size());
   double change = 0.0;
@@ -621,7 +748,7 @@ void RodContactModel::Impl::Pgs(RodContactState::Data* s, RodContactResult* out)
     }
     if (sweep >= kPolishFirstSweep && (sweep - kPolishFirstSweep) % kPolishEvery == 0 &&
         polishes < kMaxPolishes && sweep < options.max_sweeps) {
-      if (Polish(s, m)) {
+      if (Polish<B>(*rod, s, m)) {
         ++polishes;
         refresh_loaded();
       }
@@ -762,7 +889,7 @@ void RodContactModel::Impl::SolveT(const Pose& handle, const NodalLoads& externa
   out->residual_m = 0.0;
   if (implicit && !s->active.empty()) {
     BuildDelassus<B>(s);
-    Pgs(s, out);
+    Pgs<B>(s, out);
     if (!out->converged) {
       out->flags |= kContactFlagNotConverged;
       ++s->warnings.not_converged;

@@ -699,5 +699,72 @@ TEST(RodContact, BadInputRejectedWithMessageAndZeroForce) {
   EXPECT_EQ(s.state.warnings().overflowed, 1);
 }
 
+TEST(RodContact, SeventyContactsStickingThenSlidingConvergeToTheClosedForm) {
+  // 70 nodes of an 80-element cantilever (11..80) pressed onto 70 stiff planes (10 x the tip
+  // stiffness each), placed so that each carries a chosen load: more unknowns than the dense
+  // polish takes (kPolishMaxUnknowns 60), so the banded polish of rod_contact.cpp solves them.
+  // Closed form: all pressed and no tangential load on the normal problem (a transverse load
+  // moves the linear beam's points only transversely), so (W + I / k) f = pen with the
+  // cantilever's influence coefficients W_ij; the planes are set from a chosen f > 0 through it.
+  // Tick 0 presses (every contact sticks: 210 unknowns); tick 1 moves the handle 1 mm sideways
+  // (every contact slides: the banded polish's unsymmetric sliding rows) and raises the planes
+  // for 1.5 f (a coupled normal problem again). Measured: 6 sweeps each, forces within 1.6e-11 N
+  // of the closed form; with the banded polish switched off PGS ran out of its 200 sweeps on
+  // both ticks, 0.68 mN and 30 uN off.
+  for (TorsionMode torsion : {TorsionMode::kOff, TorsionMode::kOn}) {
+    SCOPED_TRACE(torsion == TorsionMode::kOff ? "5 DOF per node" : "6 DOF per node");
+    Cantilever c;
+    c.elements = 80;
+    c.torsion = torsion;
+    c.Build();
+    const double k = 10.0 * c.TipStiffness(), delta = 1e-4, mu_s = 0.5, mu_d = 0.3;
+    std::vector<int> nodes;
+    for (int n = 11; n <= 80; ++n) nodes.push_back(n);
+    const int m = static_cast<int>(nodes.size());
+    Eigen::MatrixXd w(m, m);
+    Eigen::VectorXd f(m);
+    for (int i = 0; i < m; ++i) {
+      f[i] = 1e-3 * (1.0 + 0.02 * i);  // N
+      for (int j = 0; j < m; ++j) {
+        w(i, j) = c.Influence(c.model.node_arc_length_m[nodes[i]], c.model.node_arc_length_m[nodes[j]]);
+      }
+      w(i, i) += 1.0 / k;
+    }
+    RodContactOptions opt;
+    opt.contact_patch_m = 0.0;  // each contact its plane's full stiffness, as the closed form
+    Harness h;
+    h.Init(c, opt);
+    h.materials = {Material(k, 0.0, mu_s, mu_d)};
+    for (int tick = 0; tick < 2; ++tick) {
+      SCOPED_TRACE(tick == 0 ? "press, sticking" : "sideways, sliding");
+      const Eigen::VectorXd target = (tick == 0 ? 1.0 : 1.5) * f;
+      const Eigen::VectorXd pen = w * target;
+      std::vector<Plane> planes(m);
+      // The node is at z = -delta with the handle lowered by delta: depth = delta + plane height.
+      for (int i = 0; i < m; ++i) planes[i].origin.z() = pen[i] - delta;
+      h.Tick(HandleAt({0, tick == 0 ? 0.0 : 1e-3, -delta}), nodes, planes);
+      ASSERT_TRUE(h.result.converged);
+      EXPECT_LE(h.result.sweeps, 12);
+      for (int i = 0; i < m; ++i) {
+        const ContactForce& cf = h.result.contacts[i];
+        // Within 1e-10 N (measured: 1.6e-11 N): these millinewton forces stop at PGS's absolute
+        // floor (no force changed by more than 1e-9 N in a sweep), not its relative tolerance.
+        EXPECT_NEAR(cf.normal_force_n, target[i], 1e-10) << i;
+        if (tick == 0) {
+          EXPECT_EQ(cf.phase, ContactPhase::kSticking) << i;
+        } else {
+          EXPECT_EQ(cf.phase, ContactPhase::kSlipping) << i;
+          EXPECT_NEAR(cf.tangential_force_n.norm(), mu_d * cf.normal_force_n, 1e-9 * cf.normal_force_n) << i;
+        }
+      }
+      if (test::PrintTables()) {
+        double worst = 0.0;
+        for (int i = 0; i < m; ++i) worst = std::max(worst, std::abs(h.result.contacts[i].normal_force_n - target[i]));
+        std::printf("70 contacts, tick %d: %d sweeps, worst force error %.2e N\n", tick, h.result.sweeps, worst);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pliant::core

@@ -18,6 +18,9 @@
 
 namespace pliant::core {
 
+template <int B>
+class BlockTridiagonal;
+
 /// Which factorisation a linear rod uses. All three give the same solution to round-off.
 enum class LinearSolverKind {
   kBlockCholesky,  ///< block-tridiagonal LDL^T, a Cholesky without square roots (default, fastest).
@@ -76,6 +79,12 @@ class LinearRod {
   /// The dense compliance K^-1 in the assembly frame (num_unknowns() square), one solve per unit
   /// vector with the cached factor, symmetrised. Allocates; not for the tick.
   void DenseCompliance(Eigen::MatrixXd* out) const;
+
+  /// The assembled stiffness K (assembly frame, node 0 clamped, node j block j - 1) when
+  /// dof_per_node() == B (5 or 6), else null: for solvers that add contact stiffness to it (the
+  /// PGS polish of rod_contact.cpp).
+  template <int B>
+  const BlockTridiagonal<B>* stiffness() const;
 
   const RodModel& model() const;
   int dof_per_node() const;

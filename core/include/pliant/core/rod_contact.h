@@ -32,9 +32,13 @@
 /// (1 warm-started) at any ratio 1e-3..1e6. Coupled contacts converge at the rate of Gauss-Seidel,
 /// W12^2 / (W11 W22) per sweep for two (0.78 for a cantilever's mid-length and tip contacts in the
 /// rigid limit: about 120 sweeps to the 1e-13 tolerance), so the sweeps are polished: from the
-/// third sweep, every second one is followed by one dense solve of the equations that the current
+/// third sweep, every second one is followed by one solve of the equations that the current
 /// state of each contact implies (released, sticking: all three rows, sliding along its current
-/// direction: the normal row), kept when it holds every held contact pressed. With the right
+/// direction: the normal row), kept when it holds every held contact pressed: a dense LU in the
+/// held contacts' forces up to 60 unknowns, above it the same equations in the rod's unknowns,
+/// K plus each held contact as a spring on its element's two nodes, block tridiagonal whatever
+/// the number of contacts (70 contacts of a pressed cantilever: 6 sweeps, against 200 without
+/// it and 0.68 mN off; rod_contact_test.cpp). With the right
 /// states that is the fixed point, and the next sweep confirms it under the sweeps' own tolerance;
 /// a sliding direction still moving is corrected by the next sweep and polish. Measured: the two
 /// cantilever contacts in 4 sweeps at every ratio (117-121 unpolished at K/k_rod >= 1e3); in
