@@ -9,6 +9,7 @@ add_library(pliant_haptics STATIC
   src/live_run.cpp
   src/replay_device.cpp
   src/run_trace.cpp
+  src/parallel_for.cpp
   src/safety.cpp
   src/scene.cpp
   src/scene_client.cpp

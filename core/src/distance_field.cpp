@@ -24,7 +24,8 @@ DistanceFieldOptions FieldOptionsForRod(const DistanceFieldOptions& requested, c
 }
 
 Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
-                           const DistanceFieldOptions& options, DistanceField* out) {
+                           const DistanceFieldOptions& options, DistanceField* out,
+                           const ParallelFor& parallel_for) {
   auto bad = [](const std::string& field, const std::string& rule, double got) {
     return Status::Error("distance field: \"" + field + "\" " + rule + " (got " +
                          std::to_string(got) + ")");
@@ -72,94 +73,136 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
   // hold +-clamp with their neighbour's sign and gradient. Why the neighbour's sign holds: the
   // neighbour is h away and |d| > clamp > h, so a sign change would need |d| <= h.
   const double clamp = band + std::sqrt(3.0) * h;
-  int tri = -1;
-  SegmentTriangleClosest closest;
-  // Per sample of the current block: a lower bound of |d| (exact where searched), an upper bound
-  // (infinity for a clamped sample), the sign and the gradient.
-  std::vector<double> lower(kPerBlock), upper(kPerBlock);
-  for (int bz = 0; bz < blocks.z(); ++bz) {
+
+  // 1. The blocks kept, per z-slab: a block is kept when some point of it may lie within the
+  //    band (its centre's closest triangle within band + half its diagonal). Counted before any
+  //    sample is stored, so that max_samples bounds the memory as the bake's first check.
+  struct KeptBlock {
+    std::size_t cell = 0;           // index in block_index_
+    Eigen::Vector3i first;          // first cell
+    Eigen::Vector3d centre;         // (m)
+    double centre_distance = 0.0;   // |d| at the centre (m)
+  };
+  struct Slab {
+    std::vector<KeptBlock> kept;
+    std::vector<Packed> samples;
+    std::vector<std::int32_t> triangles;
+  };
+  std::vector<Slab> slabs(blocks.z());
+  RunItems(parallel_for, blocks.z(), [&](int bz) {
+    Slab& slab = slabs[bz];
     for (int by = 0; by < blocks.y(); ++by) {
       for (int bx = 0; bx < blocks.x(); ++bx) {
         const Eigen::Vector3d centre = lo + block_m * Eigen::Vector3d(bx + 0.5, by + 0.5, bz + 0.5);
-        // A block is kept when some point of it may lie within the band.
-        if (!bvh.FindClosestTriangle(mesh, centre, centre, band + half_diagonal, &tri, &closest)) {
-          continue;
-        }
-        const long stored = static_cast<long>(f.sample_.size()) + kPerBlock;
-        if (stored > options.max_samples) {
-          return bad("voxel", "needs more than max_samples = " + std::to_string(options.max_samples) +
-                                  " samples for this band",
-                     h);
-        }
-        const std::size_t block_base = f.sample_.size();
-        const int index = static_cast<int>(f.block_origin_.size());
-        f.block_index_[(static_cast<std::size_t>(bz) * blocks.y() + by) * blocks.x() + bx] = index;
-        const Eigen::Vector3i first(bx * kDistanceFieldBlock, by * kDistanceFieldBlock,
-                                    bz * kDistanceFieldBlock);
-        f.block_origin_.push_back(first);
-        for (int z = 0; z < kSide; ++z) {
-          for (int y = 0; y < kSide; ++y) {
-            for (int x = 0; x < kSide; ++x) {
-              const int local = (z * kSide + y) * kSide + x;
-              const Eigen::Vector3d p = lo + h * (first + Eigen::Vector3i(x, y, z)).cast<double>();
-              // The neighbour searched before this sample (h away), or the block centre.
-              const int adj = x > 0 ? local - 1 : y > 0 ? local - kSide : z > 0 ? local - kSide * kSide : -1;
-              const double adj_lower = adj >= 0 ? lower[adj] : closest.distance_m;
-              const double adj_upper = adj >= 0 ? upper[adj] : closest.distance_m;
-              const double sep = adj >= 0 ? h : (p - centre).norm();
-              if (adj >= 0 && adj_lower - sep > clamp) {
-                // Far from the surface by the neighbour's bound alone: clamped without a search.
-                lower[local] = adj_lower - sep;
-                upper[local] = std::numeric_limits<double>::infinity();
-                Packed q = f.sample_[block_base + adj];
-                q.distance = q.distance < 0.0f ? static_cast<float>(-clamp) : static_cast<float>(clamp);
-                f.sample_.push_back(q);
-                f.triangle_.push_back(f.triangle_[block_base + adj]);
-                continue;
-              }
-              // The unsigned distance is 1-Lipschitz: the search is bounded by the neighbour's
-              // distance plus their separation, and by the clamp distance.
-              // The block's first sample is searched in full: its sign has no neighbour to copy.
-              const double lipschitz = (adj_upper + sep) * (1.0 + 1e-9) + 1e-12;
-              const double reach = adj >= 0 ? std::min(clamp, lipschitz) : lipschitz;
-              int t = -1;
-              SegmentTriangleClosest c;
-              double sd = 0.0;
-              Eigen::Vector3d g = Eigen::Vector3d::UnitZ();
-              if (bvh.FindClosestTriangle(mesh, p, p, reach, &t, &c)) {
-                lower[local] = upper[local] = c.distance_m;
-                const Eigen::Vector3d pseudo =
-                    FeaturePseudoNormal(mesh, t, c.feature, c.feature_index);
-                if (c.distance_m > kTouchDistanceM) {
-                  const Eigen::Vector3d dir = (p - c.point_on_triangle_m) / c.distance_m;
-                  const bool inside = dir.dot(pseudo) < 0.0;
-                  g = inside ? Eigen::Vector3d(-dir) : dir;
-                  sd = inside ? -c.distance_m : c.distance_m;
-                } else {
-                  g = pseudo;
-                }
-              } else if (adj >= 0 && reach >= clamp) {
-                // Nothing within the clamp distance: clamped, the neighbour's sign and gradient.
-                lower[local] = clamp;
-                upper[local] = std::numeric_limits<double>::infinity();
-                const std::size_t a = block_base + static_cast<std::size_t>(adj);
-                sd = f.sample_[a].distance < 0.0f ? -clamp : clamp;
-                g = Eigen::Vector3d(f.sample_[a].gx, f.sample_[a].gy, f.sample_[a].gz);
-                t = f.triangle_[a];
-              } else {
-                // Unreachable by the bound above (round-off aside); reads as outside the band.
-                lower[local] = reach;
-                upper[local] = std::numeric_limits<double>::infinity();
-                sd = reach;
-              }
-              f.sample_.push_back({static_cast<float>(sd), static_cast<float>(g.x()), static_cast<float>(g.y()),
-                                   static_cast<float>(g.z())});
-              f.triangle_.push_back(t);
+        int tri = -1;
+        SegmentTriangleClosest closest;
+        if (!bvh.FindClosestTriangle(mesh, centre, centre, band + half_diagonal, &tri, &closest)) continue;
+        KeptBlock k;
+        k.cell = (static_cast<std::size_t>(bz) * blocks.y() + by) * blocks.x() + bx;
+        k.first = Eigen::Vector3i(bx * kDistanceFieldBlock, by * kDistanceFieldBlock, bz * kDistanceFieldBlock);
+        k.centre = centre;
+        k.centre_distance = closest.distance_m;
+        slab.kept.push_back(k);
+      }
+    }
+  });
+  long kept_blocks = 0;
+  for (const Slab& slab : slabs) kept_blocks += static_cast<long>(slab.kept.size());
+  if (kept_blocks * kPerBlock > options.max_samples) {
+    return bad("voxel", "needs more than max_samples = " + std::to_string(options.max_samples) +
+                            " samples for this band",
+               h);
+  }
+
+  // 2. The samples of each kept block, per slab. A sample reads only its own block's earlier
+  //    samples, so the slabs are independent.
+  RunItems(parallel_for, blocks.z(), [&](int bz) {
+    Slab& slab = slabs[bz];
+    slab.samples.reserve(slab.kept.size() * kPerBlock);
+    slab.triangles.reserve(slab.kept.size() * kPerBlock);
+    // Per sample of the current block: a lower bound of |d| (exact where searched), an upper bound
+    // (infinity for a clamped sample), the sign and the gradient.
+    std::vector<double> lower(kPerBlock), upper(kPerBlock);
+    for (const KeptBlock& kb : slab.kept) {
+      const Eigen::Vector3d& centre = kb.centre;
+      const Eigen::Vector3i& first = kb.first;
+      const std::size_t block_base = slab.samples.size();
+      for (int z = 0; z < kSide; ++z) {
+        for (int y = 0; y < kSide; ++y) {
+          for (int x = 0; x < kSide; ++x) {
+            const int local = (z * kSide + y) * kSide + x;
+            const Eigen::Vector3d p = lo + h * (first + Eigen::Vector3i(x, y, z)).cast<double>();
+            // The neighbour searched before this sample (h away), or the block centre.
+            const int adj = x > 0 ? local - 1 : y > 0 ? local - kSide : z > 0 ? local - kSide * kSide : -1;
+            const double adj_lower = adj >= 0 ? lower[adj] : kb.centre_distance;
+            const double adj_upper = adj >= 0 ? upper[adj] : kb.centre_distance;
+            const double sep = adj >= 0 ? h : (p - centre).norm();
+            if (adj >= 0 && adj_lower - sep > clamp) {
+              // Far from the surface by the neighbour's bound alone: clamped without a search.
+              lower[local] = adj_lower - sep;
+              upper[local] = std::numeric_limits<double>::infinity();
+              Packed q = slab.samples[block_base + adj];
+              q.distance = q.distance < 0.0f ? static_cast<float>(-clamp) : static_cast<float>(clamp);
+              slab.samples.push_back(q);
+              slab.triangles.push_back(slab.triangles[block_base + adj]);
+              continue;
             }
+            // The unsigned distance is 1-Lipschitz: the search is bounded by the neighbour's
+            // distance plus their separation, and by the clamp distance.
+            // The block's first sample is searched in full: its sign has no neighbour to copy.
+            const double lipschitz = (adj_upper + sep) * (1.0 + 1e-9) + 1e-12;
+            const double reach = adj >= 0 ? std::min(clamp, lipschitz) : lipschitz;
+            int t = -1;
+            SegmentTriangleClosest c;
+            double sd = 0.0;
+            Eigen::Vector3d g = Eigen::Vector3d::UnitZ();
+            if (bvh.FindClosestTriangle(mesh, p, p, reach, &t, &c)) {
+              lower[local] = upper[local] = c.distance_m;
+              const Eigen::Vector3d pseudo = FeaturePseudoNormal(mesh, t, c.feature, c.feature_index);
+              if (c.distance_m > kTouchDistanceM) {
+                const Eigen::Vector3d dir = (p - c.point_on_triangle_m) / c.distance_m;
+                const bool inside = dir.dot(pseudo) < 0.0;
+                g = inside ? Eigen::Vector3d(-dir) : dir;
+                sd = inside ? -c.distance_m : c.distance_m;
+              } else {
+                g = pseudo;
+              }
+            } else if (adj >= 0 && reach >= clamp) {
+              // Nothing within the clamp distance: clamped, the neighbour's sign and gradient.
+              lower[local] = clamp;
+              upper[local] = std::numeric_limits<double>::infinity();
+              const std::size_t a = block_base + static_cast<std::size_t>(adj);
+              sd = slab.samples[a].distance < 0.0f ? -clamp : clamp;
+              g = Eigen::Vector3d(slab.samples[a].gx, slab.samples[a].gy, slab.samples[a].gz);
+              t = slab.triangles[a];
+            } else {
+              // Unreachable by the bound above (round-off aside); reads as outside the band.
+              lower[local] = reach;
+              upper[local] = std::numeric_limits<double>::infinity();
+              sd = reach;
+            }
+            slab.samples.push_back({static_cast<float>(sd), static_cast<float>(g.x()), static_cast<float>(g.y()),
+                                    static_cast<float>(g.z())});
+            slab.triangles.push_back(t);
           }
         }
       }
     }
+  });
+
+  // 3. The slabs joined in order (z, then y, then x: the order of a bake on one thread).
+  f.sample_.reserve(static_cast<std::size_t>(kept_blocks) * kPerBlock);
+  f.triangle_.reserve(static_cast<std::size_t>(kept_blocks) * kPerBlock);
+  f.block_origin_.reserve(static_cast<std::size_t>(kept_blocks));
+  for (Slab& slab : slabs) {
+    for (const KeptBlock& kb : slab.kept) {
+      f.block_index_[kb.cell] = static_cast<int>(f.block_origin_.size());
+      f.block_origin_.push_back(kb.first);
+    }
+    f.sample_.insert(f.sample_.end(), slab.samples.begin(), slab.samples.end());
+    f.triangle_.insert(f.triangle_.end(), slab.triangles.begin(), slab.triangles.end());
+    std::vector<Packed>().swap(slab.samples);
+    std::vector<std::int32_t>().swap(slab.triangles);
   }
   *out = std::move(f);
   return Status::Ok();

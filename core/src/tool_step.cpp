@@ -75,7 +75,8 @@ ToolStep::ToolStep(ToolStep&&) noexcept = default;
 ToolStep& ToolStep::operator=(ToolStep&&) noexcept = default;
 
 Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
-                        const ToolStepDef& def, double dt_s, ToolStep* out) {
+                        const ToolStepDef& def, double dt_s, ToolStep* out,
+                        const ParallelFor& parallel_for) {
   // 1. Settings and the servo period.
   Status st = ValidateToolStepDef(def);
   if (!st.ok()) return st;
@@ -118,7 +119,7 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
       }
       if (o.field != nullptr) continue;
       auto field = std::make_unique<DistanceField>();
-      st = DistanceField::Bake(o.body->mesh, o.body->bvh, field_options, field.get());
+      st = DistanceField::Bake(o.body->mesh, o.body->bvh, field_options, field.get(), parallel_for);
       if (!st.ok()) return Status::Error("simulation: " + st.message());
       o.field = field.get();
       impl->fields.push_back(std::move(field));

@@ -16,6 +16,8 @@
 
 #include "pliant/haptics/scene.h"
 
+#include "pliant/haptics/parallel_for.h"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -821,7 +823,15 @@ Status PrepareDistanceFields(const core::DistanceFieldOptions& requested, Loaded
     const core::CollisionBody& body = *scene->bodies[i];
     if (!body.closed) continue;
     fields[i] = std::make_unique<core::DistanceField>();
-    if (Status s = core::DistanceField::Bake(body.mesh, body.bvh, options, fields[i].get()); !s.ok()) {
+    // On the machine's cores (the same field to the bit as on one): the default scene's 1.2 s
+    // bake is every load's wait.
+    Status s;
+    try {
+      s = core::DistanceField::Bake(body.mesh, body.bvh, options, fields[i].get(), MachineThreads());
+    } catch (const std::exception& e) {
+      s = Status::Error(std::string("distance field: the bake failed: ") + e.what());
+    }
+    if (!s.ok()) {
       const std::string name = i < scene->spec.objects.size() ? scene->spec.objects[i].name : "";
       return Status::Error(scene->spec.source + ": objects[" + std::to_string(i) + "] (\"" + name +
                            "\"): simulation: " + s.message());

@@ -1,5 +1,7 @@
 #include "pliant/haptics/scene_client.h"
 
+#include "pliant/haptics/parallel_for.h"
+
 #include <time.h>
 
 #include <algorithm>
@@ -107,8 +109,12 @@ core::Status SceneClient::Create(const LoadedScene& scene, const SceneClientDef&
     if (st.ok()) sim.force_bound_n = core::PhysicalForceBound(rod_model, kHandForceOverPeak * device.peak_force_n);
   }
   client->force_bound_n_ = sim.force_bound_n;
-  st = core::ToolStep::Create(scene.spec.instrument.rod, std::move(objects), sim, 1.0 / def.rate_hz,
-                              &client->tool_);
+  try {
+    st = core::ToolStep::Create(scene.spec.instrument.rod, std::move(objects), sim, 1.0 / def.rate_hz,
+                                &client->tool_, MachineThreads());
+  } catch (const std::exception& e) {  // a bake on the machine's threads out of memory
+    st = core::Status::Error(std::string("simulation: the distance field's bake failed: ") + e.what());
+  }
   if (!st.ok()) return core::Status::Error(scene.spec.source + ": " + st.message());
   client->out_ = client->tool_.MakeOutput();
   client->mount_ = scene.spec.instrument.mount;

@@ -232,6 +232,54 @@ TEST(DistanceField, BadOptionsAreErrorsNamingTheField) {
 }
 
 
+TEST(DistanceField, ABakeSplitIntoWorkItemsIsTheSameInAnyOrder) {
+  // The bake's z-slabs are work items for the caller's threads (core::ParallelFor). Run here in
+  // reverse order and interleaved (no threads in core tests; the haptics tests run real ones):
+  // the field must equal the in-order bake to the bit, sample for sample.
+  const CollisionBody body = MakeBody(test::Icosphere(4, 3 * kMm));
+  DistanceFieldOptions o;
+  o.voxel_m = 0.1 * kMm;
+  o.band_m = 0.3 * kMm;
+  DistanceField serial;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &serial).ok());
+  int calls = 0, items = 0;
+  const ParallelFor reversed = [&](int count, const std::function<void(int)>& item) {
+    ++calls;
+    items = count;
+    for (int i = count - 1; i >= 0; i -= 2) item(i);
+    for (int i = count - 2; i >= 0; i -= 2) item(i);
+  };
+  DistanceField split;
+  ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &split, reversed).ok());
+  EXPECT_GE(calls, 1);
+  EXPECT_GT(items, 1);  // the 6 mm sphere spans several slabs of 0.8 mm blocks
+  ASSERT_EQ(split.num_blocks(), serial.num_blocks());
+  ASSERT_EQ(split.num_samples(), serial.num_samples());
+  EXPECT_EQ(split.memory_bytes(), serial.memory_bytes());
+  // Every cell centre and corner of the band's box at a third of a voxel: all reads identical.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-3.4 * kMm, 3.4 * kMm);
+  int sampled = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Eigen::Vector3d p(u(rng), u(rng), u(rng));
+    DistanceSample a, b;
+    const bool in_a = serial.Sample(p, &a, true), in_b = split.Sample(p, &b, true);
+    ASSERT_EQ(in_a, in_b) << i;
+    if (!in_a) continue;
+    ++sampled;
+    ASSERT_EQ(a.distance_m, b.distance_m) << i;
+    ASSERT_EQ(a.normal, b.normal) << i;
+    ASSERT_EQ(a.normal_jacobian, b.normal_jacobian) << i;
+    ASSERT_EQ(a.triangle, b.triangle) << i;
+  }
+  EXPECT_GT(sampled, 1000);
+  // max_samples is checked before any sample is stored, split or not.
+  o.max_samples = 1000;
+  DistanceField none;
+  EXPECT_FALSE(DistanceField::Bake(body.mesh, body.bvh, o, &none, reversed).ok());
+  EXPECT_TRUE(none.empty());
+}
+
 // A closed body with its baked field (default options) and the object placing it at the origin.
 struct FieldBody {
   CollisionBody body;

@@ -4,6 +4,7 @@ add_executable(pliant_haptics_tests
   budget_governor_test.cpp
   json_source_map_test.cpp
   live_run_test.cpp
+  parallel_for_test.cpp
   replay_device_test.cpp
   safety_test.cpp
   scene_run_test.cpp

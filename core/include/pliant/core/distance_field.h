@@ -35,6 +35,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "pliant/core/parallel_for.h"
 #include "pliant/core/rod_model.h"
 #include "pliant/core/status.h"
 #include "pliant/core/triangle_bvh.h"
@@ -98,9 +99,12 @@ class DistanceField {
  public:
   /// Bakes the field of the closed, welded `mesh` (with normals: ComputeMeshNormals) and its `bvh`.
   /// Fails naming the option for a voxel or band out of range or a sample count above max_samples.
-  /// Allocates; O(samples x BVH point query).
+  /// Allocates; O(samples x BVH point query). Each z-slab of blocks is one work item of
+  /// `parallel_for` (the caller's threads; empty: in order here): the blocks are independent and
+  /// the slabs are joined in order, so the field is the same to the bit on any number of threads.
   static Status Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
-                     const DistanceFieldOptions& options, DistanceField* out);
+                     const DistanceFieldOptions& options, DistanceField* out,
+                     const ParallelFor& parallel_for = {});
 
   /// The interpolated distance and normal at `p` (object frame, m); false where `p` lies outside
   /// the stored blocks (beyond the band inside a block it reads beyond the band: the design note).

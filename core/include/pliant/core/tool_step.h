@@ -11,6 +11,7 @@
 
 #include "pliant/core/corotational_contact_step.h"
 #include "pliant/core/linear_rod.h"
+#include "pliant/core/parallel_for.h"
 #include "pliant/core/rod_collision.h"
 #include "pliant/core/rod_contact_step.h"
 #include "pliant/core/rod_model.h"
@@ -83,9 +84,11 @@ class ToolStep {
   /// field gets one baked here with def.field, its band widened to the rod's contact reach
   /// (FieldOptionsForRod), and owned by the step (a second for a tooth; pass objects whose `field`
   /// is set to share one bake, haptics::PrepareDistanceFields). A given field whose band is
-  /// narrower than that reach is an error naming the object. Allocates.
+  /// narrower than that reach is an error naming the object. A bake runs its work items on
+  /// `parallel_for` (empty: here, in order; the same field either way). Allocates.
   static Status Create(const RodDef& rod, std::vector<CollisionObject> objects,
-                       const ToolStepDef& def, double dt_s, ToolStep* out);
+                       const ToolStepDef& def, double dt_s, ToolStep* out,
+                       const ParallelFor& parallel_for = {});
 
   /// Output with every capacity reserved. Allocates.
   RodContactStepOutput MakeOutput() const;
