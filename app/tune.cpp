@@ -504,7 +504,12 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
         // agree on a plateau that the contact law leaves once h < P (cavity_exploration: 24 -> 48
         // elements changed 0.16 %, 64 -> 128 then 7.5 %).
         const double h = rod_length_m / static_cast<double>(n);
-        converged = row.change < settings.tolerance && !(h > 0.5 * patch_m);
+        // And only across a doubling: a step shortened by the cap (768 -> 800) changes the force
+        // by a fraction of what halving h would, so a small change there shows nothing
+        // (cavity_molar: 384 -> 768 changed 3.97 %, 768 -> 800 then 0.64 %, which this rule took
+        // for convergence until 2026-12-25).
+        const bool doubled = n >= 2 * prev_elements;
+        converged = doubled && row.change < settings.tolerance && !(h > 0.5 * patch_m);
       }
       ref.sequence.push_back(row);
       prev = std::move(level);
@@ -521,6 +526,12 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       if (next <= n) {
         ref.note = "the force still changed by " + Num(100.0 * row.change) + " % at " + std::to_string(n) +
                    " elements, the cap (" + std::to_string(kMaxReferenceElements) + "): not converged";
+        if (row.change < settings.tolerance && n < 2 * prev_prev_elements) {
+          ref.note = "the force changed by " + Num(100.0 * row.change) + " % from " +
+                     std::to_string(prev_prev_elements) + " to " + std::to_string(n) +
+                     " elements, a step shortened by the cap (" + std::to_string(kMaxReferenceElements) +
+                     "), not a doubling: not converged";
+        }
         if (ref.sequence.size() < 2) {
           ref.note = "only one level ran below the cap of " + std::to_string(kMaxReferenceElements) +
                      " elements: not converged";

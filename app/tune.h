@@ -35,8 +35,12 @@
 ///     The cap is kMaxReferenceElements (800): the probing scenes converge first order in h (the
 ///     collider's contacts sit at the element ends, sampling a 0.3-1.4 mm deep indentation of
 ///     the gingiva every h): periodontal_probing without friction 14.6 %, 4.8 %, 2.3 %, 0.96 % at
-///     80 -> 160 -> 320 -> 640 -> 800, so 200 stopped it short. Caveat: a last step of 640 -> 800
-///     is x1.25, not x2; by first order the finer level's own error is about 4x that change.
+///     80 -> 160 -> 320 -> 640 -> 800, so 200 stopped it short. A step the cap shortens (640 ->
+///     800 is x1.25, 768 -> 800 x1.04) never shows convergence: by first order in h its change is
+///     a fraction of the finer level's own error (768 -> 800 changes 4 % of it), so only a
+///     doubling that changes the force by less than the tolerance does (until 2026-12-25 the
+///     last step counted too, and cavity_molar's and cavity_exploration's references "converged"
+///     at 768 -> 800 after 3.97 % and 5.31 % at 384 -> 768).
 ///     The doubling does not stop before the elements are shorter than half the contact patch
 ///     (h <= P / 2): above P each contact keeps the full spring (K / h per metre of a line
 ///     contact), so two coarse levels can agree on a plateau the contact law leaves once h < P

@@ -106,6 +106,9 @@ TEST_F(TuneCommand, ShortSliceOfCavityMolarMeasuredWrittenAndPlotted) {
               std::max(seq[i]["rms_change"].get<double>(), seq[i]["peak_change"].get<double>()));
   }
   EXPECT_LT(seq.back()["change"].get<double>(), 0.01);
+  // Converged across a doubling, not across a step the cap shortened (768 -> 800 changes a
+  // fraction of the error a doubling shows; app/tune.h).
+  EXPECT_EQ(seq.back()["elements"].get<int>(), 2 * seq[seq.size() - 2]["elements"].get<int>());
   // Converged only once the elements are shorter than half the 0.5 mm contact patch; every
   // earlier level changed by >= 1 % or was still longer.
   const double rod_length = j["bound"]["rod_length_m"].get<double>();
