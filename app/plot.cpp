@@ -331,7 +331,12 @@ core::Status RenderPlot(const PlotSpec& spec, cv::Mat* image, PlotLayout* layout
     rotated(cv::Rect(0, 0, rotated.cols, rows)).copyTo(img(cv::Rect(4, top, rotated.cols, rows)));
   }
   if (!spec.title.empty()) {
-    Text(&img, spec.title, {out.area.x, 24}, 0.6, kText, 1);
+    // Smaller type for a title wider than the image (a tune plot's "NOT converged" was cut off at
+    // 1000 px), down to 0.4 and clipped below that.
+    const int room = spec.width - out.area.x - 8;
+    double scale = 0.6;
+    while (scale > 0.4 && TextSize(spec.title, scale).width > room) scale -= 0.02;
+    Text(&img, spec.title, {out.area.x, 24}, scale, kText, 1);
   }
   int legend_x = out.area.x;
   const int legend_y = 44;

@@ -742,7 +742,10 @@ TEST(RodContact, SeventyContactsStickingThenSlidingConvergeToTheClosedForm) {
       std::vector<Plane> planes(m);
       // The node is at z = -delta with the handle lowered by delta: depth = delta + plane height.
       for (int i = 0; i < m; ++i) planes[i].origin.z() = pen[i] - delta;
-      h.Tick(HandleAt({0, tick == 0 ? 0.0 : 1e-3, -delta}), nodes, planes);
+      // The banded polish's storage is sized at MakeState: no allocation in the tick.
+      const long allocations = pliant::test::CountAllocations(
+          [&] { h.Tick(HandleAt({0, tick == 0 ? 0.0 : 1e-3, -delta}), nodes, planes); });
+      EXPECT_EQ(allocations, 0);
       ASSERT_TRUE(h.result.converged);
       EXPECT_LE(h.result.sweeps, 12);
       for (int i = 0; i < m; ++i) {

@@ -1,5 +1,5 @@
 // The speed/accuracy measurement (app/gui/speed_accuracy.h, `pliant tune`'s app/tune.h) on a
-// real scanned molar crown with the standard probe: the converged reference reproduces itself
+// real scanned molar crown with the standard probe: the reference reproduces itself
 // exactly, the other options' errors are finite, non-negative and not below the reference's, and
 // every option costs time.
 
@@ -58,7 +58,7 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
   const core::Status s = MeasureSpeedAccuracy(loaded->scene, o, &r, [&](double f) { progress.push_back(f); });
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_EQ(r.script, "standard probe");
-  ASSERT_EQ(r.rows.size(), 17u);  // the 16 standard options and the converged reference
+  ASSERT_EQ(r.rows.size(), 17u);  // the 16 standard options and the reference
   EXPECT_EQ(progress.back(), 1.0);
   for (std::size_t i = 1; i < progress.size(); ++i) EXPECT_GE(progress[i], progress[i - 1]);
   EXPECT_GT(r.ticks, 800);  // the probe: ~0.3 s down, the press, 0.5 s hold, 0.3 s up
@@ -72,12 +72,22 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
   // The explorer's bent polyline needs 16 elements: the counts are 16, 20, 40, 80.
   EXPECT_EQ(MinimumElements(loaded->scene.spec.instrument.rod), 16);
   EXPECT_EQ(r.rows.front().option.elements, 16);
-  // The reference: converged by doubling from the preset's 24 elements, the last row.
+  // The reference: doubled from the preset's 24 elements, the last row. On this 1500-tick slice
+  // the doubling reaches the 800-element cap, and the last step (768 -> 800, 0.38 %) is not a
+  // doubling, so the panel says "not converged" and why (app/tune.h: only a doubling shows
+  // convergence); the numbers are then against the 800-element run.
   EXPECT_EQ(r.reference_row, static_cast<int>(r.rows.size()) - 1);
-  ASSERT_TRUE(r.reference.converged) << r.reference.note;
   ASSERT_GE(r.reference.sequence.size(), 2u);
   EXPECT_EQ(r.reference.sequence.front().elements, 24);
-  EXPECT_LT(r.reference.sequence.back().change, 0.01);
+  const int last = r.reference.sequence.back().elements;
+  const int before = r.reference.sequence[r.reference.sequence.size() - 2].elements;
+  if (r.reference.converged) {
+    EXPECT_EQ(last, 2 * before);
+    EXPECT_LT(r.reference.sequence.back().change, 0.01);
+  } else {
+    EXPECT_EQ(last, kMaxReferenceElements) << r.reference.note;
+    EXPECT_NE(r.reference.note.find("not converged"), std::string::npos) << r.reference.note;
+  }
   EXPECT_EQ(ref.option.elements, r.reference.sequence.back().elements);
   EXPECT_EQ(ref.option.model, core::ToolModelKind::kCorotational);
   EXPECT_EQ(ref.option.refactor_every, 1);
