@@ -22,6 +22,14 @@ namespace {
 constexpr double kMm = 1e-3;
 using test::StraightRod;
 
+// The resolution most tests bake at: 0.1 mm voxels, a 0.3 mm band.
+DistanceFieldOptions FineOptions() {
+  DistanceFieldOptions o;
+  o.voxel_m = 0.1 * kMm;
+  o.band_m = 0.3 * kMm;
+  return o;
+}
+
 CollisionBody MakeBody(TriangleMesh mesh) {
   CollisionBody body;
   EXPECT_TRUE(MakeCollisionBody(std::move(mesh), true, &body).ok());
@@ -52,9 +60,7 @@ TEST(DistanceField, NearABoxFaceItIsTheClosedFormToFloatRoundOff) {
   // z - 1 mm and its gradient +z, both linear, so the interpolation is exact and only the float
   // storage (relative 6e-8 of 1 mm plus the grid's double round-off) remains: 1e-10 m.
   const CollisionBody body = MakeBody(test::Box(Eigen::Vector3d(2 * kMm, 2 * kMm, 1 * kMm)));
-  DistanceFieldOptions o;
-  o.voxel_m = 0.1 * kMm;
-  o.band_m = 0.3 * kMm;
+  DistanceFieldOptions o = FineOptions();
   DistanceField field;
   ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &field).ok());
   EXPECT_GT(field.num_blocks(), 0);
@@ -82,9 +88,7 @@ TEST(DistanceField, OnASphereItMeetsTheInterpolationBound) {
   // times the smooth bound: the kinks of a faceted mesh's distance, where facet bisectors meet).
   const double radius = 5 * kMm;
   const CollisionBody body = MakeBody(test::Icosphere(5, radius));
-  DistanceFieldOptions o;
-  o.voxel_m = 0.1 * kMm;
-  o.band_m = 0.3 * kMm;
+  DistanceFieldOptions o = FineOptions();
   DistanceField field;
   ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &field).ok());
   // The mesh lies inside the sphere by at most the largest sagitta rho^2 / (2 R), rho a triangle's
@@ -237,9 +241,7 @@ TEST(DistanceField, ABakeSplitIntoWorkItemsIsTheSameInAnyOrder) {
   // reverse order and interleaved (no threads in core tests; the haptics tests run real ones):
   // the field must equal the in-order bake to the bit, sample for sample.
   const CollisionBody body = MakeBody(test::Icosphere(4, 3 * kMm));
-  DistanceFieldOptions o;
-  o.voxel_m = 0.1 * kMm;
-  o.band_m = 0.3 * kMm;
+  DistanceFieldOptions o = FineOptions();
   DistanceField serial;
   ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &serial).ok());
   int calls = 0, items = 0;
@@ -251,12 +253,12 @@ TEST(DistanceField, ABakeSplitIntoWorkItemsIsTheSameInAnyOrder) {
   };
   DistanceField split;
   ASSERT_TRUE(DistanceField::Bake(body.mesh, body.bvh, o, &split, reversed).ok());
-  EXPECT_GE(calls, 1);
+  EXPECT_EQ(calls, 2);   // the kept blocks, then their samples
   EXPECT_GT(items, 1);  // the 6 mm sphere spans several slabs of 0.8 mm blocks
   ASSERT_EQ(split.num_blocks(), serial.num_blocks());
   ASSERT_EQ(split.num_samples(), serial.num_samples());
   EXPECT_EQ(split.memory_bytes(), serial.memory_bytes());
-  // Every cell centre and corner of the band's box at a third of a voxel: all reads identical.
+  // 20 000 random points over the sphere's box, inside and outside the blocks: every read identical.
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-3.4 * kMm, 3.4 * kMm);
   int sampled = 0;

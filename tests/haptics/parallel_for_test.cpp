@@ -29,11 +29,12 @@ TEST(MachineThreads, RunsEveryItemExactlyOnce) {
 TEST(MachineThreads, AnItemsExceptionReachesTheCaller) {
   // A thrown item must not terminate the program from a worker thread: the call rethrows it once
   // every thread has joined (items taken after the failure are skipped).
-  std::atomic<int> ran{0};
+  std::atomic<int> ran{0}, finished{0};
   try {
     MachineThreads()(200, [&](int i) {
       ++ran;
       if (i == 3) throw std::runtime_error("item 3");
+      ++finished;
     });
     ADD_FAILURE() << "no exception";
   } catch (const std::runtime_error& e) {
@@ -42,6 +43,9 @@ TEST(MachineThreads, AnItemsExceptionReachesTheCaller) {
   const int when_returned = ran.load();
   EXPECT_GE(when_returned, 4);  // items are taken in order: 0..3 ran before item 3 threw
   EXPECT_LE(when_returned, 200);
+  // Every item that started had finished when the call returned (the threads were joined):
+  // all but the one that threw.
+  EXPECT_EQ(finished.load(), when_returned - 1);
 }
 
 TEST(MachineThreads, AFieldBakedOnThemIsTheInOrderBakeToTheBit) {

@@ -88,6 +88,12 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
     EXPECT_EQ(last, kMaxReferenceElements) << r.reference.note;
     EXPECT_NE(r.reference.note.find("not converged"), std::string::npos) << r.reference.note;
   }
+  // This slice, as measured (virtual time: the same on every machine): below 1 % only across the
+  // step the cap shortened, which the rule does not count.
+  EXPECT_FALSE(r.reference.converged);
+  EXPECT_EQ(before, 768);
+  EXPECT_LT(r.reference.sequence.back().change, 0.01);
+  EXPECT_NE(r.reference.note.find("not a doubling"), std::string::npos) << r.reference.note;
   EXPECT_EQ(ref.option.elements, r.reference.sequence.back().elements);
   EXPECT_EQ(ref.option.model, core::ToolModelKind::kCorotational);
   EXPECT_EQ(ref.option.refactor_every, 1);
