@@ -553,12 +553,17 @@ double CorotationalContactStep::Impl::AddContacts(bool tangent) {
 
 double CorotationalContactStep::Impl::EvaluateAll(bool tangent) {
   CorotationalState& s = state;
-  if (!tangent && cached) {
+  if (cached) {
     // The shape has not changed since its last evaluation (internal forces in the handle frame
-    // do not depend on the pose): reuse it.
+    // do not depend on the pose): reuse it, and assemble the tangent from the element kinematics
+    // it kept when one is wanted now. The lazy tangent (Step, 4) evaluates the forces first and
+    // the tangent only when a step is needed after all; re-evaluating the forces then cost a
+    // third of the tangent's evaluation (canal_niti, field, 20 elements: a force evaluation
+    // 6 us, one with the tangent 20 us). The same values either way, to the bit.
     s.residual = cached_residual;
     s.clamp_force = cached_clamp;
     s.external.SetZero();
+    if (tangent) rod->AssembleTangent(&s);
   } else {
     rod->Evaluate(no_loads, 1.0, tangent, &s);
     cached_residual = s.residual;

@@ -47,34 +47,51 @@ Matrix3d RotationMomentStiffness(const Vector3d& theta, const Vector3d& m, const
 
 }  // namespace
 
-void CorotationalElementForce(const Vector3d& chord, double stretch, const Matrix3d& rg1,
-                              const Matrix3d& rg2, const Matrix3d& r0, double ka,
-                              const Matrix6d& krot, Vector12d* force, Matrix12d* tangent) {
+namespace {
+
+using Kinematics = internal::CorotationalElementKinematics;
+
+// Steps 1-7 of CorotationalElementForce: the frame, the local deformations and moments, the
+// global internal force; what the tangent (step 8) needs is kept in `k`.
+void ElementKinematicsAndForce(const Vector3d& chord, double stretch, const Matrix3d& rg1,
+                               const Matrix3d& rg2, const Matrix3d& r0, double ka,
+                               const Matrix6d& krot, Kinematics* k, Vector12d* force) {
   // 1. Co-rotated frame: r1 along the current chord, r3 normal to r1 and the mean of the nodal
   //    images of the rest e2 axis (Battini & Pacoste eqs. 17-20).
   const Vector3d& d = chord;
   const double ln = d.norm();
-  const Vector3d r1 = d / ln;
-  const Vector3d q1 = rg1 * r0.col(1), q2 = rg2 * r0.col(1);
-  const Vector3d q = 0.5 * (q1 + q2);
-  const Vector3d r3 = r1.cross(q).normalized();
-  const Vector3d r2 = r3.cross(r1);
-  Matrix3d rr;
+  k->r1 = d / ln;
+  const Vector3d& r1 = k->r1;
+  k->q1 = rg1 * r0.col(1);
+  k->q2 = rg2 * r0.col(1);
+  const Vector3d &q1 = k->q1, &q2 = k->q2;
+  k->q = 0.5 * (q1 + q2);
+  const Vector3d& q = k->q;
+  k->r3 = r1.cross(q).normalized();
+  const Vector3d& r3 = k->r3;
+  k->r2 = r3.cross(r1);
+  const Vector3d& r2 = k->r2;
+  Matrix3d& rr = k->rr;
   rr.col(0) = r1;
   rr.col(1) = r2;
   rr.col(2) = r3;
 
   // 2. Local deformations: elongation and the two end rotations relative to the frame.
-  const Vector3d th1 = LogSO3(rr.transpose() * rg1 * r0);
-  const Vector3d th2 = LogSO3(rr.transpose() * rg2 * r0);
+  k->th1 = LogSO3(rr.transpose() * rg1 * r0);
+  k->th2 = LogSO3(rr.transpose() * rg2 * r0);
+  const Vector3d &th1 = k->th1, &th2 = k->th2;
   const double ubar = stretch;
 
   // 3. Local internal forces of the linear element (axial force, end moments).
-  const double n_axial = ka * ubar;
+  k->n_axial = ka * ubar;
+  const double n_axial = k->n_axial;
   Vector6d th;
   th << th1, th2;
-  const Vector6d mbar = krot * th;
-  const Matrix3d ti1 = TangentInverse(th1), ti2 = TangentInverse(th2);
+  k->mbar = krot * th;
+  const Vector6d& mbar = k->mbar;
+  k->ti1 = TangentInverse(th1);
+  k->ti2 = TangentInverse(th2);
+  const Matrix3d &ti1 = k->ti1, &ti2 = k->ti2;
   const Vector3d m1 = ti1.transpose() * mbar.head<3>();
   const Vector3d m2 = ti2.transpose() * mbar.tail<3>();
 
@@ -85,17 +102,52 @@ void CorotationalElementForce(const Vector3d& chord, double stretch, const Matri
   //    products instead of the dense 3 x 12 products of the paper's notation (measured: 1.0
   //    against 1.4 us per element with the tangent; the same quantities to 5e-15 relative on 2000
   //    random elements, and against finite differences in corotational_element_test.cpp).
-  const double inv_l = 1.0 / ln;
-  const double qx = r1.dot(q), qy = r2.dot(q), qz = r3.dot(q);  // q in local axes (qz ~ 0)
-  const double eta = qx / qy;
+  k->inv_l = 1.0 / ln;
+  const double inv_l = k->inv_l;
+  k->qx = r1.dot(q);  // q in local axes (qz ~ 0)
+  k->qy = r2.dot(q);
+  k->qz = r3.dot(q);
+  const double qy = k->qy;
+  k->eta = k->qx / qy;
+  const double eta = k->eta;
   const double e11 = r1.dot(q1) / qy, e12 = r2.dot(q1) / qy;
   const double e21 = r1.dot(q2) / qy, e22 = r2.dot(q2) / qy;
-  const Vector3d a1 = 0.5 * (e12 * r1 - e11 * r2), a2 = 0.5 * (e22 * r1 - e21 * r2);
-  Matrix3d g0;  // the u1 block of G^T E^T (the u2 block is -g0)
+  k->a1 = 0.5 * (e12 * r1 - e11 * r2);
+  k->a2 = 0.5 * (e22 * r1 - e21 * r2);
+  const Vector3d &a1 = k->a1, &a2 = k->a2;
+  Matrix3d& g0 = k->g0;  // the u1 block of G^T E^T (the u2 block is -g0)
   g0.row(0) = (eta * inv_l) * r3.transpose();
   g0.row(1) = inv_l * r3.transpose();
   g0.row(2) = -inv_l * r2.transpose();
 
+  k->mu = m1 + m2;  // local components
+  const Vector3d& mu = k->mu;
+  //    G^T E^T applied to mu: the u1 block is h_u1 = (-mu_z r2 + (mu_y + mu_x eta) r3) / l.
+  k->c = mu(1) + mu(0) * eta;
+  const double c = k->c;
+  k->h_u1 = (-mu(2) * r2 + c * r3) * inv_l;
+  const Vector3d& h_u1 = k->h_u1;
+  k->s1 = rr * m1;  // end moments in global components
+  k->s2 = rr * m2;
+  const Vector3d &s1 = k->s1, &s2 = k->s2;
+
+  // 7. Global internal force f_g = B_a^T f_a = n r^T + (P E^T)^T m.
+  Vector12d& f = *force;
+  f.segment<3>(0) = -n_axial * r1 - h_u1;
+  f.segment<3>(3) = s1 - mu(0) * a1;
+  f.segment<3>(6) = n_axial * r1 + h_u1;
+  f.segment<3>(9) = s2 - mu(0) * a2;
+}
+
+// Step 8 of CorotationalElementForce from the kinematics of steps 1-7.
+void ElementTangent(const Kinematics& kin, double ka, const Matrix6d& krot, Matrix12d* tangent) {
+  const Vector3d &r1 = kin.r1, &r2 = kin.r2, &r3 = kin.r3, &q1 = kin.q1, &q2 = kin.q2, &q = kin.q;
+  const Vector3d &th1 = kin.th1, &th2 = kin.th2, &a1 = kin.a1, &a2 = kin.a2, &mu = kin.mu;
+  const Vector3d &h_u1 = kin.h_u1, &s1 = kin.s1, &s2 = kin.s2;
+  const Matrix3d &rr = kin.rr, &ti1 = kin.ti1, &ti2 = kin.ti2, &g0 = kin.g0;
+  const Vector6d& mbar = kin.mbar;
+  const double inv_l = kin.inv_l, qx = kin.qx, qy = kin.qy, qz = kin.qz, eta = kin.eta;
+  const double c = kin.c, n_axial = kin.n_axial;
   // 5.-6. B_a = [r; P E^T] maps global increments (u1, w1, u2, w2) to (ubar, spins), with
   //    P E^T = [0 E^T 0 0; 0 0 0 E^T] - [G^T E^T; G^T E^T] (E^T = rr^T on each node's block).
   Eigen::Matrix<double, 6, 12> pet;
@@ -109,19 +161,6 @@ void CorotationalElementForce(const Vector3d& chord, double stretch, const Matri
     rows.block<1, 3>(0, 9) = -a2.transpose();
     rows.block<3, 3>(0, half == 0 ? 3 : 9) += rr.transpose();
   }
-  const Vector3d mu = m1 + m2;  // local components
-  //    G^T E^T applied to mu: the u1 block is h_u1 = (-mu_z r2 + (mu_y + mu_x eta) r3) / l.
-  const double c = mu(1) + mu(0) * eta;
-  const Vector3d h_u1 = (-mu(2) * r2 + c * r3) * inv_l;
-  const Vector3d s1 = rr * m1, s2 = rr * m2;  // end moments in global components
-
-  // 7. Global internal force f_g = B_a^T f_a = n r^T + (P E^T)^T m.
-  Vector12d& f = *force;
-  f.segment<3>(0) = -n_axial * r1 - h_u1;
-  f.segment<3>(3) = s1 - mu(0) * a1;
-  f.segment<3>(6) = n_axial * r1 + h_u1;
-  f.segment<3>(9) = s2 - mu(0) * a2;
-  if (tangent == nullptr) return;
 
   // 8. Consistent tangent K_g = B_a^T K_a B_a + K_m (eqs. 47-57).
   //    K_a is block diagonal (axial 1 x 1, rotations 6 x 6), so B_a^T K_a B_a splits into
@@ -212,6 +251,16 @@ void CorotationalElementForce(const Vector3d& chord, double stretch, const Matri
   }
 }
 
+}  // namespace
+
+void CorotationalElementForce(const Vector3d& chord, double stretch, const Matrix3d& rg1,
+                              const Matrix3d& rg2, const Matrix3d& r0, double ka,
+                              const Matrix6d& krot, Vector12d* force, Matrix12d* tangent) {
+  Kinematics k;
+  ElementKinematicsAndForce(chord, stretch, rg1, rg2, r0, ka, krot, &k, force);
+  if (tangent != nullptr) ElementTangent(k, ka, krot, tangent);
+}
+
 Status CorotationalRod::Create(const RodModel& model, CorotationalRod* out) {
   if (!model.torsion) {
     return Status::Error("the co-rotational rod needs the 12-DOF element (\"torsion\" on)");
@@ -254,6 +303,7 @@ CorotationalState CorotationalRod::MakeState() const {
   s.saved_displacement.assign(model_.num_nodes, Vector3d::Zero());
   s.chord_length.assign(n, 1.0);
   s.stretch.assign(n, 0.0);
+  s.kinematics.assign(n, internal::CorotationalElementKinematics());
   s.saved_rotation.assign(model_.num_nodes, Eigen::Quaterniond::Identity());
   Reset(&s);
   return s;
@@ -294,9 +344,11 @@ double CorotationalRod::Evaluate(const std::vector<LoadDef>& loads, double lambd
   for (int e = 0; e < n; ++e) {
     const Matrix3d rg1 = s->rotation[e].toRotationMatrix();
     const Matrix3d rg2 = s->rotation[e + 1].toRotationMatrix();
-    CorotationalElementForce(s->chord[e] * s->chord_length[e], s->stretch[e], rg1, rg2,
-                             model_.element_frame[e], elements_[e].axial, elements_[e].rotational, &fe,
-                             tangent ? &ke : nullptr);
+    internal::CorotationalElementKinematics& kin = s->kinematics[e];
+    ElementKinematicsAndForce(s->chord[e] * s->chord_length[e], s->stretch[e], rg1, rg2,
+                              model_.element_frame[e], elements_[e].axial, elements_[e].rotational,
+                              &kin, &fe);
+    if (tangent) ElementTangent(kin, elements_[e].axial, elements_[e].rotational, &ke);
     if (e == 0) {
       s->clamp_force += fe.head<6>();
     } else {
@@ -334,6 +386,15 @@ double CorotationalRod::Evaluate(const std::vector<LoadDef>& loads, double lambd
   s->backward_error = den > 0.0 ? rn / den : rn;
   if (!std::isfinite(rn) || !std::isfinite(load)) return std::numeric_limits<double>::infinity();
   return load > 0.0 ? rn / load : rn;
+}
+
+void CorotationalRod::AssembleTangent(CorotationalState* s) const {
+  s->tangent.SetZero();
+  Matrix12d ke;
+  for (int e = 0; e < model_.num_elements; ++e) {
+    ElementTangent(s->kinematics[e], elements_[e].axial, elements_[e].rotational, &ke);
+    s->tangent.AddChainElement(e, ke);
+  }
 }
 
 void CorotationalRod::ApplyStep(double alpha, CorotationalState* s) const {

@@ -4,12 +4,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
 
+#include "pliant/core/block_tridiagonal.h"
 #include "pliant/core/corotational_rod.h"
 #include "pliant/core/rod_problem.h"
 #include "pliant/core/rotation.h"
@@ -398,6 +400,55 @@ TEST(CorotationalRod, StaleTangentTrackingErrorGrowsWithReuse) {
   EXPECT_LE(tip_err.front(), tip_err.back());
   EXPECT_LE(force_err.front(), force_err.back());
   EXPECT_LT(tip_err.front(), 1e-2);  // full Newton tracks a slow ramp closely
+}
+
+TEST(CorotationalRod, TangentFromTheKeptKinematicsIsTheEvaluatedTangentToTheBit) {
+  // AssembleTangent after a force-only Evaluate must give the tangent Evaluate(tangent) gives at
+  // the same shape, to the bit (the contact tick's lazy tangent relies on it: same answer,
+  // whether the forces were evaluated once or twice). A bent, twisted, stretched 12-element rod
+  // far from rest, so every term of the element tangent is non-zero.
+  RodProblem p = UnitCantilever(12, 1e4);
+  RodModel model;
+  ASSERT_TRUE(CompileRodProblem(p, &model).ok());
+  CorotationalRod rod;
+  ASSERT_TRUE(CorotationalRod::Create(model, &rod).ok());
+  CorotationalState s = rod.MakeState();
+  for (int i = 1; i < model.num_nodes; ++i) {
+    const double a = static_cast<double>(i) / (model.num_nodes - 1);
+    s.displacement_m[i] = Eigen::Vector3d(-0.2 * a * a + 1e-3 * a, 0.5 * a * a, 0.1 * std::sin(3.0 * a));
+    s.position_m[i] = model.rest_position_m[i] + s.displacement_m[i];
+    s.rotation[i] = QuaternionFromRotationVector(Eigen::Vector3d(0.3 * a, -0.4 * a, 0.9 * a * a));
+  }
+  const std::vector<LoadDef> no_loads;
+  const double rho_full = rod.Evaluate(no_loads, 1.0, true, &s);
+  const BlockTridiagonal<6> full = s.tangent;
+  const Eigen::VectorXd residual_full = s.residual;
+  s.tangent.SetZero();
+  const double rho_forces = rod.Evaluate(no_loads, 1.0, false, &s);
+  // A force-only evaluation leaves the tangent alone.
+  for (int b = 0; b < s.tangent.num_blocks(); ++b) EXPECT_TRUE(s.tangent.diag(b).isZero(0.0));
+  rod.AssembleTangent(&s);
+  EXPECT_EQ(rho_forces, rho_full);
+  EXPECT_TRUE(s.residual == residual_full);
+  double largest = 0.0;
+  for (int b = 0; b < full.num_blocks(); ++b) {
+    EXPECT_TRUE(s.tangent.diag(b) == full.diag(b)) << "diagonal block " << b;
+    largest = std::max(largest, full.diag(b).cwiseAbs().maxCoeff());
+    if (b + 1 < full.num_blocks()) {
+      EXPECT_TRUE(s.tangent.lower(b) == full.lower(b)) << "lower block " << b;
+      EXPECT_TRUE(s.tangent.upper(b) == full.upper(b)) << "upper block " << b;
+    }
+  }
+  EXPECT_GT(largest, 0.0);
+  // The shape is far from rest: its tangent is not the rest stiffness (the geometric terms and
+  // rotated frames are in it), so the comparison above covers them.
+  CorotationalState rest = rod.MakeState();
+  rod.Evaluate(no_loads, 1.0, true, &rest);
+  double change = 0.0;
+  for (int b = 0; b < full.num_blocks(); ++b) {
+    change = std::max(change, (full.diag(b) - rest.tangent.diag(b)).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(change, 1e-2 * largest);
 }
 
 }  // namespace

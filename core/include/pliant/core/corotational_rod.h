@@ -47,6 +47,20 @@ struct CorotationalOptions {
 
 /// Configuration and scratch of a co-rotational rod (the state of a run). Positions and rotations
 /// are in the handle frame; node 0 stays clamped at its rest pose.
+namespace internal {
+/// What the co-rotational element's tangent needs from its force evaluation (frame axes, the
+/// nodal images q of the rest e2 axis, local rotations and their T_s^-1, local and end moments,
+/// the spin map's parts), kept per element by CorotationalRod::Evaluate so that
+/// CorotationalRod::AssembleTangent can add the tangent of an evaluated shape without
+/// evaluating it again.
+struct CorotationalElementKinematics {
+  Eigen::Vector3d r1, r2, r3, q1, q2, q, th1, th2, a1, a2, mu, h_u1, s1, s2;
+  Eigen::Matrix3d rr, ti1, ti2, g0;
+  Eigen::Matrix<double, 6, 1> mbar;
+  double inv_l = 0.0, qx = 0.0, qy = 0.0, qz = 0.0, eta = 0.0, c = 0.0, n_axial = 0.0;
+};
+}  // namespace internal
+
 struct CorotationalState {
   /// (num_nodes) displacements from the rest positions (m): the primary unknowns, so that
   /// element stretches keep full relative precision under small loads.
@@ -67,6 +81,8 @@ struct CorotationalState {
   std::vector<double> chord_length;    ///< (num_elements) current chord lengths (m).
   std::vector<double> stretch;         ///< (num_elements) chord length - rest length (m).
   Eigen::Matrix<double, 6, 1> clamp_force = Eigen::Matrix<double, 6, 1>::Zero();  ///< internal force at node 0.
+  /// (num_elements) of the last Evaluate(), for AssembleTangent().
+  std::vector<internal::CorotationalElementKinematics> kinematics;
 };
 
 /// One Newton iteration's outcome.
@@ -105,6 +121,11 @@ class CorotationalRod {
   /// scaled) and stores the normwise backward error in state->backward_error.
   double Evaluate(const std::vector<LoadDef>& loads, double lambda, bool tangent,
                   CorotationalState* state) const;
+  /// The tangent of the shape last evaluated: state->tangent set to what Evaluate() with
+  /// `tangent` would assemble, to the bit, from the element kinematics that evaluation kept.
+  /// The caller must not have changed the shape since (a force-only evaluation followed by the
+  /// decision that a Newton step is needed after all: the forces are not evaluated twice).
+  void AssembleTangent(CorotationalState* state) const;
 
   /// Fills `out` (world frame of `handle`) from `state`.
   void Fill(const CorotationalState& state, const Pose& handle, RodSolution* out) const;
