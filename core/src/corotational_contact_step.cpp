@@ -169,6 +169,7 @@ struct Slot {
   Vector3d to_object_m = Vector3d::Zero();
   double radius = 0.0;
   bool resampled = false;
+  bool pressed_last = false;  // active at the last evaluation of this tick (EvaluateContacts)
   Matrix3d curvature_h = Matrix3d::Zero();
   Vector3d distance_gradient_h = Vector3d::Zero();  // d distance / d x of the last sample
   // Last evaluation.
@@ -412,14 +413,17 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
       // (d <= 0: the nearest surface is untrustworthy past a wall's medial surface) or outside the
       // blocks.
       // The derivatives only for a contact that presses (a few of them): a second, full sample.
+      // A contact that pressed at the last evaluation most likely presses again: its one sample
+      // takes the derivatives at once (Sample returns the same distance and normal with them).
       DistanceSample ds;
       const Vector3d x_o = c.to_object * c.x_h + c.to_object_m;
-      if (c.field->Sample(x_o, &ds) && ds.distance_m > 0.0) {
+      const bool with_derivatives = c.pressed_last || (freeze && c.frozen_on);
+      if (c.field->Sample(x_o, &ds, with_derivatives) && ds.distance_m > 0.0) {
         c.n_h = c.to_object.transpose() * ds.normal;
         c.plane_h = c.radius - ds.distance_m + c.n_h.dot(c.x_h);
         c.resampled = true;
         if (c.k_n * (c.radius - ds.distance_m) - c.b_hat > 0.0 || (freeze && c.frozen_on)) {
-          c.field->Sample(x_o, &ds, true);
+          if (!with_derivatives) c.field->Sample(x_o, &ds, true);
           c.curvature_h = c.to_object.transpose() * ds.normal_jacobian * c.to_object;
           c.distance_gradient_h = c.to_object.transpose() * ds.distance_gradient;
         } else {
@@ -437,6 +441,7 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     c.on_cone = false;
     c.tangential_h.setZero();
     c.active = freeze ? c.frozen_on : ln > 0.0;
+    c.pressed_last = c.active;
     if (!c.active) {
       c.lambda_n = 0.0;
       c.force_h.setZero();
@@ -736,6 +741,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     sl.anchor_h = rot.transpose() * (sl.anchor_w - pos);
     sl.field = nullptr;
     sl.resampled = false;
+    sl.pressed_last = false;
     const CollisionObject& object = m.objects[c.object];
     if (c.field_side == 0 && !c.persisted && object.field != nullptr) {
       // object <- handle: x_o = R_o^T (rot x_h + pos - p_o).
