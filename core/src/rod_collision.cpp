@@ -29,7 +29,59 @@ Status MakeCollisionBody(TriangleMesh mesh, bool closed, CollisionBody* out) {
   out->bvh.Build(out->mesh);
   out->sphere = RitterSphere(out->mesh.vertices_m);
   out->closed = closed;
+  // Smooth vertices (design note, 9): every face within kSmoothVertexAngleRad of the pseudo-normal.
+  const TriangleMesh& m = out->mesh;
+  out->smooth_vertex.assign(m.vertices_m.size(), 1);
+  for (std::size_t t = 0; t < nt; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = m.triangles[t][k];
+      if (!(m.face_normals[t].dot(m.vertex_normals[v]) >= kSmoothVertexCos)) out->smooth_vertex[v] = 0;
+    }
+  }
   return Status::Ok();
+}
+
+bool ShadedContactNormal(const CollisionBody& body, int triangle, TriangleFeature feature,
+                         int feature_index, const Eigen::Vector3d& point_on_mesh_m,
+                         Eigen::Vector3d* normal) {
+  const TriangleMesh& mesh = body.mesh;
+  if (triangle < 0 || triangle >= mesh.num_triangles() ||
+      body.smooth_vertex.size() != mesh.vertices_m.size() ||
+      mesh.face_normals.size() != mesh.triangles.size() ||
+      mesh.vertex_normals.size() != mesh.vertices_m.size() || feature_index < 0 ||
+      feature_index > 2) {
+    return false;
+  }
+  const Eigen::Vector3i& tri = mesh.triangles[triangle];
+  const bool smooth[3] = {body.smooth_vertex[tri[0]] != 0, body.smooth_vertex[tri[1]] != 0,
+                          body.smooth_vertex[tri[2]] != 0};
+  // Sharp features keep the exact rule: the capsule rounds them.
+  if (feature == TriangleFeature::kEdge &&
+      !(smooth[feature_index] && smooth[(feature_index + 1) % 3])) {
+    return false;
+  }
+  if (feature == TriangleFeature::kVertex && !smooth[feature_index]) return false;
+  const Eigen::Vector3d& fn = mesh.face_normals[triangle];
+  // Barycentric coordinates of the point (on the triangle up to round-off), clamped and summed to 1.
+  const Eigen::Vector3d& a = mesh.vertices_m[tri[0]];
+  const Eigen::Vector3d& b = mesh.vertices_m[tri[1]];
+  const Eigen::Vector3d& c = mesh.vertices_m[tri[2]];
+  const Eigen::Vector3d n = (b - a).cross(c - a);
+  const double n2 = n.squaredNorm();
+  if (!(n2 > 0.0)) return false;
+  double w[3] = {std::max(0.0, n.dot((c - b).cross(point_on_mesh_m - b)) / n2),
+                 std::max(0.0, n.dot((a - c).cross(point_on_mesh_m - c)) / n2),
+                 std::max(0.0, n.dot((b - a).cross(point_on_mesh_m - a)) / n2)};
+  const double sum = w[0] + w[1] + w[2];
+  if (!(sum > 0.0)) return false;
+  Eigen::Vector3d ns = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) ns += (w[k] / sum) * (smooth[k] ? mesh.vertex_normals[tri[k]] : fn);
+  // Every corner normal lies within kSmoothVertexAngleRad of the face normal, so the sum is at
+  // least cos(22.5 deg) long.
+  const double len = ns.norm();
+  if (!(len > 0.5) || !ns.allFinite()) return false;
+  *normal = ns / len;
+  return true;
 }
 
 RodCapsules MakeRodCapsules(const RodModel& model) {
@@ -493,9 +545,8 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
         for (int i = neighbour_begin; i < neighbour_begin + num_neighbours; ++i) {
           const Eigen::Vector3d x = neighbour_x(i);
           const bool inside = !at_node(x) && (x - neighbour_a).norm() > merge_distance;
-          const RodContact& c = (*contacts)[i];
           if (redundant_given(cp.penetration_depth_m, cp.normal, x, inside, current_[i].normal,
-                              c.penetration_depth_m)) {
+                              current_[i].penetration_depth_m)) {
             ++stats->redundant_node_contacts;
             const std::uint64_t k = keep_key(current_[i].key, key);
             (*contacts)[i].key = k;
@@ -576,7 +627,7 @@ void RodCollider::CollideElement(const CollisionObject& object, int object_index
       for (Pending& p : pending_) {
         const Eigen::Vector3d& x = p.cp.point_on_segment_m;
         const bool inside = !at_node(x) && (x - cap.b_m).norm() > merge_distance;
-        if (redundant_given(a.penetration_depth_m, m.normal, x, inside, p.cp.normal,
+        if (redundant_given(m.penetration_depth_m, m.normal, x, inside, p.cp.normal,
                             p.cp.penetration_depth_m)) {
           p.key = keep_key(p.key, m.key);
           redundant = true;
@@ -619,6 +670,17 @@ void RodCollider::WritePending(const CollisionObject& object, int object_index, 
     c.point_on_mesh_m = rot * p.cp.point_on_mesh_m + pos;
     c.normal = rot * p.cp.normal;
     c.penetration_depth_m = p.cp.penetration_depth_m;
+    Eigen::Vector3d shaded;
+    if (options_.force_shading && !p.field && !p.swept && !p.persisted && object.body != nullptr &&
+        ShadedContactNormal(*object.body, p.cp.triangle, p.cp.feature, p.cp.feature_index,
+                            p.cp.point_on_mesh_m, &shaded)) {
+      // 9. The shaded plane through the mesh point: the depth of the axis point along n_s.
+      const double t = p.cp.segment_t;
+      const double radius = (1.0 - t) * rod.radius_a_m[e] + t * rod.radius_b_m[e];
+      c.normal = rot * shaded;
+      c.penetration_depth_m =
+          radius - shaded.dot(p.cp.point_on_segment_m - p.cp.point_on_mesh_m);
+    }
     c.triangle = p.cp.triangle;
     c.feature = p.cp.feature;
     c.feature_index = p.cp.feature_index;

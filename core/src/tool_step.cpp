@@ -134,6 +134,7 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
     RodContactStepDef step_def;
     step_def.collision.margin_m = def.margin_m;
     step_def.collision.method = def.collision;
+    step_def.collision.force_shading = def.force_shading;
     step_def.contact.max_contacts = def.max_contacts;
     step_def.contact.scheme = def.scheme;
     step_def.contact.tangential_stiffness_ratio = def.tangential_stiffness_ratio;
@@ -152,6 +153,7 @@ Status ToolStep::Create(const RodDef& rod, std::vector<CollisionObject> objects,
     CorotationalContactStepDef step_def;
     step_def.collision.margin_m = def.margin_m;
     step_def.collision.method = def.collision;
+    step_def.collision.force_shading = def.force_shading;
     step_def.max_contacts = def.max_contacts;
     step_def.newton_iterations = def.newton_iterations;
     step_def.refactor_every = def.refactor_every;

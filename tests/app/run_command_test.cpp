@@ -155,6 +155,22 @@ TEST_F(RunCommand, MarginOverridesTheScenes) {
   EXPECT_NE(narrow["trace_hash"], base["trace_hash"]);
 }
 
+TEST_F(RunCommand, ForceShadingIsAnOptionThatChangesTheCanalTrace) {
+  // --force-shading (rod_collision.h, note 9) is off unless asked for, the report says which, and
+  // in the canal (a curved, finely meshed wall) the same poses then give another trace.
+  const std::string trace = (dir_ / "poses.csv").string();
+  const nlohmann::json exact = RunJson({"canal_niti", "--model", "linear", "--device", "scripted",
+                                        "--max-ticks", "6000", "--trace", trace});
+  const nlohmann::json shaded = RunJson({"canal_niti", "--model", "linear", "--replay", trace,
+                                         "--force-shading"});
+  ASSERT_FALSE(exact.is_null());
+  ASSERT_FALSE(shaded.is_null());
+  EXPECT_EQ(exact["force_shading"], false);
+  EXPECT_EQ(shaded["force_shading"], true);
+  EXPECT_EQ(shaded["ticks"], exact["ticks"]);
+  EXPECT_NE(shaded["trace_hash"], exact["trace_hash"]);
+}
+
 TEST_F(RunCommand, CollisionOverridesTheScenes) {
   // --collision distance_field bakes the canal tooth's field and runs it; the report names the
   // method; the same poses give another trace than the exact query's, and a second run the same.

@@ -224,6 +224,106 @@ TEST(RodCollision, RodInVGrooveGetsTwoContactsWithClosedFormNormalsAndDepths) {
   }
 }
 
+// ---- force shading (design note, 9) --------------------------------------------------------
+
+// The contacts of `rod` against `scene` with force shading on or off.
+std::vector<RodContact> CollideShaded(const Scene& scene, const RodCapsules& rod, bool shading) {
+  RodCollisionOptions o;
+  o.force_shading = shading;
+  RodCollider c = MakeCollider(static_cast<int>(rod.radius_a_m.size()),
+                               static_cast<int>(scene.objects.size()), o);
+  std::vector<RodContact> contacts;
+  c.Collide(scene.objects, rod, &contacts, nullptr);
+  return contacts;
+}
+
+TEST(ForceShading, AShallowCreaseGivesTheInterpolatedNormalInClosedForm) {
+  // A V-groove whose walls rise at alpha = 3.75 degrees (the vessel wall's crease): every vertex
+  // is smooth, the bottom line's pseudo-normal is +z and the other lines' the wall normal, so on
+  // the first row of cells (0 <= s <= hs from the bottom along wall A) the shaded normal is
+  // normalize((1 - s/hs) z + (s/hs) n_A) in closed form, s = y0 cos(alpha) + h sin(alpha) for an
+  // axis at (y0, h). The exact normal is n_A or n_B, so it jumps by 2 sin(alpha) in y where the
+  // axis crosses the bisector y = 0; shaded, the jump is (s/hs) of that.
+  const double alpha = 3.75 * kPi / 180.0, hs = 0.5 * kMm;
+  Scene scene;
+  scene.Add(VGroove(alpha, 10, 6, kMm, hs), false);
+  EXPECT_EQ(std::count(scene.bodies[0]->smooth_vertex.begin(), scene.bodies[0]->smooth_vertex.end(), 1),
+            static_cast<long>(scene.bodies[0]->mesh.vertices_m.size()));
+  const double r = 0.35 * kMm, h = 0.32 * kMm;
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  double exact_jump = 0.0, shaded_jump = 0.0;
+  for (double y0 : {-0.04 * kMm, -1e-7, 1e-7, 0.04 * kMm}) {
+    SCOPED_TRACE(y0);
+    const RodCapsules rod = StraightRod({2.1 * kMm, y0, h}, {7.9 * kMm, y0, h}, 1, r);
+    const std::vector<RodContact> exact = CollideShaded(scene, rod, false);
+    const std::vector<RodContact> shaded = CollideShaded(scene, rod, true);
+    ASSERT_EQ(exact.size(), 1u);
+    ASSERT_EQ(shaded.size(), 1u);
+    const double side = y0 > 0.0 ? 1.0 : -1.0;  // wall A (y > 0) or B
+    const Eigen::Vector3d n_wall(0, -side * std::sin(alpha), std::cos(alpha));
+    const double d = h * std::cos(alpha) - std::abs(y0) * std::sin(alpha);
+    EXPECT_LE((exact[0].normal - n_wall).norm(), kNormalTol);
+    EXPECT_NEAR(exact[0].penetration_depth_m, r - d, kDepthTol);
+    const double s = std::abs(y0) * std::cos(alpha) + h * std::sin(alpha);
+    ASSERT_LT(s, hs);
+    const Eigen::Vector3d n_s = ((1.0 - s / hs) * z + (s / hs) * n_wall).normalized();
+    EXPECT_LE((shaded[0].normal - n_s).norm(), kNormalTol);
+    // The shaded plane through the same mesh point: depth r - n_s . (x - c), x - c = d n_wall.
+    EXPECT_LE((shaded[0].point_on_mesh_m - exact[0].point_on_mesh_m).norm(), kDepthTol);
+    EXPECT_NEAR(shaded[0].penetration_depth_m, r - d * n_s.dot(n_wall), kDepthTol);
+    EXPECT_NEAR(shaded[0].penetration_depth_m,
+                r - n_s.dot(shaded[0].point_on_rod_m - shaded[0].point_on_mesh_m), kDepthTol);
+    if (std::abs(y0) < 1e-6) {
+      exact_jump = std::max(exact_jump, 2.0 * std::abs(exact[0].normal.y()));
+      shaded_jump = std::max(shaded_jump, 2.0 * std::abs(shaded[0].normal.y()));
+    }
+  }
+  // Across the bisector: 2 sin(alpha) = 0.131 exact, 2 (s/hs) sin(alpha) = 0.0055 shaded.
+  EXPECT_NEAR(exact_jump, 2.0 * std::sin(alpha), 1e-8);
+  EXPECT_LT(shaded_jump, 0.05 * exact_jump);
+}
+
+TEST(ForceShading, FlatPatchesAndSharpEdgesKeepTheExactContact) {
+  const double r = 0.3 * kMm;
+  // A flat grid: every vertex pseudo-normal is the face normal, so shading changes nothing but
+  // round-off. A tilted element, one contact per element.
+  {
+    Scene scene;
+    scene.Add(FlatGrid(20, 0.5 * kMm), false);
+    const RodCapsules rod = StraightRod({2 * kMm, 3 * kMm, 0.2 * kMm}, {7 * kMm, 4 * kMm, 0.35 * kMm}, 3, r);
+    const std::vector<RodContact> exact = CollideShaded(scene, rod, false);
+    const std::vector<RodContact> shaded = CollideShaded(scene, rod, true);
+    ASSERT_EQ(exact.size(), shaded.size());
+    ASSERT_FALSE(exact.empty());
+    for (size_t i = 0; i < exact.size(); ++i) {
+      EXPECT_LE((shaded[i].normal - exact[i].normal).norm(), kNormalTol) << i;
+      EXPECT_NEAR(shaded[i].penetration_depth_m, exact[i].penetration_depth_m, kDepthTol) << i;
+    }
+  }
+  // A box: its vertices are sharp (faces at 90 degrees), so a contact over a face keeps the face
+  // normal, and one in an edge's region keeps the exact direction (x - c) / d around the edge.
+  Scene scene;
+  scene.Add(Box(Eigen::Vector3d(5 * kMm, 5 * kMm, 5 * kMm)), true);
+  EXPECT_EQ(std::count(scene.bodies[0]->smooth_vertex.begin(), scene.bodies[0]->smooth_vertex.end(), 1), 0);
+  for (double x : {4.0 * kMm, 5.1 * kMm}) {
+    SCOPED_TRACE(x);
+    const RodCapsules rod = StraightRod({x, -1 * kMm, 5 * kMm + 0.2 * kMm}, {x, 1 * kMm, 5 * kMm + 0.2 * kMm}, 1, r);
+    const std::vector<RodContact> exact = CollideShaded(scene, rod, false);
+    const std::vector<RodContact> shaded = CollideShaded(scene, rod, true);
+    ASSERT_EQ(exact.size(), 1u);
+    ASSERT_EQ(shaded.size(), 1u);
+    EXPECT_EQ(exact[0].feature, x > 5 * kMm ? TriangleFeature::kEdge : TriangleFeature::kFace);
+    EXPECT_LE((shaded[0].normal - exact[0].normal).norm(), kNormalTol);
+    EXPECT_NEAR(shaded[0].penetration_depth_m, exact[0].penetration_depth_m, kDepthTol);
+  }
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  EXPECT_FALSE(ShadedContactNormal(*scene.bodies[0], 0, TriangleFeature::kEdge, 0, Eigen::Vector3d::Zero(), &n));
+  EXPECT_FALSE(ShadedContactNormal(*scene.bodies[0], 0, TriangleFeature::kVertex, 1, Eigen::Vector3d::Zero(), &n));
+  EXPECT_FALSE(ShadedContactNormal(*scene.bodies[0], -1, TriangleFeature::kFace, 0, Eigen::Vector3d::Zero(), &n));
+  // Off by default, in the collider and in the tick.
+  EXPECT_FALSE(RodCollisionOptions().force_shading);
+}
+
 // Slides a one-element rod along `path` (positions of its centre) and checks, per step: exactly
 // one contact; normal change <= 2 |delta| / min(d, d_prev) (capsule_mesh_query.h) + 1e-10
 // (round-off of the closest point, ~1e-13 m over d ~ 1e-4 m); depth change <= |delta| + 1e-15

@@ -90,6 +90,37 @@
 ///     which of two coincident contacts is kept does not change the force.
 ///  8. Capacities: max_contacts_per_element per (object, element), max_contacts per tick; what does
 ///     not fit is counted (dropped_element_contacts, dropped_contacts).
+///  9. Force shading (RodCollisionOptions::force_shading, off by default; Morgenbesser &
+///     Srinivasan 1996, "Force shading for haptic shape perception"): the contacts of steps 2-6
+///     that the query found (not swept, not persisted) are written on the shaded plane through
+///     their mesh point c: normal n_s = ShadedContactNormal (the vertex pseudo-normals of the
+///     triangle's smooth corners, its face normal at sharp ones, interpolated at c's barycentric
+///     coordinates), depth r(t) - n_s . (x - c); both solvers hold that plane for the tick. Why it
+///     was tried: a tick's contact plane is fixed while the rod moves on it, and the exact normal
+///     is constant on a facet and turns by the dihedral angle at an edge. In vessel_probe
+///     (co-rotational, 20 elements) a probe tip pressed into a 7.5-degree crease of the vessel
+///     wall found one facet's plane at one tick, slid across the crease along it (+-20 um), and
+///     found the other facet's at the next, every tick; 4 122 of the 4 154 ticks that ran
+///     recovery iterations were ticks in which a contact changed triangle. n_s is continuous
+///     across an edge between smooth vertices, so the crease's two planes agree but for the
+///     normal's change over the slide. A smooth vertex has every face within
+///     kSmoothVertexAngleRad of its pseudo-normal (any two within the query's one-patch angle);
+///     at a sharp vertex the face normal is kept, and an edge or vertex feature with a sharp end
+///     keeps the exact rule, so box edges, cusps and cavity margins are unchanged, as is a flat
+///     patch (to round-off). Not shaded: field contacts (their normal is the interpolated
+///     gradient already), persisted planes (they keep the entry side) and swept contacts.
+///     Measured (pliant run, every shipped scene x both models x 10/20/50 elements, 38 runs; docs/
+///     PERFORMANCE.md): recovery ticks 28 775 -> 7 213, canal_niti's peak force at 20 elements
+///     co-rotational 0.78 -> 0.42 N and its two faults gone; but vessel_probe co-rotational gains
+///     an implausible-force fault at 10, 20 and 50 elements (a guidewire whose recovery moved it
+///     a millimetre into walls the tick had not collided), the intermediate model between
+///     collisions loses accuracy (a shaded plane kept for k ticks drifts off the facet it stands
+///     on: ToolStep.CollideEveryTradesForceErrorForCollisionCalls fails), and the normal turns
+///     faster than the exact rule's 2 |delta| / d bound near a vertex. Hence off until those are
+///     solved. Rejected alternatives: a second contact at a concave crease (the query's one-patch
+///     rule merges facets within 45 degrees, as it must on a finely meshed curved wall);
+///     re-querying the mesh at every Newton iterate (a collision per iteration, and Newton then
+///     cycles between the facets across the crease).
 /// Continuity: a contact of (2) appears at depth -margin (0 with no margin) and its normal obeys
 /// the bound of capsule_mesh_query.h; a persisted plane continues the depth of the flat face it
 /// left. Limits: the sideways sweep is sampled, so a feature narrower than the sample spacing (2 r)
@@ -128,7 +159,28 @@ struct CollisionBody {
   TriangleBvh bvh;         ///< built from mesh.
   BoundingSphere sphere;   ///< around mesh, object frame.
   bool closed = true;      ///< false: open surface, one-sided contact.
+  /// (num_vertices) 1 where every face at the vertex lies within kSmoothVertexAngleRad of its
+  /// pseudo-normal (a smooth vertex, shaded by it: design note, 9), else 0. Filled by
+  /// MakeCollisionBody; a body without it (wrong size) is not shaded.
+  std::vector<unsigned char> smooth_vertex;
 };
+
+/// A vertex is smooth when every face at it lies within this angle (rad, 22.5 degrees) of the
+/// vertex pseudo-normal: then any two of its faces lie within kSeparateNormalAngleRad, the angle
+/// within which the capsule query treats facets as one patch.
+constexpr double kSmoothVertexAngleRad = 0.5 * kSeparateNormalAngleRad;
+/// cos(kSmoothVertexAngleRad).
+constexpr double kSmoothVertexCos = 0.9238795325112867;
+
+/// The shaded normal (object frame, unit) at `point_on_mesh_m` (object frame, on `triangle`) for
+/// the closest feature `feature`/`feature_index` (design note, 9): the triangle's corner normals
+/// (a smooth corner's vertex pseudo-normal, a sharp corner's face normal) interpolated at the
+/// point's barycentric coordinates (clamped to the triangle) and normalised. Returns false, and
+/// leaves `normal` alone, where the exact rule stays: an edge with a sharp end, a sharp vertex,
+/// a body without smooth_vertex, or an index out of range.
+bool ShadedContactNormal(const CollisionBody& body, int triangle, TriangleFeature feature,
+                         int feature_index, const Eigen::Vector3d& point_on_mesh_m,
+                         Eigen::Vector3d* normal);
 
 /// Builds the BVH and sphere of `mesh` (passed MakeTriangleMesh) into `out`. Allocates.
 Status MakeCollisionBody(TriangleMesh mesh, bool closed, CollisionBody* out);
@@ -249,6 +301,9 @@ struct RodCollisionOptions {
   /// The exact query, or the distance field where an object has one (design note of
   /// RodCollider::CollideElementField).
   CollisionMethod method = CollisionMethod::kExact;
+  /// Write the exact query's contacts on their shaded planes (design note, 9): a measured
+  /// option, off by default. Off: the exact closest-feature normal and depth.
+  bool force_shading = false;
 };
 
 /// Counters of one Collide call.

@@ -54,6 +54,8 @@ struct ToolStepDef {
   CollisionMethod collision = CollisionMethod::kExact;
   /// The field's resolution, for bodies whose object carries no field yet (Create bakes those).
   DistanceFieldOptions field;
+  /// Exact contacts on shaded planes (rod_collision.h, design note 9): a measured option, off.
+  bool force_shading = false;
 };
 
 /// The largest handle force a scene can physically produce (N): the contact stiffness times the
