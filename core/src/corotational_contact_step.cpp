@@ -204,7 +204,6 @@ struct CorotationalContactStep::Impl {
   // frozen (a contact pressed then keeps its spring even at a negative gap, one that was not stays
   // off), which makes the tick's problem smooth; set per tick.
   bool freeze = false;
-  int last_tick_steps = -1;  // Newton steps of the last tick (-1: none yet)
   bool last_recovered = false;  // the last tick ran recovery iterations
   int restarts_in_row = 0;        // consecutive implausible ticks (the second restarts from rest)
   int held_in_row = 0;            // consecutive held ticks
@@ -786,13 +785,14 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     // A chord step may follow (kChordContraction): a factor of this tick, same pressed set.
     const bool may_chord = factored_this_tick && !recovering && !m.last_recovered && s.factor_valid &&
                            signature == m.factor_signature;
-    if (refactor && ((it == 0 && m.last_tick_steps == 0) || (it > 0 && !recovering))) {
-      // Lazy tangent: the forces alone first, the tangent only if a step is needed after all.
-      // At the first iteration when last tick needed no step (a free rod carried rigidly by the
-      // handle, a held press); after a full Newton step with a fresh tangent (outside recovery),
-      // which usually converges: a tangent assembled for a converged shape is thrown away (at 20
-      // elements about 20 us of the tick; the force evaluation it costs otherwise is about a
-      // third of that). The forces are the same either way, so the answer is the same to the bit.
+    if (refactor) {
+      // Lazy tangent: the forces alone first, the tangent only if a step is needed after all (a
+      // tangent assembled for a shape found converged was thrown away: at 20 elements 14 of the
+      // 20 us of an evaluation with it). The tangent then comes from the element kinematics that
+      // the force evaluation kept (EvaluateAll), so being lazy costs nothing when the step is
+      // needed; it saves the tangent wherever the shape turns out converged, the last iteration
+      // of every recovery among them. The forces are the same either way, so the answer is the
+      // same to the bit.
       rho = m.EvaluateAll(false);
       if (m.Converged(rho)) {
         refactor = false;  // no tangent assembled: nothing to factor
@@ -877,7 +877,6 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     m.cached = false;
     ++iterations;
   }
-  m.last_tick_steps = iterations;
   m.last_recovered = recovering;
   if (recovering) {
     out->solve.flags |= kContactFlagRecovered;
@@ -1016,7 +1015,6 @@ void CorotationalContactStep::Reset() {
   m.have_candidate = false;
   m.held_in_row = 0;
   m.restarts_in_row = 0;
-  m.last_tick_steps = -1;
   m.last_recovered = false;
   m.last_force.setZero();
   m.last_moment.setZero();
