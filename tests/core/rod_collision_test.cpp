@@ -320,7 +320,7 @@ TEST(ForceShading, FlatPatchesAndSharpEdgesKeepTheExactContact) {
   EXPECT_FALSE(ShadedContactNormal(*scene.bodies[0], 0, TriangleFeature::kEdge, 0, Eigen::Vector3d::Zero(), &n));
   EXPECT_FALSE(ShadedContactNormal(*scene.bodies[0], 0, TriangleFeature::kVertex, 1, Eigen::Vector3d::Zero(), &n));
   EXPECT_FALSE(ShadedContactNormal(*scene.bodies[0], -1, TriangleFeature::kFace, 0, Eigen::Vector3d::Zero(), &n));
-  // Off by default, in the collider and in the tick.
+  // Off by default (ToolStepDef::force_shading, the tick's switch, defaults to false too).
   EXPECT_FALSE(RodCollisionOptions().force_shading);
 }
 
