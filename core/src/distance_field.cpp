@@ -85,8 +85,7 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
   };
   struct Slab {
     std::vector<KeptBlock> kept;
-    std::vector<Packed> samples;
-    std::vector<std::int32_t> triangles;
+    std::size_t first_sample = 0;  // of its first kept block in the field's arrays
   };
   std::vector<Slab> slabs(blocks.z());
   RunItems(parallel_for, blocks.z(), [&](int bz) {
@@ -114,19 +113,32 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
                h);
   }
 
-  // 2. The samples of each kept block, per slab. A sample reads only its own block's earlier
-  //    samples, so the slabs are independent.
+  // 2. The blocks numbered in z, then y, then x order (the order of a bake on one thread), and
+  //    the field's arrays sized once: each slab writes its blocks' samples in place.
+  const std::size_t total = static_cast<std::size_t>(kept_blocks) * kPerBlock;
+  f.sample_.resize(total);
+  f.triangle_.resize(total);
+  f.block_origin_.reserve(static_cast<std::size_t>(kept_blocks));
+  for (Slab& slab : slabs) {
+    slab.first_sample = f.block_origin_.size() * kPerBlock;
+    for (const KeptBlock& kb : slab.kept) {
+      f.block_index_[kb.cell] = static_cast<int>(f.block_origin_.size());
+      f.block_origin_.push_back(kb.first);
+    }
+  }
+
+  // 3. The samples of each kept block, per slab. A sample reads only its own block's earlier
+  //    samples, so the slabs are independent, and each writes only its own range of the arrays.
   RunItems(parallel_for, blocks.z(), [&](int bz) {
-    Slab& slab = slabs[bz];
-    slab.samples.reserve(slab.kept.size() * kPerBlock);
-    slab.triangles.reserve(slab.kept.size() * kPerBlock);
+    const Slab& slab = slabs[bz];
     // Per sample of the current block: a lower bound of |d| (exact where searched), an upper bound
     // (infinity for a clamped sample), the sign and the gradient.
     std::vector<double> lower(kPerBlock), upper(kPerBlock);
-    for (const KeptBlock& kb : slab.kept) {
+    for (std::size_t j = 0; j < slab.kept.size(); ++j) {
+      const KeptBlock& kb = slab.kept[j];
       const Eigen::Vector3d& centre = kb.centre;
       const Eigen::Vector3i& first = kb.first;
-      const std::size_t block_base = slab.samples.size();
+      const std::size_t block_base = slab.first_sample + j * kPerBlock;
       for (int z = 0; z < kSide; ++z) {
         for (int y = 0; y < kSide; ++y) {
           for (int x = 0; x < kSide; ++x) {
@@ -141,10 +153,10 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
               // Far from the surface by the neighbour's bound alone: clamped without a search.
               lower[local] = adj_lower - sep;
               upper[local] = std::numeric_limits<double>::infinity();
-              Packed q = slab.samples[block_base + adj];
+              Packed q = f.sample_[block_base + adj];
               q.distance = q.distance < 0.0f ? static_cast<float>(-clamp) : static_cast<float>(clamp);
-              slab.samples.push_back(q);
-              slab.triangles.push_back(slab.triangles[block_base + adj]);
+              f.sample_[block_base + local] = q;
+              f.triangle_[block_base + local] = f.triangle_[block_base + adj];
               continue;
             }
             // The unsigned distance is 1-Lipschitz: the search is bounded by the neighbour's
@@ -172,38 +184,24 @@ Status DistanceField::Bake(const TriangleMesh& mesh, const TriangleBvh& bvh,
               lower[local] = clamp;
               upper[local] = std::numeric_limits<double>::infinity();
               const std::size_t a = block_base + static_cast<std::size_t>(adj);
-              sd = slab.samples[a].distance < 0.0f ? -clamp : clamp;
-              g = Eigen::Vector3d(slab.samples[a].gx, slab.samples[a].gy, slab.samples[a].gz);
-              t = slab.triangles[a];
+              sd = f.sample_[a].distance < 0.0f ? -clamp : clamp;
+              g = Eigen::Vector3d(f.sample_[a].gx, f.sample_[a].gy, f.sample_[a].gz);
+              t = f.triangle_[a];
             } else {
               // Unreachable by the bound above (round-off aside); reads as outside the band.
               lower[local] = reach;
               upper[local] = std::numeric_limits<double>::infinity();
               sd = reach;
             }
-            slab.samples.push_back({static_cast<float>(sd), static_cast<float>(g.x()), static_cast<float>(g.y()),
-                                    static_cast<float>(g.z())});
-            slab.triangles.push_back(t);
+            f.sample_[block_base + local] = {static_cast<float>(sd), static_cast<float>(g.x()),
+                                             static_cast<float>(g.y()), static_cast<float>(g.z())};
+            f.triangle_[block_base + local] = t;
           }
         }
       }
     }
   });
 
-  // 3. The slabs joined in order (z, then y, then x: the order of a bake on one thread).
-  f.sample_.reserve(static_cast<std::size_t>(kept_blocks) * kPerBlock);
-  f.triangle_.reserve(static_cast<std::size_t>(kept_blocks) * kPerBlock);
-  f.block_origin_.reserve(static_cast<std::size_t>(kept_blocks));
-  for (Slab& slab : slabs) {
-    for (const KeptBlock& kb : slab.kept) {
-      f.block_index_[kb.cell] = static_cast<int>(f.block_origin_.size());
-      f.block_origin_.push_back(kb.first);
-    }
-    f.sample_.insert(f.sample_.end(), slab.samples.begin(), slab.samples.end());
-    f.triangle_.insert(f.triangle_.end(), slab.triangles.begin(), slab.triangles.end());
-    std::vector<Packed>().swap(slab.samples);
-    std::vector<std::int32_t>().swap(slab.triangles);
-  }
   *out = std::move(f);
   return Status::Ok();
 }
