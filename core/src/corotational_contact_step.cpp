@@ -169,7 +169,6 @@ struct Slot {
   Vector3d to_object_m = Vector3d::Zero();
   double radius = 0.0;
   bool resampled = false;
-  bool pressed_last = false;  // active at the last evaluation of this tick (EvaluateContacts)
   Matrix3d curvature_h = Matrix3d::Zero();
   Vector3d distance_gradient_h = Vector3d::Zero();  // d distance / d x of the last sample
   // Last evaluation.
@@ -416,7 +415,8 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
       // takes the derivatives at once (Sample returns the same distance and normal with them).
       DistanceSample ds;
       const Vector3d x_o = c.to_object * c.x_h + c.to_object_m;
-      const bool with_derivatives = c.pressed_last || (freeze && c.frozen_on);
+      // (`active` is still the last evaluation's here; Step resets it for each tick's first.)
+      const bool with_derivatives = c.active || (freeze && c.frozen_on);
       if (c.field->Sample(x_o, &ds, with_derivatives) && ds.distance_m > 0.0) {
         c.n_h = c.to_object.transpose() * ds.normal;
         c.plane_h = c.radius - ds.distance_m + c.n_h.dot(c.x_h);
@@ -440,7 +440,6 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
     c.on_cone = false;
     c.tangential_h.setZero();
     c.active = freeze ? c.frozen_on : ln > 0.0;
-    c.pressed_last = c.active;
     if (!c.active) {
       c.lambda_n = 0.0;
       c.force_h.setZero();
@@ -740,7 +739,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     sl.anchor_h = rot.transpose() * (sl.anchor_w - pos);
     sl.field = nullptr;
     sl.resampled = false;
-    sl.pressed_last = false;
+    sl.active = false;
     const CollisionObject& object = m.objects[c.object];
     if (c.field_side == 0 && !c.persisted && object.field != nullptr) {
       // object <- handle: x_o = R_o^T (rot x_h + pos - p_o).

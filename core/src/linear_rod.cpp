@@ -181,8 +181,9 @@ void LinearRod::DenseCompliance(Eigen::MatrixXd* out) const {
 
 template <int B>
 const BlockTridiagonal<B>* LinearRod::stiffness() const {
-  const auto* p = dynamic_cast<const LinearRodImpl<B>*>(impl_.get());
-  return p != nullptr ? &p->k : nullptr;
+  // The impl of a rod with B DOF per node is LinearRodImpl<B> (Create): no RTTI in the tick.
+  if (impl_ == nullptr || impl_->dof != B) return nullptr;
+  return &static_cast<const LinearRodImpl<B>*>(impl_.get())->k;
 }
 template const BlockTridiagonal<5>* LinearRod::stiffness<5>() const;
 template const BlockTridiagonal<6>* LinearRod::stiffness<6>() const;
