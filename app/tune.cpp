@@ -492,8 +492,13 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
                              " ticks (the reference's force is 0: errors relative to it are undefined; "
                              "give more ticks)");
       }
-      // 2. The previous level's model on this level's poses: the change.
+      // 2. The previous level's model on this level's poses: the change. Convergence counts only
+      //    across a doubling: a step shortened by the cap (768 -> 800) changes the force by a
+      //    fraction of what halving h would, so a small change there shows nothing (cavity_molar:
+      //    384 -> 768 changed 3.97 %, 768 -> 800 then 0.64 %, which this rule took for convergence
+      //    until 2026-12-25).
       bool converged = false;
+      const bool doubled = prev_elements > 0 && n >= 2 * prev_elements;
       if (prev_elements > 0) {
         if (cancel != nullptr && cancel->load()) return Status::Error(where + "cancelled");
         const ReplayStats rs = Replay(seq_scene, *settings.script, ReferenceOptionAt(prev_elements), level.poses,
@@ -504,11 +509,6 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
         // agree on a plateau that the contact law leaves once h < P (cavity_exploration: 24 -> 48
         // elements changed 0.16 %, 64 -> 128 then 7.5 %).
         const double h = rod_length_m / static_cast<double>(n);
-        // And only across a doubling: a step shortened by the cap (768 -> 800) changes the force
-        // by a fraction of what halving h would, so a small change there shows nothing
-        // (cavity_molar: 384 -> 768 changed 3.97 %, 768 -> 800 then 0.64 %, which this rule took
-        // for convergence until 2026-12-25).
-        const bool doubled = n >= 2 * prev_elements;
         converged = doubled && row.change < settings.tolerance && !(h > 0.5 * patch_m);
       }
       ref.sequence.push_back(row);
@@ -526,7 +526,7 @@ Status ComputeReference(const LoadedScene& scene, const TuneSettings& settings, 
       if (next <= n) {
         ref.note = "the force still changed by " + Num(100.0 * row.change) + " % at " + std::to_string(n) +
                    " elements, the cap (" + std::to_string(kMaxReferenceElements) + "): not converged";
-        if (row.change < settings.tolerance && n < 2 * prev_prev_elements) {
+        if (row.change < settings.tolerance && !doubled) {
           ref.note = "the force changed by " + Num(100.0 * row.change) + " % from " +
                      std::to_string(prev_prev_elements) + " to " + std::to_string(n) +
                      " elements, a step shortened by the cap (" + std::to_string(kMaxReferenceElements) +

@@ -81,16 +81,11 @@ TEST(SpeedAccuracyTest, EveryOptionOfAScannedMolarAgainstTheReference) {
   EXPECT_EQ(r.reference.sequence.front().elements, 24);
   const int last = r.reference.sequence.back().elements;
   const int before = r.reference.sequence[r.reference.sequence.size() - 2].elements;
-  if (r.reference.converged) {
-    EXPECT_EQ(last, 2 * before);
-    EXPECT_LT(r.reference.sequence.back().change, 0.01);
-  } else {
-    EXPECT_EQ(last, kMaxReferenceElements) << r.reference.note;
-    EXPECT_NE(r.reference.note.find("not converged"), std::string::npos) << r.reference.note;
-  }
   // This slice, as measured (virtual time: the same on every machine): below 1 % only across the
   // step the cap shortened, which the rule does not count.
   EXPECT_FALSE(r.reference.converged);
+  EXPECT_EQ(last, kMaxReferenceElements) << r.reference.note;
+  EXPECT_NE(r.reference.note.find("not converged"), std::string::npos) << r.reference.note;
   EXPECT_EQ(before, 768);
   EXPECT_LT(r.reference.sequence.back().change, 0.01);
   EXPECT_NE(r.reference.note.find("not a doubling"), std::string::npos) << r.reference.note;
