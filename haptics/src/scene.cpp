@@ -823,8 +823,8 @@ Status PrepareDistanceFields(const core::DistanceFieldOptions& requested, Loaded
     const core::CollisionBody& body = *scene->bodies[i];
     if (!body.closed) continue;
     fields[i] = std::make_unique<core::DistanceField>();
-    // On the machine's cores (the same field to the bit as on one): the default scene's 1.2 s
-    // bake is every load's wait.
+    // On the machine's cores (the same field to the bit as on one): every load waits for it
+    // (the default scene: 0.65 s of its 1.00 s load on 2 cores, README).
     Status s;
     try {
       s = core::DistanceField::Bake(body.mesh, body.bvh, options, fields[i].get(), MachineThreads());
