@@ -82,7 +82,7 @@ constexpr const char* kRunUsage =
     "                  [--trace FILE.csv] [--model linear|corotational] [--elements N]\n"
     "                  [--collide-every N] [--refactor-every N] [--newton-iterations N]\n"
     "                  [--margin M] [--collision exact|distance_field] [--field-voxel M]\n"
-    "                  [--force-shading]\n"
+    "                  [--force-shading | --no-force-shading]\n"
     "                  [--adaptive-budget | --fixed-budget] [--max-ticks N] [--json]\n"
     "\n"
     "Runs a scene headless: the stylus script drives the device, the servo loop steps the\n"
@@ -122,8 +122,9 @@ constexpr const char* kRunUsage =
     "  --field-voxel M       the field's grid spacing (m, 1e-6..1e-3, default: the scene's or\n"
     "                        0.0001); with --collision distance_field\n"
     "  --force-shading       exact contacts on shaded planes (the vertex normals of smooth\n"
-    "                        patches interpolated at the contact point; rod_collision.h, note 9):\n"
-    "                        a measured option, off by default (docs/PERFORMANCE.md)\n"
+    "                        patches interpolated at the contact point; rod_collision.h, note 9);\n"
+    "                        --no-force-shading the exact normals (default: the scene's\n"
+    "                        simulation.force_shading; the lumen scenes ship it on)\n"
     "  --adaptive-budget     collide less often when the tick runs over budget (real time:\n"
     "                        on by default); --fixed-budget keeps the scene's interval\n"
     "  --max-ticks N         stop after N ticks\n"
@@ -150,7 +151,7 @@ struct RunArgs {
   double margin_m = -1.0;  // < 0: the scene's
   long long max_ticks = -1;
   bool json = false;
-  bool force_shading = false;
+  int force_shading = -1;  // -1 the scene's, 0 off, 1 on
 };
 
 // A shipped asset by name, or the path as given.
@@ -165,7 +166,8 @@ int ParseArgs(const std::vector<std::string>& args, RunArgs* a) {
       return kExitOk;
     }
     if (arg == "--json") { a->json = true; continue; }
-    if (arg == "--force-shading") { a->force_shading = true; continue; }
+    if (arg == "--force-shading") { a->force_shading = 1; continue; }
+    if (arg == "--no-force-shading") { a->force_shading = 0; continue; }
     if (arg == "--virtual-time" || arg == "--realtime") {
       const int want = arg == "--realtime";
       if (a->realtime != -1 && a->realtime != want) return Usage("--virtual-time and --realtime exclude each other");
@@ -340,7 +342,7 @@ int RunRunCommand(const std::vector<std::string>& argv) {
   if (a.margin_m >= 0.0) sim.margin_m = a.margin_m;
   if (a.collision == "exact") sim.collision = core::CollisionMethod::kExact;
   if (a.collision == "distance_field") sim.collision = core::CollisionMethod::kDistanceField;
-  if (a.force_shading) sim.force_shading = true;
+  if (a.force_shading >= 0) sim.force_shading = a.force_shading == 1;
   if (a.field_voxel_m > 0.0) {
     if (sim.collision != core::CollisionMethod::kDistanceField)
       return Usage("--field-voxel is a setting of the distance field: add --collision distance_field");

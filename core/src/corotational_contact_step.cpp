@@ -41,6 +41,32 @@
 // residual and contact states belong to the shape that is output; the next tick starts from that
 // evaluation (internal forces in the handle frame do not depend on the pose) unless it re-factors.
 //
+// Reach (issue 13). On a tick that collides, no node moves farther than the collision margin from
+// the shape the collider looked at: a Newton step that would take one beyond is shortened to end on
+// that sphere. Why: the collider reports every wall within radius + margin of the collided
+// capsules, so within the margin the contact set is complete, and beyond it the rod meets walls
+// nobody told it about. Without the bound, recovery iterations in a lumen moved the rod up to 4 mm
+// in one tick (the step limit is 5 % of the rod per iteration), the next collision found it deep
+// in walls it had not seen, and Newton from there often did not recover: vessel_navigation without
+// friction at 120 elements (the scripted stylus) jumped to 15 contacts 1.6 mm deep, held 10 ticks
+// and faulted; vessel_probe at 240 elements faulted on 5 119 ticks; with force shading on,
+// vessel_probe faulted at 10, 20 and 50 elements (docs/PERFORMANCE.md). A step shortened once and
+// followed by one that comes back inside is Newton overshooting, and goes on. A second shortened
+// step in a row ends the tick in transit (kContactFlagTransit: not in balance; no recovery, no
+// hold): the next tick collides the shape it reached, so a rod that snaps through moves at most a
+// margin a tick (0.1 mm: 0.1 m/s) with its contacts known.
+//
+// A transit can alternate: contact planes fixed for the tick overshoot a curved wall (the file's
+// tip in the canal's rounded end went +-0.1 mm sideways every tick, a period-2 cycle at a residual
+// of 1). So the reach is a trust region across ticks: halved (down to kMinReachScale) when a
+// transit's way turns back against the last one's (the nodes' moves have a negative sum of dot
+// products), doubled back up to the margin on any other colliding tick. The cycle then damps to a
+// converged tick (canal_niti, 20 elements: 290 warned ticks against 1 484 with a fixed reach).
+// kMaxTransitTicks in a row lift the bound for one tick. Every dental scene's rod moves less than
+// 0.05 mm within a tick, so the bound never acts there (their traces are unchanged to the bit);
+// between collisions the intermediate model keeps its planes and the bound does not apply (the
+// motion there is the handle's). With margin 0 there is no reach to keep to, and no bound.
+//
 // Between collisions (collide_every > 1) the contacts of the last collision are kept with their
 // world plane (point_on_mesh, normal) and element/segment_t, and the depth is that of the tangent
 // plane at the current shape (objects are static): the intermediate model. Exact for a flat patch.
@@ -132,6 +158,12 @@ constexpr int kFreeRecoveryIterations = 4;
 // guidewire's contacts flip between lumen facets, ran into 10 held ticks in a row and one
 // implausible_force fault at 4.17 s. refactor_every still bounds a factor's age across ticks.
 constexpr double kChordContraction = 0.25;
+// Transit ticks (the design note's Reach) in a row before one tick runs without the bound: 0.1 s,
+// 10 mm of travel at the default 0.1 mm margin, farther than any shipped rod snaps.
+constexpr int kMaxTransitTicks = 100;
+// The smallest reach, as a fraction of the margin, that halving on reversals goes down to (1.6 um at
+// the default 0.1 mm margin: below the simulated device's 23 um encoder step).
+constexpr double kMinReachScale = 1.0 / 64.0;
 
 // A contact remembered from last tick, by key.
 struct Record {
@@ -203,9 +235,17 @@ struct CorotationalContactStep::Impl {
   // frozen (a contact pressed then keeps its spring even at a negative gap, one that was not stays
   // off), which makes the tick's problem smooth; set per tick.
   bool freeze = false;
+  // A held tick's retry: every pressed contact sticks on its spring, without the Coulomb cone
+  // (see Step, the held tick). Set per tick.
+  bool stick_only = false;
   bool last_recovered = false;  // the last tick ran recovery iterations
   int restarts_in_row = 0;        // consecutive implausible ticks (the second restarts from rest)
   int held_in_row = 0;            // consecutive held ticks
+  int transit_in_row = 0;         // consecutive transit ticks (the design note's Reach)
+  double reach_scale = 1.0;       // the reach over the margin, in [kMinReachScale, 1] (Reach)
+  // Node positions (handle frame): the shape the collider looked at this tick, before the last
+  // Newton step, and each node's way from its collided position in the last transit tick.
+  std::vector<Vector3d> collided_position, before_step_position, last_transit_move;
   Vector3d last_force = Vector3d::Zero(), last_moment = Vector3d::Zero();  // last accepted raw (N, N m)
   RodContactWarnings warnings;
   // Contacts of this tick and the history by key (prev sorted through `order`).
@@ -373,6 +413,9 @@ Status CorotationalContactStep::Create(const CorotationalRod& rod,
   impl->candidate_displacement = impl->state.displacement_m;
   impl->candidate_position = impl->state.position_m;
   impl->candidate_rotation = impl->state.rotation;
+  impl->collided_position = impl->state.position_m;
+  impl->before_step_position = impl->state.position_m;
+  impl->last_transit_move = impl->state.position_m;
   impl->objects = std::move(objects);
   out->impl_ = std::move(impl);
   return Status::Ok();
@@ -464,7 +507,7 @@ std::uint64_t CorotationalContactStep::Impl::EvaluateContacts() {
       const Vector3d trial = -c.k_t * (d - c.n_h.dot(d) * c.n_h);
       const double tt = trial.norm();
       const double limit = (c.latched || c.slipping_prev) ? c.mu_d : c.mu_s;
-      if (tt <= limit * ln) {
+      if (tt <= limit * ln || stick_only) {
         c.tangential_h = trial;
         c.a += c.k_t * (Matrix3d::Identity() - nn);
       } else {
@@ -617,6 +660,8 @@ void CorotationalContactStep::Impl::Restore() {
   s.factor_valid = false;
   s.iterations_since_factor = 0;
   cached = false;
+  transit_in_row = 0;
+  reach_scale = 1.0;
   force_filter.Reset();
   moment_filter.Reset();
   Forget();
@@ -775,6 +820,19 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   double rho_before_step = std::numeric_limits<double>::infinity(), step_alpha = 1.0;
   int backtracks = 0;
   m.freeze = false;
+  // The tick after a held one retries with every contact sticking: Newton across the cone's
+  // radial return can diverge where the friction direction turns fast at a small load (canal
+  // negotiation, the good script at 8.2 s: two slipping contacts of 13 mN, the residual 0.12 ->
+  // 8.2 in the recovery iterations, the same on each of 10 retries from the good shape, then the
+  // guard's fault). Without the cone the tick's problem is smooth and that tick converged in two
+  // iterations; its friction force may exceed the cone for that one tick, and the Coulomb law
+  // resumes on the next.
+  m.stick_only = m.held_in_row > 0;
+  // Reach (design note): on a colliding tick no node leaves reach_m of the collided shape.
+  const double reach_m = m.def.collision.margin_m * m.reach_scale;
+  const bool bound_motion = collide && reach_m > 0.0 && m.transit_in_row < kMaxTransitTicks;
+  bool transit = false, shortened = false;
+  if (bound_motion) m.collided_position = s.position_m;
   for (int it = 0;; ++it) {
     const std::uint64_t signature = m.EvaluateContacts();
     bool last = it >= limit;
@@ -829,7 +887,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       m.cached = false;
       continue;
     }
-    if (last && !converged && std::isfinite(rho) && rho > m.def.recovery_residual && limit < cap) {
+    if (!transit && last && !converged && std::isfinite(rho) && rho > m.def.recovery_residual && limit < cap) {
       // Recovery: the budget left the shape far from equilibrium; iterate on, fresh factors.
       recovering = true;
       limit = cap;
@@ -851,6 +909,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       s.factor_valid = false;
     }
     if (last || !std::isfinite(rho) || converged) break;
+    if (bound_motion) m.before_step_position = s.position_m;
     const IterationReport rep =
         m.rod->SolveAndUpdate(refactor, rho, &s, m.def.max_step_rotation_rad,
                               kMaxStepTranslationOverLength * model.length_m);
@@ -875,13 +934,57 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     }
     m.cached = false;
     ++iterations;
+    if (bound_motion) {
+      // The largest fraction f of this step that keeps every node within reach_m of where the
+      // collider looked: |a + f b| = reach_m per node, a the node's way so far, b the step.
+      double fraction = 1.0;
+      const double r2 = reach_m * reach_m;
+      for (int i = 0; i < model.num_nodes; ++i) {
+        const Vector3d a = m.before_step_position[i] - m.collided_position[i];
+        const Vector3d b = s.position_m[i] - m.before_step_position[i];
+        if ((a + b).squaredNorm() <= r2) continue;
+        const double bb = b.squaredNorm(), ab = a.dot(b), aa = a.squaredNorm();
+        const double f = bb > 0.0 ? (-ab + std::sqrt(std::max(0.0, ab * ab - bb * (aa - r2)))) / bb : 0.0;
+        fraction = std::min(fraction, std::clamp(f, 0.0, 1.0));
+      }
+      const bool again = shortened;
+      shortened = fraction < 1.0;
+      if (shortened) {
+        step_alpha = rep.step_length * fraction;
+        m.rod->RescaleLastStep(step_alpha, &s);
+        if (again) {
+          // Twice in a row on the reach: the answer lies beyond it. Evaluate here, end the tick.
+          transit = true;
+          limit = it + 1;
+        }
+      }
+    }
+  }
+  if (transit) {
+    // The reach across ticks (design note): halved when this tick's way from its collided shape
+    // turns back against the last transit's (the answer alternates sides: the rod is oscillating
+    // about a point the tick-fixed contact planes overshoot), doubled back otherwise.
+    out->solve.flags |= kContactFlagTransit;
+    ++m.warnings.transit;
+    double dot = 0.0;
+    for (int i = 0; i < model.num_nodes; ++i) {
+      const Vector3d d = s.position_m[i] - m.collided_position[i];
+      if (m.transit_in_row > 0) dot += d.dot(m.last_transit_move[i]);
+      m.last_transit_move[i] = d;
+    }
+    m.reach_scale = m.transit_in_row > 0 && dot < 0.0 ? std::max(0.5 * m.reach_scale, kMinReachScale)
+                                                       : std::min(1.0, 2.0 * m.reach_scale);
+    ++m.transit_in_row;
+  } else {
+    if (bound_motion) m.reach_scale = std::min(1.0, m.reach_scale * 2.0);
+    m.transit_in_row = 0;
   }
   m.last_recovered = recovering;
   if (recovering) {
     out->solve.flags |= kContactFlagRecovered;
     ++m.warnings.recovered;
   }
-  if (!failed && std::isfinite(rho) && rho > m.def.implausible_residual &&
+  if (!transit && !failed && std::isfinite(rho) && rho > m.def.implausible_residual &&
       m.residual_force_n > kImplausibleResidualForceN && m.have_good && m.held_in_row < kMaxHeldTicks) {
     // Recovery could not bring the residual down this tick (Newton cycling across contact
     // switches): hold the last accepted force and restart next tick from the good shape, whose
@@ -911,7 +1014,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     return;
   }
   if (!std::isfinite(rho) ||
-      (!failed && rho > m.def.implausible_residual && m.residual_force_n > kImplausibleResidualForceN)) {
+      (!transit && !failed && rho > m.def.implausible_residual && m.residual_force_n > kImplausibleResidualForceN)) {
     // The guard: non-finite values, or a residual that recovery could not bring down for
     // kMaxHeldTicks ticks. The shape is not one the rod can be in: zero force at once, back to
     // the last good shape.
@@ -1014,6 +1117,8 @@ void CorotationalContactStep::Reset() {
   m.have_candidate = false;
   m.held_in_row = 0;
   m.restarts_in_row = 0;
+  m.transit_in_row = 0;
+  m.reach_scale = 1.0;
   m.last_recovered = false;
   m.last_force.setZero();
   m.last_moment.setZero();

@@ -485,7 +485,7 @@ class Checker : public JsonChecker {
                      {"model", "solver", "elements", "collide_every", "refactor_every",
                       "newton_iterations", "margin", "max_contacts", "scheme",
                       "tangential_stiffness_ratio", "filter", "accuracy", "collision",
-                      "field_voxel"})) {
+                      "field_voxel", "force_shading"})) {
       return false;
     }
     if (j.contains("accuracy") && !ReadAccuracy(j["accuracy"], f.Key("accuracy"), accuracy)) {
@@ -538,6 +538,10 @@ class Checker : public JsonChecker {
         return false;
       }
       s->field = core::FieldOptionsForVoxel(voxel);
+    }
+    if (j.contains("force_shading") &&
+        !ReadBool(j["force_shading"], f.Key("force_shading"), &s->force_shading)) {
+      return false;
     }
     if (j.contains("scheme")) {
       int k = 0;

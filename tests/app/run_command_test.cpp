@@ -155,20 +155,34 @@ TEST_F(RunCommand, MarginOverridesTheScenes) {
   EXPECT_NE(narrow["trace_hash"], base["trace_hash"]);
 }
 
-TEST_F(RunCommand, ForceShadingIsAnOptionThatChangesTheCanalTrace) {
-  // --force-shading (rod_collision.h, note 9) is off unless asked for, the report says which, and
-  // in the canal (a curved, finely meshed wall) the same poses then give another trace.
+TEST_F(RunCommand, ForceShadingIsTheScenesSettingAndBothFlagsOverrideIt) {
+  // Force shading (rod_collision.h, note 9) is a scene setting: the lumen scenes ship it on
+  // (simulation.force_shading), the dental ones off; --no-force-shading and --force-shading
+  // override it, the report says which, and in the canal (a curved, finely meshed wall) the same
+  // poses give another trace with the exact normals. Given explicitly, the scene's own value gives
+  // the scene's trace.
   const std::string trace = (dir_ / "poses.csv").string();
-  const nlohmann::json exact = RunJson({"canal_niti", "--model", "linear", "--device", "scripted",
-                                        "--max-ticks", "6000", "--trace", trace});
+  const nlohmann::json scripted = RunJson({"canal_niti", "--model", "linear", "--device", "scripted",
+                                           "--max-ticks", "6000", "--trace", trace});
+  const nlohmann::json shipped = RunJson({"canal_niti", "--model", "linear", "--replay", trace});
+  const nlohmann::json exact = RunJson({"canal_niti", "--model", "linear", "--replay", trace,
+                                        "--no-force-shading"});
   const nlohmann::json shaded = RunJson({"canal_niti", "--model", "linear", "--replay", trace,
                                          "--force-shading"});
+  const nlohmann::json molar = RunJson({"cavity_exploration", "--max-ticks", "10"});
+  ASSERT_FALSE(scripted.is_null());
+  ASSERT_FALSE(shipped.is_null());
   ASSERT_FALSE(exact.is_null());
   ASSERT_FALSE(shaded.is_null());
+  ASSERT_FALSE(molar.is_null());
+  EXPECT_EQ(scripted["force_shading"], true);
+  EXPECT_EQ(shipped["force_shading"], true);
   EXPECT_EQ(exact["force_shading"], false);
   EXPECT_EQ(shaded["force_shading"], true);
-  EXPECT_EQ(shaded["ticks"], exact["ticks"]);
-  EXPECT_NE(shaded["trace_hash"], exact["trace_hash"]);
+  EXPECT_EQ(molar["force_shading"], false);
+  EXPECT_EQ(exact["ticks"], shipped["ticks"]);
+  EXPECT_NE(exact["trace_hash"], shaded["trace_hash"]);
+  EXPECT_EQ(shaded["trace_hash"], shipped["trace_hash"]);
 }
 
 TEST_F(RunCommand, CollisionOverridesTheScenes) {

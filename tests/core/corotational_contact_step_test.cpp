@@ -252,6 +252,64 @@ TEST(CorotationalContactStep, LargeDeflectionBalancesContactsAndMatchesStaticSol
   }
 }
 
+// ---- 2b. the reach: no node leaves the collision margin within a tick -------------------------
+
+// The 45-degree rod's tip put 2 mm into the grid at once (the handle jumps), then held there. The
+// unbounded Newton answer lies 2 mm away, twenty margins; the collider only looked 0.1 mm around
+// the rod. So every colliding tick ends with every node within the margin of the shape the
+// collider looked at (the predicted shape, world), ticks that stop on the reach say so
+// (kContactFlagTransit), and the rod then arrives at the equilibrium of a step without the bound
+// (margin 0: no reach, the design note) to 1e-9 m at the tip: the bound changes the way, not the
+// answer. Frictionless, so that the way cannot choose another equilibrium.
+TEST(CorotationalContactStep, ReachKeepsEachTickWithinTheMarginAndArrivesAtTheSameEquilibrium) {
+  const Eigen::Matrix3d rotation = TiltDown(45.0);
+  const Pose start = HandleAt(Eigen::Vector3d::Zero(), rotation);
+  ContactMaterial material;
+  material.stiffness_n_per_m = 2000.0;
+  CorotationalContactStepDef bounded = RawDef(2);
+  bounded.collision.margin_m = 1e-4;
+  CorotationalContactStepDef unbounded = bounded;
+  unbounded.collision.margin_m = 0.0;
+  Scene a, b;
+  MakeScene(GridUnderTip(start, 0.0), material, bounded, &a);
+  MakeScene(GridUnderTip(start, 0.0), material, unbounded, &b);
+  const Pose pressed = HandleAt(Eigen::Vector3d(0, 0, -2e-3), rotation);
+  int transits = 0, first_settled = -1;
+  double largest_move = 0.0;
+  for (int tick = 0; tick < 200; ++tick) {
+    a.step.Step(pressed, kDt, &a.out);
+    b.step.Step(pressed, kDt, &b.out);
+    double move = 0.0;
+    for (int i = 0; i < a.model.num_nodes; ++i) {
+      move = std::max(move, (a.out.solve.rod.node_position_m[i] - a.out.predicted.node_position_m[i]).norm());
+    }
+    largest_move = std::max(largest_move, move);
+    ASSERT_LE(move, 1e-4 * (1.0 + 1e-9)) << "tick " << tick;
+    ASSERT_EQ(a.out.solve.flags & kContactFlagImplausible, 0u) << "tick " << tick;
+    const bool transit = (a.out.solve.flags & kContactFlagTransit) != 0;
+    transits += transit;
+    if (!transit && first_settled < 0 && tick > 0) first_settled = tick;
+  }
+  // The tip had 2 mm to go at 0.1 mm a tick at most: at least 15 ticks in transit (the nodes
+  // nearer the handle move less than the tip).
+  EXPECT_GE(transits, 15);
+  EXPECT_NEAR(largest_move, 1e-4, 1e-9);
+  EXPECT_GT(first_settled, 0);
+  EXPECT_EQ(a.out.solve.flags, 0u);
+  EXPECT_EQ(a.step.warnings().transit, transits);
+  EXPECT_EQ(b.step.warnings().transit, 0);
+  EXPECT_LT((a.out.solve.rod.tip_position_m - b.out.solve.rod.tip_position_m).norm(), 1e-9);
+  const double f = b.out.solve.handle_force_n.norm();
+  EXPECT_GT(f, 0.3);  // a real press: 0.65 N, the rod taking up most of the 2 mm
+  EXPECT_LT((a.out.solve.handle_force_n - f * b.out.solve.handle_force_n.normalized()).norm(), 1e-9 * f);
+  if (test::PrintTables()) {
+    std::printf("reach: %d transit ticks, settled from tick %d, largest move %.3e m, force %.4e N, "
+                "tip offset from the unbounded answer %.2e m\n",
+                transits, first_settled, largest_move, f,
+                (a.out.solve.rod.tip_position_m - b.out.solve.rod.tip_position_m).norm());
+  }
+}
+
 // ---- 3. stiffness ratio sweep -----------------------------------------------------------------
 
 // The 5-degree rod pressed 20 um into planes of K = 1e-3 .. 1e6 times the rod's tip stiffness, 40

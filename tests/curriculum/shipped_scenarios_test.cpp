@@ -34,14 +34,14 @@ struct GoldenHash {
 };
 
 // Trace hashes (FNV-1a of every tick's commanded force) of the virtual-time runs, from the first
-// merged run, updated for the converged tick of issue 13, its chord steps and the PGS nanonewton
-// floor (they equal `pliant run NAME --stylus assets/scripts/NAME-KIND.json --json`). A change
+// merged run, updated for the converged tick of issue 13, its chord steps, the PGS nanonewton
+// floor, and the co-rotational tick's reach with force shading in the lumen scenes (they equal `pliant run NAME --stylus assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
     {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "3e2ee113f8bf5c6f"},
     {"periodontal_probing", "good", "2c20bbafcc28c0cf"}, {"periodontal_probing", "bad", "cced750a1a473fa1"},
-    {"canal_negotiation", "good", "fe097e66e0c9a62a"},   {"canal_negotiation", "bad", "ba7d257e3a1288c2"},
-    {"vessel_navigation", "good", "5e0d9b0b62c3d18b"},   {"vessel_navigation", "bad", "f8a8d435f72a82b9"},
+    {"canal_negotiation", "good", "e0c0a6dc5bb53931"},   {"canal_negotiation", "bad", "0f52303199dad974"},
+    {"vessel_navigation", "good", "3252f0cba8f1de7c"},   {"vessel_navigation", "bad", "e94fc4e6e20da537"},
 };
 
 std::string GoldenFor(const std::string& scenario, const std::string& script) {
@@ -234,8 +234,10 @@ TEST(ShippedScenarios, CanalNegotiationGoodScriptReachesWorkingLengthWithoutForc
   ExpectGoodRun(run);
   const ScoreBreakdown& s = run.result.score;
   const PathSpec& path = run.scenario.spec.path;
-  // Trace checker: 19.64 mm of centreline reached (within the 1 mm tolerance of 20.5 mm), max
-  // deviation 0.46 mm, rms 0.09 mm, peak 0.084 N, apical 0.078 N.
+  // Trace checker: 19.85 mm of centreline reached (within the 1 mm tolerance of 20.5 mm), max
+  // deviation 0.23 mm, rms 0.095 mm, peak 0.132 N, apical 0.129 N, score 91.0. (The script goes
+  // to the working length since the tick's reach: before it, deeper than about 20 mm the file
+  // left the canal through the curve's wall, and the script stopped at 20.0 mm: 19.64 mm reached.)
   EXPECT_GE(s.reached_length_m, path.working_length_m - path.working_length_tolerance_m);
   EXPECT_GE(s.coverage, (path.working_length_m - path.working_length_tolerance_m) / path.working_length_m);
   EXPECT_LE(s.max_deviation_m, path.deviation_limit_m);
@@ -254,16 +256,21 @@ TEST(ShippedScenarios, CanalNegotiationBadScriptStopsShortAndForcesTheFile) {
   EXPECT_LT(s.reached_length_m, path.working_length_m - 3e-3);
   EXPECT_FALSE(s.targets_missed.empty());
   // Levered sideways to 2.5 N (trace checker before issue 13: peak 2.35 N over the 2 N limit,
-  // axial part 1.85 N; with the converged tick the axial part is 1.31 N, over the 1.2 N apical limit).
+  // axial part 1.85 N; with the converged tick the axial part is 1.31 N, over the 1.2 N apical
+  // limit; with the tick's reach and force shading, peak 2.23 N, apical 1.37 N, 3 episodes).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);
   EXPECT_GT(s.peak_apical_force_n, run.scenario.spec.force.apical_limit_n);
   EXPECT_LE(s.overshoot, 0.5);
-  // The bent file's tip leaves the canal (trace checker: up to 4.6 mm from the centreline).
-  EXPECT_GT(s.max_deviation_m, path.deviation_limit_m);
+  // The forced file stays in the canal: the dentin it is levered against holds it (trace checker:
+  // at most 0.34 mm from the centreline, where the lumen is 0.15-0.4 mm wide in radius). Before
+  // the co-rotational tick kept its motion within its collision's reach (issue 13), recovery
+  // iterations carried the tip through walls the collision had not reported, up to 4.6 mm from
+  // the centreline, and this test asserted that deviation.
+  EXPECT_LE(s.max_deviation_m, path.deviation_limit_m);
   EXPECT_EQ(s.time, 0.0);
   // Coverage < 0.86 x 45 + band <= 10 + overshoot <= 0.5 x 20 + time 0 + path <= 10
-  // + smoothness <= 10 = 78.7 at the very most; with the deviation the path term is 0 here.
+  // + smoothness <= 10 = 78.7 at the very most (trace checker: 55.9, the path term 7.4 of 10).
   EXPECT_LE(s.total, 70.0);
 }
 
@@ -279,7 +286,7 @@ TEST(ShippedScenarios, VesselNavigationGoodScriptReachesTheTargetGently) {
   EXPECT_EQ(s.targets_total, 1);
   EXPECT_EQ(s.targets_reached, 1);
   EXPECT_EQ(s.coverage, 1.0);
-  // Trace checker: tip 2.79 mm from the target at its closest, peak 0.34 N (under the 0.5 N limit).
+  // Trace checker: tip 2.79 mm from the target at its closest, peak 0.36 N (under the 0.5 N limit).
   EXPECT_LT(s.peak_force_n, 0.45);
   // The tip stays inside the vessel (deviation limit = the outer radius, 3.5 mm; measured max 2.84 mm).
   EXPECT_LE(s.max_deviation_m, run.scenario.spec.path.deviation_limit_m);
@@ -290,7 +297,8 @@ TEST(ShippedScenarios, VesselNavigationBadScriptPushesIntoTheWallAndMissesTheTar
   ASSERT_NO_FATAL_FAILURE(RunShipped("vessel_navigation", "bad", &run));
   const ScoreBreakdown& s = run.result.score;
   // Pushed to 1.2 N with the tip turned away from the bend (trace checker: peak 1.0 N, 6 episodes
-  // over 0.5 N; the tip never comes closer than 7.8 mm to the target).
+  // over 0.5 N; with the tick's reach and force shading peak 0.90 N, 1 episode, score 12.1; the
+  // tip never comes closer than 7.8 mm to the target).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);
   EXPECT_LE(s.overshoot, 0.5);

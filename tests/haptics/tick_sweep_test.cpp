@@ -212,5 +212,65 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
   EXPECT_GE(cells, 7 * 14);
 }
 
+// The levels at which `pliant tune`'s references failed (docs/ACCURACY.md, "The shipped scenes
+// rerun"): its doubling runs the scene's whole script without friction on the scripted device,
+// and the guard fired at vessel_navigation 120 elements (a recovery tick carried the wire 1.6 mm
+// into walls its collision had not reported: 15 contacts, 10 held ticks, then the fault) and at
+// vessel_probe 240 elements (5 119 faulted ticks). With the co-rotational tick's reach
+// (corotational_contact_step.cpp, design note "Reach") both run through without a guard fault,
+// finite, within the physical bound. Whole scripts: about 10 s of the test's time.
+TEST(TickSweep, TheTuneReferenceLevelsThatFaultedRunWithoutFrictionAndWithoutAGuard) {
+  AddSceneSearchPath(PLIANT_ANATOMY_DIR);
+  const fs::path assets(PLIANT_ASSET_DIR);
+  struct Level {
+    const char* scene;
+    const char* script;
+    int elements;
+  };
+  for (const Level& level : {Level{"vessel_navigation", "vessel_navigation-good", 120},
+                             Level{"vessel_probe", "vessel_probe", 240}}) {
+    SCOPED_TRACE(std::string(level.scene) + " " + std::to_string(level.elements) + " elements");
+    SceneSpec spec;
+    core::Status st = ParseSceneFile((assets / "scenes" / (std::string(level.scene) + ".json")).string(), &spec);
+    ASSERT_TRUE(st.ok()) << st.message();
+    StylusScript script;
+    st = ParseStylusScriptFile((assets / "scripts" / (std::string(level.script) + ".json")).string(), &script);
+    ASSERT_TRUE(st.ok()) << st.message();
+    for (SceneObjectSpec& o : spec.objects) o.material.mu_static = o.material.mu_dynamic = 0.0;
+    LoadedScene scene;
+    st = LoadScene(spec, &scene);
+    ASSERT_TRUE(st.ok()) << st.message();
+    SceneRunOptions run = DefaultRunOptions(spec);
+    run.device = DeviceKind::kScripted;
+    run.realtime = false;
+    run.client.adaptive_budget = false;
+    run.client.simulation.model = core::ToolModelKind::kCorotational;
+    run.client.simulation.elements = level.elements;
+    run.client.simulation.max_contacts = std::max(run.client.simulation.max_contacts, 8 * level.elements);  // as tune
+    core::RodDef rod = spec.instrument.rod;
+    rod.elements = level.elements;
+    core::RodModel model;
+    ASSERT_TRUE(core::CompileRod(rod, &model).ok());
+    const double bound = core::PhysicalForceBound(model, kHandForceOverPeak * spec.device.limits.peak_force_n);
+    long ticks = 0, contact_ticks = 0, bad = 0, implausible = 0;
+    run.consumer = [&](const ServoSample& s) {
+      ++ticks;
+      if (!s.client_force_n.allFinite() || s.client_force_n.norm() > bound) ++bad;
+      if ((s.safety_events & kSafetyImplausibleForce) != 0) ++implausible;
+      if (s.contacts > 0) ++contact_ticks;
+    };
+    SceneRunResult result;
+    st = RunScene(scene, script, run, &result);
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_GT(contact_ticks, 1000);
+    EXPECT_EQ(bad, 0);
+    EXPECT_EQ(implausible, 0) << "the guard fired";
+    if (std::getenv("PLIANT_PRINT_TABLES") != nullptr) {
+      std::printf("%s frictionless %d elements: %ld ticks, %ld in contact, implausible %ld\n", level.scene,
+                  level.elements, ticks, contact_ticks, implausible);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pliant::haptics

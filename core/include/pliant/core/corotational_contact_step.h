@@ -53,8 +53,12 @@ struct CorotationalContactStepDef {
   /// Recovery (the guard against a shape that the budget leaves far from equilibrium): when the
   /// force residual after newton_iterations is still above recovery_residual, the tick iterates
   /// on up to max_newton_iterations in all (kContactFlagRecovered). A tick whose residual is
-  /// then still above implausible_residual, or non-finite, is implausible: zero force on that
-  /// tick, the rod back to its last good shape (kContactFlagImplausible). See the design note.
+  /// then still above implausible_residual holds the last good force (kContactFlagHeld) and the
+  /// next tick retries from the last good shape with every contact sticking; kMaxHeldTicks in a
+  /// row, or a non-finite state, are implausible: zero force on that tick, the rod back to its
+  /// last good shape (kContactFlagImplausible). On a tick that collides no node moves farther
+  /// than collision.margin_m from the collided shape (kContactFlagTransit where a tick ends on
+  /// that reach). See the design note.
   double recovery_residual = 1e-3;    ///< > 0.
   int max_newton_iterations = 12;     ///< >= 1; below newton_iterations it is newton_iterations.
   double implausible_residual = 0.25; ///< >= recovery_residual.

@@ -180,6 +180,10 @@ enum RodContactFlag : std::uint32_t {
   /// last good tick's raw force is held for this tick and the rod restarts from its shape. At
   /// most kMaxHeldTicks in a row; the next is implausible.
   kContactFlagHeld = 1u << 8,
+  /// Co-rotational, a colliding tick: the rod's Newton path reached the collision's reach (a node
+  /// as far as the margin from the shape the collider looked at) and the tick ended there, not in
+  /// balance; the next tick collides the shape it reached and goes on. The force is that shape's.
+  kContactFlagTransit = 1u << 9,
 };
 
 /// Consecutive held ticks (kContactFlagHeld) before the guard declares the state implausible.
@@ -196,6 +200,7 @@ struct RodContactWarnings {
   long recovered = 0;        ///< co-rotational ticks that iterated past their budget (kContactFlagRecovered).
   long implausible = 0;      ///< ticks flagged kContactFlagImplausible (zero force, restart).
   long held = 0;             ///< co-rotational ticks flagged kContactFlagHeld (last force held, restart).
+  long transit = 0;          ///< co-rotational ticks flagged kContactFlagTransit (ended at the collision's reach).
 };
 
 /// Output of a tick. Made by RodContactModel::MakeResult() (capacities reserved).

@@ -41,6 +41,8 @@
 ///                    "tangential_stiffness_ratio": r,
 ///                    "collision": "exact"|"distance_field",  // default exact
 ///                    "field_voxel": m,  // distance_field only: grid spacing, default 1e-4
+///                    "force_shading": bool,  // exact contacts on smooth walls: interpolated
+///                                            // normals (rod_collision.h note 9), default false
 ///                    "filter": {"type": "none"|"linear"|"slew"|"critically_damped",
 ///                               "interpolation_ticks": N | "max_change_per_tick": N |
 ///                               "natural_frequency_hz": Hz},
