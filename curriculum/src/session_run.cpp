@@ -29,6 +29,7 @@ nlohmann::json SettingsJson(const haptics::SceneRunOptions& o) {
           {"margin_m", s.margin_m},
           {"collision", core::CollisionMethodName(s.collision)},
           {"field_voxel_m", s.field.voxel_m},
+          {"force_shading", s.force_shading},
           {"adaptive_budget", o.client.adaptive_budget},
           {"max_collide_every", o.client.max_collide_every},
           {"rate_hz", o.rate_hz},
@@ -282,6 +283,8 @@ Status PrepareReplay(const RecordedSession& recorded, const std::string& instrum
                           : core::CollisionMethod::kExact;
       if (settings.contains("field_voxel_m"))
         sim.field = core::FieldOptionsForVoxel(settings.at("field_voxel_m").get<double>());
+      // Sessions recorded before force shading was stored ran with the exact normals.
+      sim.force_shading = settings.value("force_shading", false);
       if (settings.contains("max_collide_every"))
         run.client.max_collide_every = settings.at("max_collide_every").get<int>();
     } catch (const std::exception& e) {

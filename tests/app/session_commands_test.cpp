@@ -129,6 +129,22 @@ TEST_F(SessionCommands, ReplayVerifyUsesTheRecordedCollisionMethod) {
   EXPECT_EQ(rep["trace_hash"], json::parse(run.out)["trace_hash"]);
 }
 
+TEST_F(SessionCommands, ReplayVerifyUsesTheRecordedForceShading) {
+  // The canal scene shades its exact contacts (simulation.force_shading); a session run with
+  // --no-force-shading stores that with its settings, and the replay uses it, not the scene's:
+  // bit for bit (in the canal the normals change the trace).
+  const RunResult run = Pliant({"run", "canal_negotiation", "--no-force-shading", "--max-ticks", "6000",
+                                "--trainee", "T", "--db", "t.db", "--json"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json settings = json::parse(Query("t.db", "SELECT settings FROM sessions WHERE id = 1"));
+  EXPECT_EQ(settings["force_shading"], false);
+  const RunResult r = Pliant({"replay", "1", "--db", "t.db", "--verify", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const json rep = json::parse(r.out);
+  EXPECT_TRUE(rep["bit_identical"].get<bool>());
+  EXPECT_EQ(rep["trace_hash"], json::parse(run.out)["trace_hash"]);
+}
+
 TEST_F(SessionCommands, ReplayVerifyReproducesARealTimeSessionBeforeSafety) {
   // Real time on this loaded machine: deadline misses zero the commanded force and the governor
   // may change the model; the replay follows the recorded rungs and compares the forces before

@@ -431,6 +431,8 @@ TEST_F(SceneTest, EveryRuleNamesFileLineAndField) {
       {Replace(kBase, inst,
                inst + "  \"simulation\": {\"collision\": \"distance_field\", \"field_voxel\": 0.01},\n"),
        "s.json:4: simulation.field_voxel must be a finite number in [1e-06, 0.001] (got 0.01)"},
+      {Replace(kBase, inst, inst + "  \"simulation\": {\"force_shading\": 1},\n"),
+       "s.json:4: simulation.force_shading must be true or false"},
       {Replace(kBase, inst, inst + "  \"simulation\": {\"scheme\": \"explicit\"},\n"),
        "s.json:4: simulation.scheme must be one of \"implicit\", \"staggered\""},
       {Replace(kBase, inst, inst + "  \"simulation\": {\"tangential_stiffness_ratio\": 0},\n"),
@@ -628,6 +630,25 @@ TEST_F(SceneTest, BakedFileLoadsThroughLoadBakedMesh) {
 
 // "collision": "distance_field" bakes one field per closed body at load and points the objects at
 // it; PrepareDistanceFields with the same options keeps that bake, with others replaces it.
+// simulation.force_shading: off unless the scene says so; the shipped lumen scenes say so.
+TEST_F(SceneTest, ForceShadingIsASceneSettingTheLumenScenesTurnOn) {
+  SceneSpec spec;
+  ASSERT_TRUE(Parse(kBase, &spec).ok());
+  EXPECT_FALSE(spec.simulation.force_shading);
+  const std::string inst = "  \"instrument\": {\"preset\": \"periodontal_probe\"},\n";
+  ASSERT_TRUE(Parse(Replace(kBase, inst, inst + "  \"simulation\": {\"force_shading\": true},\n"), &spec).ok());
+  EXPECT_TRUE(spec.simulation.force_shading);
+  AddSceneSearchPath(PLIANT_ANATOMY_DIR);
+  for (const char* name : {"canal_niti", "vessel_probe", "vessel_navigation", "cavity_molar",
+                           "cavity_exploration", "periodontal_probing", "sulcus_probe"}) {
+    SceneSpec shipped;
+    const Status st = ParseSceneFile(std::string(PLIANT_ASSET_DIR) + "/scenes/" + name + ".json", &shipped);
+    ASSERT_TRUE(st.ok()) << st.message();
+    const bool lumen = std::string(name) == "canal_niti" || std::string(name).rfind("vessel", 0) == 0;
+    EXPECT_EQ(shipped.simulation.force_shading, lumen) << name;
+  }
+}
+
 TEST_F(SceneTest, ADistanceFieldSceneBakesItsFieldsAtLoad) {
   core::CollisionBody body;
   ASSERT_NO_FATAL_FAILURE(SaveBall(&body));
