@@ -61,9 +61,8 @@
 // of 1). So the reach is a trust region across ticks: halved (down to kMinReachScale) when a
 // transit's way turns back against the last one's (the nodes' moves have a negative sum of dot
 // products), doubled back up to the margin on any other colliding tick. The cycle then damps to a
-// converged tick (canal_niti, 20 elements: 285 warned ticks against 1 484 with a fixed reach).
-// kMaxTransitTicks in a row at the full reach, or kMaxCutTransitTicks at a cut one, lift the bound
-// for one tick. Every dental scene's rod moves less than
+// converged tick (canal_niti, 20 elements: 290 warned ticks against 1 484 with a fixed reach).
+// kMaxTransitTicks in a row lift the bound for one tick. Every dental scene's rod moves less than
 // 0.05 mm within a tick, so the bound never acts there (their traces are unchanged to the bit);
 // between collisions the intermediate model keeps its planes and the bound does not apply (the
 // motion there is the handle's). With margin 0 there is no reach to keep to, and no bound.
@@ -159,14 +158,9 @@ constexpr int kFreeRecoveryIterations = 4;
 // guidewire's contacts flip between lumen facets, ran into 10 held ticks in a row and one
 // implausible_force fault at 4.17 s. refactor_every still bounds a factor's age across ticks.
 constexpr double kChordContraction = 0.25;
-// Transit ticks (the design note's Reach) in a row before one tick runs without the bound: 0.1 s
-// (10 mm of travel) at the full reach, 10 ms once the trust region has cut the reach. The second
-// is short because a reach halved down to 1.6 um cannot keep up with a handle that pushes on
-// (vessel_probe without friction at 800 elements: 80 transit ticks in a row while the wire went
-// 1.1 mm into the wall, 2.84 N; with the 10-tick limit, peak 0.47 N). A rod snapping through at
-// the full reach keeps it (a 2 mm press arrives in 22 ticks of 0.1 mm, the test).
+// Transit ticks (the design note's Reach) in a row before one tick runs without the bound: 0.1 s,
+// 10 mm of travel at the default 0.1 mm margin, farther than any shipped rod snaps.
 constexpr int kMaxTransitTicks = 100;
-constexpr int kMaxCutTransitTicks = 10;
 // The smallest reach, as a fraction of the margin, that halving on reversals goes down to (1.6 um at
 // the default 0.1 mm margin: below the simulated device's 23 um encoder step).
 constexpr double kMinReachScale = 1.0 / 64.0;
@@ -836,8 +830,7 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
   m.stick_only = m.held_in_row > 0;
   // Reach (design note): on a colliding tick no node leaves reach_m of the collided shape.
   const double reach_m = m.def.collision.margin_m * m.reach_scale;
-  const bool bound_motion = collide && reach_m > 0.0 && m.transit_in_row < kMaxTransitTicks &&
-                            (m.reach_scale >= 1.0 || m.transit_in_row < kMaxCutTransitTicks);
+  const bool bound_motion = collide && reach_m > 0.0 && m.transit_in_row < kMaxTransitTicks;
   bool transit = false, shortened = false;
   if (bound_motion) m.collided_position = s.position_m;
   for (int it = 0;; ++it) {

@@ -40,7 +40,7 @@ struct GoldenHash {
 constexpr GoldenHash kGoldenHashes[] = {
     {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "3e2ee113f8bf5c6f"},
     {"periodontal_probing", "good", "2c20bbafcc28c0cf"}, {"periodontal_probing", "bad", "cced750a1a473fa1"},
-    {"canal_negotiation", "good", "e0c0a6dc5bb53931"},   {"canal_negotiation", "bad", "96ffd9227a3029a9"},
+    {"canal_negotiation", "good", "e0c0a6dc5bb53931"},   {"canal_negotiation", "bad", "0f52303199dad974"},
     {"vessel_navigation", "good", "3252f0cba8f1de7c"},   {"vessel_navigation", "bad", "e94fc4e6e20da537"},
 };
 
@@ -257,20 +257,20 @@ TEST(ShippedScenarios, CanalNegotiationBadScriptStopsShortAndForcesTheFile) {
   EXPECT_FALSE(s.targets_missed.empty());
   // Levered sideways to 2.5 N (trace checker before issue 13: peak 2.35 N over the 2 N limit,
   // axial part 1.85 N; with the converged tick the axial part is 1.31 N, over the 1.2 N apical
-  // limit; with the tick's reach and force shading, peak 2.32 N, apical 1.96 N, 5 episodes).
+  // limit; with the tick's reach and force shading, peak 2.23 N, apical 1.37 N, 3 episodes).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);
   EXPECT_GT(s.peak_apical_force_n, run.scenario.spec.force.apical_limit_n);
   EXPECT_LE(s.overshoot, 0.5);
   // The forced file stays in the canal: the dentin it is levered against holds it (trace checker:
-  // at most 0.42 mm from the centreline, where the lumen is 0.15-0.4 mm wide in radius). Before
+  // at most 0.34 mm from the centreline, where the lumen is 0.15-0.4 mm wide in radius). Before
   // the co-rotational tick kept its motion within its collision's reach (issue 13), recovery
   // iterations carried the tip through walls the collision had not reported, up to 4.6 mm from
   // the centreline, and this test asserted that deviation.
   EXPECT_LE(s.max_deviation_m, path.deviation_limit_m);
   EXPECT_EQ(s.time, 0.0);
   // Coverage < 0.86 x 45 + band <= 10 + overshoot <= 0.5 x 20 + time 0 + path <= 10
-  // + smoothness <= 10 = 78.7 at the very most (trace checker: 52.2, the path term 7.3 of 10).
+  // + smoothness <= 10 = 78.7 at the very most (trace checker: 55.9, the path term 7.4 of 10).
   EXPECT_LE(s.total, 70.0);
 }
 
