@@ -244,9 +244,9 @@ struct CorotationalContactStep::Impl {
   int held_in_row = 0;            // consecutive held ticks
   int transit_in_row = 0;         // consecutive transit ticks (the design note's Reach)
   double reach_scale = 1.0;       // the reach over the margin, in [kMinReachScale, 1] (Reach)
-  // Node positions (handle frame): the shape the collider looked at this tick, before the last
-  // Newton step, and each node's way from its collided position in the last transit tick.
-  std::vector<Vector3d> collided_position, before_step_position, last_transit_move;
+  // Node positions (handle frame): the shape the collider looked at this tick, and each node's
+  // way from its collided position in the last transit tick.
+  std::vector<Vector3d> collided_position, last_transit_move;
   Vector3d last_force = Vector3d::Zero(), last_moment = Vector3d::Zero();  // last accepted raw (N, N m)
   RodContactWarnings warnings;
   // Contacts of this tick and the history by key (prev sorted through `order`).
@@ -415,7 +415,6 @@ Status CorotationalContactStep::Create(const CorotationalRod& rod,
   impl->candidate_position = impl->state.position_m;
   impl->candidate_rotation = impl->state.rotation;
   impl->collided_position = impl->state.position_m;
-  impl->before_step_position = impl->state.position_m;
   impl->last_transit_move = impl->state.position_m;
   impl->objects = std::move(objects);
   out->impl_ = std::move(impl);
@@ -910,7 +909,6 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       s.factor_valid = false;
     }
     if (last || !std::isfinite(rho) || converged) break;
-    if (bound_motion) m.before_step_position = s.position_m;
     const IterationReport rep =
         m.rod->SolveAndUpdate(refactor, rho, &s, m.def.max_step_rotation_rad,
                               kMaxStepTranslationOverLength * model.length_m);
@@ -937,12 +935,14 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
     ++iterations;
     if (bound_motion) {
       // The largest fraction f of this step that keeps every node within reach_m of where the
-      // collider looked: |a + f b| = reach_m per node, a the node's way so far, b the step.
+      // collider looked: |a + f b| = reach_m per node, a the node's way so far, b the step. The
+      // position before the step is rest + the step's saved start (as ApplyStep forms it).
       double fraction = 1.0;
       const double r2 = reach_m * reach_m;
       for (int i = 0; i < model.num_nodes; ++i) {
-        const Vector3d a = m.before_step_position[i] - m.collided_position[i];
-        const Vector3d b = s.position_m[i] - m.before_step_position[i];
+        const Vector3d before = model.rest_position_m[i] + s.saved_displacement[i];
+        const Vector3d a = before - m.collided_position[i];
+        const Vector3d b = s.position_m[i] - before;
         if ((a + b).squaredNorm() <= r2) continue;
         const double bb = b.squaredNorm(), ab = a.dot(b), aa = a.squaredNorm();
         const double f = bb > 0.0 ? (-ab + std::sqrt(std::max(0.0, ab * ab - bb * (aa - r2)))) / bb : 0.0;
@@ -973,11 +973,11 @@ void CorotationalContactStep::Step(const Pose& handle, double dt_s, RodContactSt
       if (m.transit_in_row > 0) dot += d.dot(m.last_transit_move[i]);
       m.last_transit_move[i] = d;
     }
-    m.reach_scale = m.transit_in_row > 0 && dot < 0.0 ? std::max(0.5 * m.reach_scale, kMinReachScale)
-                                                       : std::min(1.0, 2.0 * m.reach_scale);
+    const bool reversed = m.transit_in_row > 0 && dot < 0.0;
+    m.reach_scale = reversed ? std::max(0.5 * m.reach_scale, kMinReachScale) : std::min(1.0, 2.0 * m.reach_scale);
     ++m.transit_in_row;
   } else {
-    if (bound_motion) m.reach_scale = std::min(1.0, m.reach_scale * 2.0);
+    if (bound_motion) m.reach_scale = std::min(1.0, 2.0 * m.reach_scale);
     m.transit_in_row = 0;
   }
   m.last_recovered = recovering;

@@ -286,7 +286,7 @@ TEST(ShippedScenarios, VesselNavigationGoodScriptReachesTheTargetGently) {
   EXPECT_EQ(s.targets_total, 1);
   EXPECT_EQ(s.targets_reached, 1);
   EXPECT_EQ(s.coverage, 1.0);
-  // Trace checker: tip 2.79 mm from the target at its closest, peak 0.36 N (under the 0.5 N limit).
+  // Trace checker: tip 2.78 mm from the target at its closest, peak 0.36 N (under the 0.5 N limit).
   EXPECT_LT(s.peak_force_n, 0.45);
   // The tip stays inside the vessel (deviation limit = the outer radius, 3.5 mm; measured max 2.84 mm).
   EXPECT_LE(s.max_deviation_m, run.scenario.spec.path.deviation_limit_m);
@@ -298,7 +298,7 @@ TEST(ShippedScenarios, VesselNavigationBadScriptPushesIntoTheWallAndMissesTheTar
   const ScoreBreakdown& s = run.result.score;
   // Pushed to 1.2 N with the tip turned away from the bend (trace checker: peak 1.0 N, 6 episodes
   // over 0.5 N; with the tick's reach and force shading peak 0.90 N, 1 episode, score 12.1; the
-  // tip never comes closer than 7.8 mm to the target).
+  // tip never comes closer than 8.3 mm to the target, 7.8 mm before).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);
   EXPECT_LE(s.overshoot, 0.5);

@@ -180,9 +180,10 @@ enum RodContactFlag : std::uint32_t {
   /// last good tick's raw force is held for this tick and the rod restarts from its shape. At
   /// most kMaxHeldTicks in a row; the next is implausible.
   kContactFlagHeld = 1u << 8,
-  /// Co-rotational, a colliding tick: the rod's Newton path reached the collision's reach (a node
-  /// as far as the margin from the shape the collider looked at) and the tick ended there, not in
-  /// balance; the next tick collides the shape it reached and goes on. The force is that shape's.
+  /// Co-rotational, a colliding tick: the rod's Newton path reached the collision's reach twice in
+  /// a row (a node as far from the shape the collider looked at as the margin, or the smaller
+  /// reach the trust region left) and the tick ended there, not in balance; the next tick
+  /// collides the shape it reached and goes on. The force is that shape's.
   kContactFlagTransit = 1u << 9,
 };
 
