@@ -218,7 +218,7 @@ TEST(TickSweep, EveryShippedSceneStaysPhysicalAcrossModelsElementsRatesAndKnobs)
 // into walls its collision had not reported: 15 contacts, 10 held ticks, then the fault) and at
 // vessel_probe 240 elements (5 119 faulted ticks). With the co-rotational tick's reach
 // (corotational_contact_step.cpp, design note "Reach") both run through without a guard fault,
-// finite, within the physical bound. Whole scripts: about 10 s of the test's time.
+// finite, within the physical bound. Whole scripts: about 6 s of the test's time.
 TEST(TickSweep, TheTuneReferenceLevelsThatFaultedRunWithoutFrictionAndWithoutAGuard) {
   AddSceneSearchPath(PLIANT_ANATOMY_DIR);
   const fs::path assets(PLIANT_ASSET_DIR);
