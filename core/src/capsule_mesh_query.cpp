@@ -341,8 +341,8 @@ int QueryCapsuleMeshFeaturesReference(const TriangleMesh& mesh, const TriangleBv
     //    closest feature, QueryCapsuleMesh's).
     int tri = -1;
     SegmentTriangleClosest closest;
-    if (!bvh.FindClosestTriangleIf(mesh, capsule.a_m, capsule.b_m, reach, allowed, &tri,
-                                   &closest)) {
+    if (!bvh.FindClosestTriangleIf<true>(mesh, capsule.a_m, capsule.b_m, reach, allowed, &tri,
+                                         &closest)) {
       break;
     }
     const ContactPoint ci = ContactFromClosest(mesh, tri, capsule, closest);
@@ -387,16 +387,13 @@ int QueryCapsuleMeshFeaturesReference(const TriangleMesh& mesh, const TriangleBv
 void CapsuleQueryScratch::Reserve(int max_triangles, int max_recorded) {
   triangles.assign(std::max(max_triangles, 0), 0);
   const int n = std::max(max_recorded, 0);
-  steps.assign(2 * static_cast<std::size_t>(n) + 128, CapsuleQueryStep());
+  heap.assign(n, CapsuleQueryCandidate());
   candidate_triangles.assign(n, -1);
   candidate_closest.assign(n, SegmentTriangleClosest());
   candidate_known.assign(n, 0);
 }
 
 namespace {
-
-// CapsuleQueryStep::exact2 of a triangle whose plane bound is not computed yet.
-constexpr double kPlaneBoundUnknown = -2.0;
 
 // The plane bound of FindClosestTriangleIf for triangle t (m^2): the squared distance of the nearer
 // segment end to the triangle's plane when both ends lie on one side of it, else -1 (no bound).
@@ -411,112 +408,11 @@ double PlaneBound2(const TriangleMesh& mesh, int t, const Eigen::Vector3d& a,
   return plane * plane;
 }
 
-// Records the traversal of TriangleBvh::FindClosestTriangleIf (triangle_bvh.h) for one segment with
-// a fixed bound limit2: every node and triangle that a search with a bound <= limit2 can visit, in
-// the order it visits them (nearer child first, left on a tie, triangles in leaf order). A search
-// with a smaller, shrinking bound visits a subsequence of these steps in the same order, and the
-// values it prunes on (the box-box bound, the exact box distance, the plane bound) are stored, so
-// the replay below reproduces it exactly.
-class TraversalRecorder {
- public:
-  TraversalRecorder(const TriangleMesh& mesh, const TriangleBvh& bvh, const Eigen::Vector3d& a,
-                    const Eigen::Vector3d& b, double limit2, CapsuleQueryScratch* scratch)
-      : mesh_(mesh),
-        nodes_(bvh.nodes()),
-        order_(bvh.triangle_order()),
-        tri_lower_(bvh.triangle_lower_m()),
-        tri_upper_(bvh.triangle_upper_m()),
-        a_(a),
-        b_(b),
-        seg_lower_(a.cwiseMin(b)),
-        seg_upper_(a.cwiseMax(b)),
-        limit2_(limit2),
-        steps_(scratch->steps.data()),
-        step_capacity_(static_cast<int>(scratch->steps.size())),
-        candidates_(scratch->candidate_triangles.data()),
-        known_(scratch->candidate_known.data()),
-        candidate_capacity_(static_cast<int>(scratch->candidate_triangles.size())) {}
-
-  // Records the whole tree; false when the steps or candidates overflow the scratch.
-  bool Run() {
-    if (nodes_.empty()) return true;
-    double box2 = 0.0, exact2 = 0.0;
-    if (!Within(0, &box2, &exact2)) return true;
-    return Node(0, -1, box2, exact2);
+// Heap order of the candidates: the smallest (key, triangle) on top.
+struct CandidateAfter {
+  bool operator()(const CapsuleQueryCandidate& x, const CapsuleQueryCandidate& y) const {
+    return x.key2 > y.key2 || (x.key2 == y.key2 && x.triangle > y.triangle);
   }
-
-  int num_steps() const { return num_steps_; }
-  int num_candidates() const { return num_candidates_; }
-
- private:
-  // The box-box bound and exact distance of node `index`'s box; false when it lies beyond limit2
-  // (then no search within limit2 reaches it: its value there is one of the two, > limit2).
-  bool Within(int index, double* box2, double* exact2) const {
-    const TriangleBvhNode& node = nodes_[index];
-    *box2 = internal::BoxBoxDistanceSquared(seg_lower_, seg_upper_, node.lower_m, node.upper_m);
-    if (*box2 > limit2_) return false;
-    *exact2 = internal::SegmentCrossesBox(a_, b_, node.lower_m, node.upper_m)
-                  ? 0.0
-                  : SegmentBoxDistanceSquared(a_, b_, node.lower_m, node.upper_m);
-    return *exact2 <= limit2_;
-  }
-
-  // Records node `index` (values box2, exact2) and its subtree; depth <= TriangleBvh::kMaxDepth.
-  bool Node(int index, int parent, double box2, double exact2) {
-    if (num_steps_ >= step_capacity_) return false;
-    const int step = num_steps_++;
-    const int first_candidate = num_candidates_;
-    steps_[step] = CapsuleQueryStep{box2, exact2, 0.0, parent, 0, -1, 0};
-    const TriangleBvhNode& node = nodes_[index];
-    if (node.count != 0) {
-      // Leaf: its triangles whose own box is within the bound, in leaf order.
-      for (int i = node.first; i < node.first + node.count; ++i) {
-        const double tri_box2 = internal::BoxBoxDistanceSquared(seg_lower_, seg_upper_,
-                                                                tri_lower_[i], tri_upper_[i]);
-        if (tri_box2 > limit2_) continue;
-        if (num_steps_ >= step_capacity_ || num_candidates_ >= candidate_capacity_) return false;
-        // The plane bound is computed when a replay first needs it.
-        const int slot = num_candidates_++;
-        candidates_[slot] = order_[i];
-        known_[slot] = 0;
-        steps_[num_steps_++] =
-            CapsuleQueryStep{tri_box2, kPlaneBoundUnknown, 0.0, step, 0, slot, 1};
-      }
-    } else {
-      // Inner: the nearer child first (the left one on a tie), as the search pops them; a child
-      // beyond the bound is left out.
-      const int left = index + 1, right = node.first;
-      double lb = 0.0, le = 0.0, rb = 0.0, re = 0.0;
-      const bool use_left = Within(left, &lb, &le);
-      const bool use_right = Within(right, &rb, &re);
-      const bool left_first = !use_right || (use_left && le <= re);
-      if (left_first) {
-        if (use_left && !Node(left, step, lb, le)) return false;
-        if (use_right && !Node(right, step, rb, re)) return false;
-      } else {
-        if (!Node(right, step, rb, re)) return false;
-        if (use_left && !Node(left, step, lb, le)) return false;
-      }
-    }
-    steps_[step].end = num_steps_;
-    steps_[step].alive = num_candidates_ - first_candidate;
-    return true;
-  }
-
-  const TriangleMesh& mesh_;
-  const std::vector<TriangleBvhNode>& nodes_;
-  const std::vector<int>& order_;
-  const std::vector<Eigen::Vector3d>& tri_lower_;
-  const std::vector<Eigen::Vector3d>& tri_upper_;
-  const Eigen::Vector3d a_, b_, seg_lower_, seg_upper_;
-  const double limit2_;
-  CapsuleQueryStep* steps_;
-  const int step_capacity_;
-  int* candidates_;
-  unsigned char* known_;
-  const int candidate_capacity_;
-  int num_steps_ = 0;
-  int num_candidates_ = 0;
 };
 
 // Closest points of the axis and candidate `slot`, computed once per query call.
@@ -531,71 +427,161 @@ const SegmentTriangleClosest& CandidateClosest(const TriangleMesh& mesh, const C
   return c;
 }
 
-// Marks triangle step `i` as never acceptable again and takes it off its ancestors' counts, so that
-// a subtree with no live triangle is skipped whole.
-void KillTriangleStep(CapsuleQueryStep* steps, int i) {
-  steps[i].alive = 0;
-  for (int p = steps[i].parent; p >= 0; p = steps[p].parent) --steps[p].alive;
-}
-
-// FindClosestTriangleIf(mesh, a, b, sqrt(reach2), allowed) replayed on the recorded steps: the same
-// pruning tests on the same values in the same order and the same acceptance rule (strictly closer,
-// or the first within the bound), so the same triangle. Returns its slot, or -1. The set of allowed
-// triangles only shrinks from one search of a query to the next (rejected triangles and excluded
-// cones only grow), so a triangle that fails the predicate, or lies beyond reach, is dropped for the
-// rest of the query; skipping it, or a subtree holding no other, changes nothing a search accepts.
-template <typename Allowed>
-int ReplaySearch(const TriangleMesh& mesh, const Capsule& capsule, double reach2, int num_steps,
-                 Allowed&& allowed, CapsuleQueryScratch* scratch) {
-  CapsuleQueryStep* steps = scratch->steps.data();
+// Gathers the triangles whose own box lies within limit2 of the box of the capsule's axis (the
+// box-box bound, nodes and triangles alike) into the candidate arrays, scratch->heap[slot] holding
+// each one's key: a lower bound of its squared distance (the larger of the box-box and plane
+// bounds, made safe against round-off); those whose key exceeds limit2 are left out. On the way
+// it runs the first search (every triangle allowed): nearer child first, a candidate's exact
+// distance computed only while its key does not exceed the best so far, so `*first` is the
+// candidate with the smallest (squared distance, triangle index) within reach2, or -1. Returns
+// false when the candidates overflow the scratch.
+bool GatherCandidates(const TriangleMesh& mesh, const TriangleBvh& bvh, const Capsule& capsule,
+                      double reach2, double limit2, CapsuleQueryScratch* scratch,
+                      int* num_candidates, int* first) {
+  *num_candidates = 0;
+  *first = -1;
+  const std::vector<TriangleBvhNode>& nodes = bvh.nodes();
+  if (nodes.empty()) return true;
+  const std::vector<int>& order = bvh.triangle_order();
+  const std::vector<Eigen::Vector3d>& tri_lower = bvh.triangle_lower_m();
+  const std::vector<Eigen::Vector3d>& tri_upper = bvh.triangle_upper_m();
+  const Eigen::Vector3d& a = capsule.a_m;
+  const Eigen::Vector3d& b = capsule.b_m;
+  const Eigen::Vector3d seg_lower = a.cwiseMin(b), seg_upper = a.cwiseMax(b);
+  auto box_bound2 = [&](const Eigen::Vector3d& lower, const Eigen::Vector3d& upper) {
+    return internal::BoxBoxDistanceSquared(seg_lower, seg_upper, lower, upper);
+  };
+  const int capacity = static_cast<int>(scratch->heap.size());
+  CapsuleQueryCandidate* keys = scratch->heap.data();
   double best2 = reach2;
-  int best = -1;
-  int i = 0;
-  while (i < num_steps) {
-    CapsuleQueryStep& step = steps[i];
-    if (step.slot < 0) {
-      // Node: its value is the one the search computed when it pushed the node (the box-box bound
-      // when that exceeded the bound then, else the exact distance); pruned when above the bound
-      // now, or when no live triangle is left below it.
-      const double pushed_with = step.parent < 0 ? reach2 : steps[step.parent].entry_best2;
-      const double value = step.box2 > pushed_with ? step.box2 : step.exact2;
-      if (step.alive == 0 || value > best2) {
-        i = step.end;
-        continue;
+  int best = -1, best_triangle = -1;
+  int n = 0;
+  int stack[TriangleBvh::kMaxDepth + 1];
+  int top = 0;
+  if (box_bound2(nodes[0].lower_m, nodes[0].upper_m) > limit2) return true;
+  stack[top++] = 0;
+  while (top > 0) {
+    const int index = stack[--top];
+    const TriangleBvhNode& node = nodes[index];
+    if (node.count == 0) {
+      // The farther child pushed first, so the nearer one is popped next.
+      const int left = index + 1, right = node.first;
+      const double dl = box_bound2(nodes[left].lower_m, nodes[left].upper_m);
+      const double dr = box_bound2(nodes[right].lower_m, nodes[right].upper_m);
+      const bool left_nearer = dl <= dr;
+      if ((left_nearer ? dr : dl) <= limit2) stack[top++] = left_nearer ? right : left;
+      if ((left_nearer ? dl : dr) <= limit2) stack[top++] = left_nearer ? left : right;
+      continue;
+    }
+    for (int i = node.first; i < node.first + node.count; ++i) {
+      const double box2 = box_bound2(tri_lower[i], tri_upper[i]);
+      if (box2 > limit2) continue;
+      const int t = order[i];
+      const double key2 = internal::RoundOffSafeBound2(std::max(box2, PlaneBound2(mesh, t, a, b)));
+      if (key2 > limit2) continue;
+      if (n >= capacity) return false;
+      keys[n] = CapsuleQueryCandidate{key2, t, n, 0};
+      scratch->candidate_triangles[n] = t;
+      scratch->candidate_known[n] = 0;
+      if (key2 <= best2) {
+        const SegmentTriangleClosest& c = CandidateClosest(mesh, capsule, n, scratch);
+        const double d2 = c.distance_m * c.distance_m;
+        if (d2 <= reach2 && (best < 0 || d2 < best2 || (d2 == best2 && t < best_triangle))) {
+          best2 = d2;
+          best = n;
+          best_triangle = t;
+        }
       }
-      step.entry_best2 = best2;
-      ++i;
-      continue;
-    }
-    // Triangle: the box bound, the predicate, the plane bound, then the exact distance.
-    const int here = i++;
-    if (step.alive == 0 || step.box2 > best2) continue;
-    const int slot = step.slot;
-    const int t = scratch->candidate_triangles[slot];
-    if (!allowed(t) || step.box2 > reach2) {
-      KillTriangleStep(steps, here);
-      continue;
-    }
-    if (step.exact2 == kPlaneBoundUnknown) {
-      step.exact2 = PlaneBound2(mesh, t, capsule.a_m, capsule.b_m);
-      if (step.exact2 > reach2) {
-        KillTriangleStep(steps, here);
-        continue;
-      }
-    }
-    if (step.exact2 > best2) continue;
-    const SegmentTriangleClosest& c = CandidateClosest(mesh, capsule, slot, scratch);
-    const double d2 = c.distance_m * c.distance_m;
-    if (d2 > reach2) {
-      KillTriangleStep(steps, here);
-      continue;
-    }
-    if (d2 < best2 || (best < 0 && d2 <= best2)) {
-      best2 = d2;
-      best = slot;
+      ++n;
     }
   }
-  return best;
+  *num_candidates = n;
+  *first = best;
+  return true;
+}
+
+// The heap of the later searches, built when the second search starts: the candidates still
+// allowed, keyed by their exact squared distance where it is known (those beyond reach2 left out)
+// and by their bound otherwise. Compacts scratch->heap in place (an entry only moves down) and
+// returns its size.
+template <typename Allowed>
+int BuildHeap(double reach2, int num_candidates, Allowed&& allowed, CapsuleQueryScratch* scratch) {
+  CapsuleQueryCandidate* heap = scratch->heap.data();
+  int size = 0;
+  for (int slot = 0; slot < num_candidates; ++slot) {
+    if (!allowed(heap[slot].triangle)) continue;
+    double key2 = heap[slot].key2;
+    int exact = 0;
+    if (scratch->candidate_known[slot]) {
+      const double d = scratch->candidate_closest[slot].distance_m;
+      key2 = d * d;
+      exact = 1;
+      if (key2 > reach2) continue;
+    }
+    CapsuleQueryCandidate& entry = heap[size++];
+    entry.triangle = heap[slot].triangle;
+    entry.slot = slot;
+    entry.key2 = key2;
+    entry.exact = exact;
+  }
+  std::make_heap(heap, heap + size, CandidateAfter());
+  return size;
+}
+
+// FindClosestTriangleIf<true>(mesh, a, b, sqrt(reach2), allowed) on the heap: the allowed
+// candidate with the smallest (squared distance, triangle index) within reach2, or -1. Best first:
+// the top is taken when its key is its exact distance (every other key is a lower bound of its
+// own, so none can come before it); a top keyed by a bound gets its exact distance and goes back.
+// The set of allowed triangles only shrinks from one search of a query to the next (rejected
+// triangles and excluded cones only grow), so a candidate that fails the predicate or lies beyond
+// reach leaves the heap for the rest of the query; the one returned stays on top for the next
+// search to test again (an accepted triangle may be allowed there, and is then rejected as a
+// repeat, as in the separate searches).
+template <typename Allowed>
+int HeapSearch(const TriangleMesh& mesh, const Capsule& capsule, double reach2, Allowed&& allowed,
+               CapsuleQueryScratch* scratch, int* heap_size) {
+  CapsuleQueryCandidate* heap = scratch->heap.data();
+  while (*heap_size > 0) {
+    CapsuleQueryCandidate& top = heap[0];
+    if (top.key2 > reach2) {
+      *heap_size = 0;  // every key is above reach2, so is every distance
+      return -1;
+    }
+    if (!allowed(top.triangle)) {
+      std::pop_heap(heap, heap + (*heap_size)--, CandidateAfter());
+      continue;
+    }
+    if (top.exact) return top.slot;
+    const SegmentTriangleClosest& c = CandidateClosest(mesh, capsule, top.slot, scratch);
+    const double d2 = c.distance_m * c.distance_m;
+    std::pop_heap(heap, heap + *heap_size, CandidateAfter());
+    if (d2 > reach2) {
+      --*heap_size;
+      continue;
+    }
+    CapsuleQueryCandidate& back = heap[*heap_size - 1];
+    back.key2 = d2;
+    back.exact = 1;
+    std::push_heap(heap, heap + *heap_size, CandidateAfter());
+  }
+  return -1;
+}
+
+// Drops from the heap every candidate whose face normal lies within kSeparateNormalAngleRad of
+// `normal` (a newly kept contact's: those triangles are excluded from every later search), in one
+// pass and one re-heapify rather than one pop each as they come to the top.
+void ExcludeCone(const TriangleMesh& mesh, const Eigen::Vector3d& normal,
+                 CapsuleQueryScratch* scratch, int* heap_size) {
+  CapsuleQueryCandidate* heap = scratch->heap.data();
+  int size = 0;
+  for (int i = 0; i < *heap_size; ++i) {
+    if (!(mesh.face_normals[heap[i].triangle].dot(normal) > kSeparateNormalCos)) {
+      heap[size++] = heap[i];
+    }
+  }
+  if (size == *heap_size) return;
+  *heap_size = size;
+  std::make_heap(heap, heap + size, CandidateAfter());
 }
 
 }  // namespace
@@ -610,20 +596,22 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
   const double reach = std::max(capsule.radius_a_m, capsule.radius_b_m) + options.margin_m;
   const double reach2 = reach * reach;
 
-  // Record the traversal once, with the bound widened by far more than round-off (relative 1e-9,
-  // absolute 1e-12 m): the searches prune at reach themselves, and the widening guarantees that
-  // every triangle through a candidate's closest point (distance <= reach) is recorded for the
+  // Gather the candidates once, with the bound widened by far more than round-off (relative
+  // 1e-9, absolute 1e-12 m): the searches test reach themselves, and the widening guarantees that
+  // every triangle through a candidate's closest point (distance <= reach) is gathered for the
   // local-minimum test. Too many triangles in reach: the separate searches (same results).
   const double limit = reach * (1.0 + 1e-9) + 1e-12;
-  TraversalRecorder recorder(mesh, bvh, capsule.a_m, capsule.b_m, limit * limit, scratch);
-  const std::size_t recorded = scratch->candidate_triangles.size();
-  if (scratch->steps.size() < 2 * recorded || scratch->candidate_closest.size() != recorded ||
-      scratch->candidate_known.size() != recorded || !recorder.Run()) {
+  const std::size_t capacity = scratch->heap.size();
+  int num_candidates = 0, first = -1;
+  if (scratch->candidate_triangles.size() != capacity ||
+      scratch->candidate_closest.size() != capacity ||
+      scratch->candidate_known.size() != capacity ||
+      !GatherCandidates(mesh, bvh, capsule, reach2, limit * limit, scratch, &num_candidates,
+                        &first)) {
     return internal::QueryCapsuleMeshFeaturesReference(mesh, bvh, capsule, options, scratch,
                                                        max_contacts, out, count, overflow);
   }
-  const int num_steps = recorder.num_steps();
-  const int num_candidates = recorder.num_candidates();
+  int heap_size = -1;  // the heap is built when the second search starts
 
   // Contacts kept so far (their normals define the excluded cones) and triangles rejected, as in
   // the reference.
@@ -643,8 +631,12 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
 
   int kept = 0, written = 0;
   for (int query = 0; query < kMaxFeatureQueries; ++query) {
-    // 1. The closest allowed triangle within reach (the replayed search).
-    const int slot = ReplaySearch(mesh, capsule, reach2, num_steps, allowed, scratch);
+    // 1. The closest allowed triangle within reach (the gather's search first, then the heap's).
+    int slot = first;
+    if (query > 0) {
+      if (heap_size < 0) heap_size = BuildHeap(reach2, num_candidates, allowed, scratch);
+      slot = HeapSearch(mesh, capsule, reach2, allowed, scratch, &heap_size);
+    }
     if (slot < 0) break;
     const int tri = scratch->candidate_triangles[slot];
     const SegmentTriangleClosest closest = scratch->candidate_closest[slot];
@@ -654,7 +646,7 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
     bool reject = !(ci.penetration_depth_m > -options.margin_m) ||
                   (options.one_sided && ci.signed_distance_m < 0.0);
     // 2. A local minimum: no triangle through its edge or vertex is closer. Those triangles
-    //    contain the closest point, at distance <= reach, so they are among the recorded ones.
+    //    contain the closest point, at distance <= reach, so they are among the gathered ones.
     if (!reject && ci.feature != TriangleFeature::kFace) {
       const Eigen::Vector3i& ti = mesh.triangles[tri];
       for (int j = 0; j < num_candidates && !reject; ++j) {
@@ -676,6 +668,7 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
     ++kept;
     kept_normals[num_kept_normals++] = ci.normal;
     if (written >= max_contacts) break;
+    if (heap_size >= 0) ExcludeCone(mesh, ci.normal, scratch, &heap_size);
   }
   *count = written;
   return kept;

@@ -283,4 +283,63 @@ TEST(TriangleBvh, ClosestTriangleMatchesBruteForce) {
 }
 
 }  // namespace
+TEST(TriangleBvh, LowestIndexTieRuleGivesTheSmallestDistanceThenTheSmallestIndex) {
+  // FindClosestTriangleIf<true>: the kept triangle with the smallest (squared distance, index),
+  // to the bit, whatever the tree order; the capsule query's heap relies on it (capsule_mesh_query.h).
+  // A flat grid with its triangles shuffled (so index order is not tree order), queried by points
+  // and segments above grid vertices and along grid lines: up to six triangles at exactly one
+  // distance.
+  const int n = 12;
+  const double h = 0.0005;
+  TriangleMesh mesh;
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) mesh.vertices_m.emplace_back(h * i, h * j, 0.0);
+  }
+  std::vector<Eigen::Vector3i> triangles;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const int v = j * (n + 1) + i;
+      triangles.emplace_back(v, v + 1, v + n + 2);
+      triangles.emplace_back(v, v + n + 2, v + n + 1);
+    }
+  }
+  std::mt19937 rng(5);
+  std::shuffle(triangles.begin(), triangles.end(), rng);
+  mesh.triangles = triangles;
+  ComputeMeshNormals(&mesh);
+  TriangleBvh bvh;
+  bvh.Build(mesh, 4);
+  std::uniform_int_distribution<int> grid(1, n - 1), step(-1, 1), height(1, 4), keep_mod(1, 4);
+  int ties = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    const Eigen::Vector3d a(h * grid(rng), h * grid(rng), 0.25 * h * height(rng));
+    const Eigen::Vector3d b = trial % 3 == 0 ? a : a + Eigen::Vector3d(h * step(rng), h * step(rng), 0.0);
+    // Every triangle, or those whose index is not a multiple of m.
+    const int m = trial % 2 == 0 ? 0 : keep_mod(rng) + 1;
+    auto keep = [m](int t) { return m == 0 || t % m != 0; };
+    double best2 = std::numeric_limits<double>::infinity();
+    int expected = -1, at_best = 0;
+    for (int t = 0; t < mesh.num_triangles(); ++t) {
+      if (!keep(t)) continue;
+      const double d = ClosestSegmentMeshTriangle(mesh, t, a, b).distance_m;
+      const double d2 = d * d;
+      if (d2 < best2) {
+        best2 = d2;
+        expected = t;
+        at_best = 1;
+      } else if (d2 == best2) {
+        ++at_best;
+      }
+    }
+    ties += at_best > 1;
+    int tri = -1;
+    SegmentTriangleClosest c;
+    ASSERT_TRUE(bvh.FindClosestTriangleIf<true>(mesh, a, b, 0.01, keep, &tri, &c)) << trial;
+    EXPECT_EQ(tri, expected) << "trial " << trial << " (" << at_best << " triangles at the best distance)";
+    EXPECT_EQ(c.distance_m * c.distance_m, best2) << trial;
+  }
+  // Coverage: most queries sit over a shared vertex or edge (seed 5).
+  EXPECT_GT(ties, 400);
+}
+
 }  // namespace pliant::core

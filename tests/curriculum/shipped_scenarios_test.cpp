@@ -35,13 +35,14 @@ struct GoldenHash {
 
 // Trace hashes (FNV-1a of every tick's commanded force) of the virtual-time runs, from the first
 // merged run, updated for the converged tick of issue 13, its chord steps, the PGS nanonewton
-// floor, and the co-rotational tick's reach with force shading in the lumen scenes (they equal `pliant run NAME --stylus assets/scripts/NAME-KIND.json --json`). A change
+// floor, the co-rotational tick's reach with force shading in the lumen scenes, and the capsule query's
+// lowest-index tie rule (they equal `pliant run NAME --stylus assets/scripts/NAME-KIND.json --json`). A change
 // of the tick, the scene or the script changes them: rerun, check the scores still hold, update.
 constexpr GoldenHash kGoldenHashes[] = {
     {"cavity_exploration", "good", "eccd1d77a21b938f"},  {"cavity_exploration", "bad", "3e2ee113f8bf5c6f"},
-    {"periodontal_probing", "good", "2c20bbafcc28c0cf"}, {"periodontal_probing", "bad", "cced750a1a473fa1"},
-    {"canal_negotiation", "good", "e0c0a6dc5bb53931"},   {"canal_negotiation", "bad", "0f52303199dad974"},
-    {"vessel_navigation", "good", "3252f0cba8f1de7c"},   {"vessel_navigation", "bad", "e94fc4e6e20da537"},
+    {"periodontal_probing", "good", "360147bc0e384b2b"}, {"periodontal_probing", "bad", "6e726940b7ecc3a4"},
+    {"canal_negotiation", "good", "13a6024000e642f1"},   {"canal_negotiation", "bad", "2465e4ae6851837d"},
+    {"vessel_navigation", "good", "3252f0cba8f1de7c"},   {"vessel_navigation", "bad", "5228939cddc6b26f"},
 };
 
 std::string GoldenFor(const std::string& scenario, const std::string& script) {

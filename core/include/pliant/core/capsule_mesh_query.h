@@ -57,22 +57,28 @@
 /// examines few triangles exactly (it grew with the triangles in reach when every candidate was
 /// examined: 1.2 ms per element on a 1M-triangle torus, against tens of microseconds now). Inside
 /// a tube, though, every wall triangle is within reach and the predicate cannot prune a BVH node,
-/// so each of the searches walks them all again. The query therefore walks the BVH once, recording
-/// in the scratch every node and triangle that a search bounded by reach can visit, in the order it
-/// visits them (nearer child first) with the values it prunes on (box-box bound, exact box
-/// distance, plane bound), and replays each search on that record: same tests, same acceptance
-/// rule (strictly closer, or the first within reach), so the same triangle on ties, and each
-/// triangle's exact closest points computed once, on first use. As the allowed set only shrinks
-/// within a query, a triangle once disallowed is dropped and a subtree with none left is skipped.
-/// The triangles sharing a candidate's edge or vertex (the local-minimum test) are taken from the
-/// record. More triangles in reach than the scratch records: the separate BVH searches
-/// (internal::QueryCapsuleMeshFeaturesReference), with the same results. The results equal the
-/// separate searches' to the bit (tests/core/capsule_mesh_query_test.cpp); the record costs one
-/// unpruned walk, so a query whose first contact ends it (max_contacts 1) gains nothing.
-/// Rejected alternative: gathering the triangles in reach with FindTrianglesNearSegment and taking
-/// the closest allowed one from the flat list; it breaks ties in tree order rather than the
-/// searches' nearest-first order, so a tie at a shared edge or vertex could name another
-/// triangle and change the later searches.
+/// so each of the searches walks them all again. The query therefore gathers the triangles in reach
+/// once (one BVH walk on the box-box bound), each keyed by a lower bound of its distance (the
+/// box-box and plane bounds, made safe against round-off: triangle_bvh.h, RoundOffSafeBound2), and
+/// runs the first search during that walk (nearer child first, exact closest points only while the
+/// key is below the best so far). The later searches share one heap of the candidates still
+/// allowed, built when the second search starts: a top keyed by its exact distance is the answer,
+/// a top keyed by a bound gets its exact distance and goes back, and a kept contact's cone leaves
+/// the heap in one pass. Each triangle's exact closest points are computed once, on first use.
+/// Ties: every search returns the allowed triangle with the smallest (squared distance, triangle
+/// index) within reach, an order no traversal changes, and the separate BVH searches
+/// (internal::QueryCapsuleMeshFeaturesReference, FindClosestTriangleIf<true>) use the same rule, so
+/// the results equal theirs to the bit (tests/core/capsule_mesh_query_test.cpp, a grid with many
+/// exact ties among them); the reference is also the fallback when the triangles in reach overflow
+/// the scratch. The triangles sharing a candidate's edge or vertex (the local-minimum test) are
+/// taken from the candidates. Measured (pliant run canal_niti, co-rotational, 20 elements, exact
+/// path; a median element query there has 559 candidates, 34 exact distances and all 8 searches):
+/// collision 2.77 s -> 1.53 s over the script, its p99 788 -> 487 us, against the replayed record
+/// of the traversal this replaced (one unpruned walk with the exact segment-box distance of every
+/// node in reach, then each search replayed over the record). That record broke ties in tree
+/// order; the tie rule changed which of two triangles at one distance (a shared edge or vertex)
+/// names a contact, so the shipped traces changed at the last bit (the 5 scenario goldens that
+/// moved were re-recorded, scores within 1 point).
 /// Limits: two local minima whose normals differ by less than kSeparateNormalAngleRad (a rod
 /// across two parallel ridges) give one contact, the closer; a triangle's status (excluded or
 /// not) depends on the kept normals, so in a groove whose walls differ by about that angle a
@@ -202,26 +208,19 @@ struct CapsuleQueryOptions {
   bool one_sided = false;
 };
 
-/// One step of the traversal QueryCapsuleMeshFeatures records once per call and replays for each of
-/// its closest-triangle searches (file comment, "Cost"): a BVH node or a triangle of a leaf, in the
-/// order FindClosestTriangleIf visits them. Internal to the query; it lives in the scratch so that
-/// the query allocates nothing.
-struct CapsuleQueryStep {
-  /// Node: the box-box lower bound of its box (m^2). Triangle: that of the triangle's own box.
-  double box2 = 0.0;
-  /// Node: exact squared segment-box distance (m^2). Triangle: squared distance of the nearer
-  /// segment end to the triangle's plane when both ends lie on one side (m^2), else -1; -2 until
-  /// a replay first needs it.
-  double exact2 = 0.0;
-  double entry_best2 = 0.0;  ///< node: the search's bound when the replay entered it (m^2).
-  int parent = -1;  ///< node: step of its parent node, -1 for the root; triangle: its leaf's step.
-  int end = 0;      ///< node: the step after its subtree; triangle: unused.
-  int slot = -1;    ///< triangle: its entry in the candidate arrays; -1 for a node.
-  /// Node: live triangle steps below it. Triangle: 1 while it may still be accepted, else 0.
-  int alive = 0;
+/// One candidate triangle of QueryCapsuleMeshFeatures (file comment, "Cost"): an entry of the heap
+/// its closest-triangle searches share. Internal to the query; it lives in the scratch so that the
+/// query allocates nothing.
+struct CapsuleQueryCandidate {
+  /// A lower bound of the squared axis-triangle distance (m^2): the box-box and plane bounds made
+  /// safe against round-off, or (exact = 1) the squared distance itself.
+  double key2 = 0.0;
+  int triangle = -1;  ///< the triangle (ties of key2 go to the lower index).
+  int slot = -1;      ///< its entry in the candidate arrays.
+  int exact = 0;      ///< 1 once key2 is the exact squared distance.
 };
 
-/// Default capacity of the recorded traversal (triangles within reach of one element). A 1 mm
+/// Default capacity of the gathered candidates (triangles within reach of one element). A 1 mm
 /// element of the NiTi file in the 21,504-triangle procedural canal tooth (canal_niti) has up to 768.
 constexpr int kDefaultRecordedTriangles = 2048;
 
@@ -229,9 +228,9 @@ constexpr int kDefaultRecordedTriangles = 2048;
 /// allocates); a query uses their sizes as capacities.
 struct CapsuleQueryScratch {
   std::vector<int> triangles;  ///< triangles through one closest point (the local-minimum test).
-  /// Recorded traversal: nodes and triangles within reach (2 max_recorded + 128 entries).
-  std::vector<CapsuleQueryStep> steps;
-  std::vector<int> candidate_triangles;  ///< triangle of each recorded triangle step (max_recorded).
+  /// The searches' heap of the triangles within reach (max_recorded entries).
+  std::vector<CapsuleQueryCandidate> heap;
+  std::vector<int> candidate_triangles;  ///< triangle of each candidate (max_recorded).
   /// Closest points of the capsule's axis and each candidate, computed on first use (max_recorded).
   std::vector<SegmentTriangleClosest> candidate_closest;
   std::vector<unsigned char> candidate_known;  ///< 1 once candidate_closest holds the entry.
@@ -246,7 +245,7 @@ struct CapsuleQueryScratch {
 /// is QueryCapsuleMesh's contact when that one penetrates. Writes min(found, max_contacts)
 /// contacts to `out` (capacity max_contacts >= 1) and that number to `*count`, and returns the
 /// number found (the search stops once max_contacts are written). When the triangles in reach
-/// exceed the scratch's recorded capacity the query runs the separate searches, whose point query
+/// exceed the scratch's candidate capacity the query runs the separate searches, whose point query
 /// keeps at most scratch->triangles.size() triangles through a closest point: the ones beyond it
 /// are not examined and their number goes to `*overflow` (may be null; 0 otherwise).
 /// Allocates nothing. `bvh` must be built from `mesh`, the mesh's normals computed.
@@ -258,7 +257,7 @@ int QueryCapsuleMeshFeatures(const TriangleMesh& mesh, const TriangleBvh& bvh,
 namespace internal {
 
 /// QueryCapsuleMeshFeatures by up to kMaxFeatureQueries separate pruned BVH searches
-/// (FindClosestTriangleIf), without the recorded traversal; same contract and same results. The
+/// (FindClosestTriangleIf<true>), without the gathered candidates; same contract and same results. The
 /// query's fallback when the triangles in reach overflow the scratch, and the tests' reference.
 /// Uses only scratch->triangles. Allocates nothing.
 int QueryCapsuleMeshFeaturesReference(const TriangleMesh& mesh, const TriangleBvh& bvh,

@@ -94,8 +94,14 @@ class TriangleBvh {
                            SegmentTriangleClosest* closest) const;
 
   /// FindClosestTriangle over the triangles t for which `keep(t)` is true (a callable
-  /// bool(int)); the others are skipped as if absent. Allocates nothing.
-  template <typename Keep>
+  /// bool(int)); the others are skipped as if absent. With kLowestIndexOnTies, ties go to the
+  /// lowest triangle index instead of the first found, and every bound prunes only once it exceeds
+  /// the best distance by more than its round-off (internal::RoundOffSafeBound2): the result is then
+  /// the minimum of (squared distance, triangle index) over the kept triangles within
+  /// max_distance_m, whatever the traversal order, so another search over the same triangles (the
+  /// capsule query's, capsule_mesh_query.h) can return the same triangle to the bit. Allocates
+  /// nothing.
+  template <bool kLowestIndexOnTies = false, typename Keep>
   bool FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::Vector3d& a,
                              const Eigen::Vector3d& b, double max_distance_m, Keep&& keep,
                              int* triangle, SegmentTriangleClosest* closest) const;
@@ -139,6 +145,13 @@ inline double BoxBoxDistanceSquared(const Eigen::Vector3d& lower_a, const Eigen:
   return d2;
 }
 
+/// A lower bound of a squared distance (m^2), lowered by far more than its round-off (relative
+/// 1e-9, absolute 1e-30 m^2, a femtometre squared): below the squared distance ClosestSegmentTriangle
+/// computes for any triangle the bound holds for, where the bound itself (a box or plane distance
+/// of millimetre coordinates) may exceed it by a few ulps. Used where a search must not prune a
+/// triangle that ties the best distance (FindClosestTriangleIf<true>, the capsule query).
+inline double RoundOffSafeBound2(double bound2) { return bound2 * (1.0 - 1e-9) - 1e-30; }
+
 /// True when segment a-b meets the closed box (slab test, Kay & Kajiya 1986): the boxes on the
 /// path to the leaves near a query contain the segment, and their distance is 0 without the
 /// piecewise minimisation.
@@ -177,7 +190,7 @@ inline double PrunedSegmentBoxDistanceSquared(const Eigen::Vector3d& a, const Ei
 
 }  // namespace internal
 
-template <typename Keep>
+template <bool kLowestIndexOnTies, typename Keep>
 bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::Vector3d& a,
                                         const Eigen::Vector3d& b, double max_distance_m,
                                         Keep&& keep, int* triangle,
@@ -188,6 +201,10 @@ bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::V
   // Depth-first, nearer child first, pruning boxes farther than the best distance so far. Box
   // distances are exact where they decide anything; the box-box bound only skips work early.
   double best2 = max_distance_m * max_distance_m;
+  // A bound beyond the best so far: nothing under it can be accepted.
+  auto beyond = [&best2](double bound2) {
+    return (kLowestIndexOnTies ? internal::RoundOffSafeBound2(bound2) : bound2) > best2;
+  };
   const Eigen::Vector3d seg_lower = a.cwiseMin(b), seg_upper = a.cwiseMax(b);
   bool any = false;
   int stack[kMaxDepth + 1];
@@ -198,7 +215,7 @@ bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::V
                                                     nodes_[0].upper_m, best2);
   while (top > 0) {
     --top;
-    if (stack_d2[top] > best2) continue;
+    if (beyond(stack_d2[top])) continue;
     const int index = stack[top];
     const TriangleBvhNode& node = nodes_[index];
     if (node.count == 0) {
@@ -210,11 +227,11 @@ bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::V
       // Push the farther first so the nearer is popped next; children beyond the bound are dropped.
       const bool left_first = dl <= dr;
       const double d_far = left_first ? dr : dl, d_near = left_first ? dl : dr;
-      if (d_far <= best2) {
+      if (!beyond(d_far)) {
         stack[top] = left_first ? right : left;
         stack_d2[top++] = d_far;
       }
-      if (d_near <= best2) {
+      if (!beyond(d_near)) {
         stack[top] = left_first ? left : right;
         stack_d2[top++] = d_near;
       }
@@ -222,7 +239,7 @@ bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::V
     }
     // Leaf: exact closest points of each kept triangle whose own box is within the bound.
     for (int i = node.first; i < node.first + node.count; ++i) {
-      if (BoxBoxDistanceSquared(seg_lower, seg_upper, tri_lower_m_[i], tri_upper_m_[i]) > best2) {
+      if (beyond(BoxBoxDistanceSquared(seg_lower, seg_upper, tri_lower_m_[i], tri_upper_m_[i]))) {
         continue;
       }
       const int t = order_[i];
@@ -235,12 +252,15 @@ bool TriangleBvh::FindClosestTriangleIf(const TriangleMesh& mesh, const Eigen::V
         const double sa = n.dot(a - p0), sb = n.dot(b - p0);
         if (sa * sb > 0.0) {
           const double plane = std::min(std::abs(sa), std::abs(sb));
-          if (plane * plane > best2) continue;
+          if (beyond(plane * plane)) continue;
         }
       }
       const SegmentTriangleClosest c = ClosestSegmentMeshTriangle(mesh, t, a, b);
       const double d2 = c.distance_m * c.distance_m;
-      if (d2 < best2 || (!any && d2 <= best2)) {
+      const bool better = kLowestIndexOnTies
+                              ? d2 < best2 || (d2 == best2 && (!any || t < *triangle))
+                              : d2 < best2 || (!any && d2 <= best2);
+      if (better) {
         best2 = d2;
         any = true;
         *triangle = t;
