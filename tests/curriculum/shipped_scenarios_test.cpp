@@ -187,8 +187,10 @@ TEST(ShippedScenarios, PeriodontalProbingGoodScriptProbesSixSitesToTheSulcusFloo
     // The ball (0.25 mm radius) reaches the sulcus floor: the floor runs at 45 deg from 0.1 mm
     // above the sulcus bottom, so the ball centre touches it about 0.38 mm above the bottom
     // (0.25 x sqrt 2 + 0.03 mm at the 0.12-0.15 mm the ball sits from the tooth). Trace checker
-    // (depth, reference): MB 2.03/2.0, B 2.19/1.5, DB 2.66/3.0, DL 3.12/2.5, L 1.96/1.5,
-    // ML 3.00/2.0 mm; the soft floor (100 N/m) lets the ball indent it by up to 1 mm at 0.2 N.
+    // (depth, reference): MB 3.00/2.0, B 1.94/1.5, DB 3.12/3.0, DL 3.10/2.5, L 1.94/1.5,
+    // ML 3.00/2.0 mm; the soft floor (100 N/m) lets the ball indent it by up to 1 mm at 0.2 N
+    // (MB was 2.03 before the capsule query's tie rule: its ball either rests on the floor or
+    // indents it, and a tie of two facets' distances picks which).
     EXPECT_GE(site.depth_m, sites[i].reference_depth_m - 0.4e-3);
     EXPECT_LE(site.depth_m, sites[i].reference_depth_m + 1.5e-3);
   }
@@ -206,7 +208,7 @@ TEST(ShippedScenarios, PeriodontalProbingBadScriptSkipsDistolingualAndPressesBuc
     } else {
       EXPECT_TRUE(site.probed);
     }
-    // B pressed with 0.5 N (trace checker: 0.53 N at 5.1 mm, through the junctional epithelium).
+    // B pressed with 0.5 N (trace checker: 0.52 N at 4.46 mm, through the junctional epithelium).
     if (site.name == "B") {
       EXPECT_FALSE(site.force_in_band);
       EXPECT_GT(site.force_at_depth_n, run.scenario.spec.force.limit_n);
@@ -235,8 +237,8 @@ TEST(ShippedScenarios, CanalNegotiationGoodScriptReachesWorkingLengthWithoutForc
   ExpectGoodRun(run);
   const ScoreBreakdown& s = run.result.score;
   const PathSpec& path = run.scenario.spec.path;
-  // Trace checker: 19.85 mm of centreline reached (within the 1 mm tolerance of 20.5 mm), max
-  // deviation 0.23 mm, rms 0.095 mm, peak 0.132 N, apical 0.129 N, score 91.0. (The script goes
+  // Trace checker: 19.88 mm of centreline reached (within the 1 mm tolerance of 20.5 mm), max
+  // deviation 0.23 mm, rms 0.096 mm, peak 0.129 N, apical 0.126 N, score 91.0. (The script goes
   // to the working length since the tick's reach: before it, deeper than about 20 mm the file
   // left the canal through the curve's wall, and the script stopped at 20.0 mm: 19.64 mm reached.)
   EXPECT_GE(s.reached_length_m, path.working_length_m - path.working_length_tolerance_m);
@@ -258,20 +260,21 @@ TEST(ShippedScenarios, CanalNegotiationBadScriptStopsShortAndForcesTheFile) {
   EXPECT_FALSE(s.targets_missed.empty());
   // Levered sideways to 2.5 N (trace checker before issue 13: peak 2.35 N over the 2 N limit,
   // axial part 1.85 N; with the converged tick the axial part is 1.31 N, over the 1.2 N apical
-  // limit; with the tick's reach and force shading, peak 2.23 N, apical 1.37 N, 3 episodes).
+  // limit; with the tick's reach and force shading, peak 2.23 N, apical 1.37 N, 3 episodes; with the
+  // capsule query's tie rule, apical 1.33 N, 4 episodes).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);
   EXPECT_GT(s.peak_apical_force_n, run.scenario.spec.force.apical_limit_n);
   EXPECT_LE(s.overshoot, 0.5);
   // The forced file stays in the canal: the dentin it is levered against holds it (trace checker:
-  // at most 0.34 mm from the centreline, where the lumen is 0.15-0.4 mm wide in radius). Before
+  // at most 0.46 mm from the centreline, where the lumen is 0.15-0.4 mm wide in radius). Before
   // the co-rotational tick kept its motion within its collision's reach (issue 13), recovery
   // iterations carried the tip through walls the collision had not reported, up to 4.6 mm from
   // the centreline, and this test asserted that deviation.
   EXPECT_LE(s.max_deviation_m, path.deviation_limit_m);
   EXPECT_EQ(s.time, 0.0);
   // Coverage < 0.86 x 45 + band <= 10 + overshoot <= 0.5 x 20 + time 0 + path <= 10
-  // + smoothness <= 10 = 78.7 at the very most (trace checker: 55.9, the path term 7.4 of 10).
+  // + smoothness <= 10 = 78.7 at the very most (trace checker: 55.0).
   EXPECT_LE(s.total, 70.0);
 }
 
@@ -298,7 +301,7 @@ TEST(ShippedScenarios, VesselNavigationBadScriptPushesIntoTheWallAndMissesTheTar
   ASSERT_NO_FATAL_FAILURE(RunShipped("vessel_navigation", "bad", &run));
   const ScoreBreakdown& s = run.result.score;
   // Pushed to 1.2 N with the tip turned away from the bend (trace checker: peak 1.0 N, 6 episodes
-  // over 0.5 N; with the tick's reach and force shading peak 0.90 N, 1 episode, score 12.1; the
+  // over 0.5 N; with the tick's reach and force shading peak 0.89 N, 1 episode, score 12.3; the
   // tip never comes closer than 8.3 mm to the target, 7.8 mm before).
   EXPECT_GE(s.overshoot_count, 1);
   EXPECT_GT(s.peak_force_n, run.scenario.spec.force.limit_n);

@@ -71,11 +71,12 @@
 /// the results equal theirs to the bit (tests/core/capsule_mesh_query_test.cpp, a grid with many
 /// exact ties among them); the reference is also the fallback when the triangles in reach overflow
 /// the scratch. The triangles sharing a candidate's edge or vertex (the local-minimum test) are
-/// taken from the candidates. Measured (pliant run canal_niti, co-rotational, 20 elements, exact
-/// path; a median element query there has 559 candidates, 34 exact distances and all 8 searches):
-/// collision 2.77 s -> 1.53 s over the script, its p99 788 -> 487 us, against the replayed record
-/// of the traversal this replaced (one unpruned walk with the exact segment-box distance of every
-/// node in reach, then each search replayed over the record). That record broke ties in tree
+/// taken from the candidates. Measured (canal_niti, co-rotational, 20 elements, exact path; a
+/// median element query there has 559 candidates, 34 exact distances and all 8 searches): the
+/// collision's p99 777 -> 464 us and the tick's 874 -> 553 us in pliant_bench tick (medians of 3,
+/// docs/PERFORMANCE.md), against the replayed record of the traversal this replaced (one unpruned
+/// walk with the exact segment-box distance of every node in reach, then each search replayed
+/// over the record). That record broke ties in tree
 /// order; the tie rule changed which of two triangles at one distance (a shared edge or vertex)
 /// names a contact, so the shipped traces changed at the last bit (the 5 scenario goldens that
 /// moved were re-recorded, scores within 1 point).
