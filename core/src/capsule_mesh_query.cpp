@@ -384,9 +384,9 @@ int QueryCapsuleMeshFeaturesReference(const TriangleMesh& mesh, const TriangleBv
 
 }  // namespace internal
 
-void CapsuleQueryScratch::Reserve(int max_triangles, int max_recorded) {
+void CapsuleQueryScratch::Reserve(int max_triangles, int max_candidates) {
   triangles.assign(std::max(max_triangles, 0), 0);
-  const int n = std::max(max_recorded, 0);
+  const int n = std::max(max_candidates, 0);
   heap.assign(n, CapsuleQueryCandidate());
   candidate_triangles.assign(n, -1);
   candidate_closest.assign(n, SegmentTriangleClosest());

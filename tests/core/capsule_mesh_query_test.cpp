@@ -216,14 +216,14 @@ TEST(CapsuleMesh, QueryReportsNothingOutOfReachAndCountsPastCapacity) {
   EXPECT_EQ(count, 0);
 }
 
-// QueryCapsuleMeshFeatures with a scratch of `capacity` triangles through a point and `recorded`
+// QueryCapsuleMeshFeatures with a scratch of `capacity` triangles through a point and `candidates`
 // within reach; returns the features.
 std::vector<ContactPoint> Features(const TriangleMesh& mesh, const TriangleBvh& bvh,
                                    const Capsule& cap, const CapsuleQueryOptions& options = {},
                                    int capacity = 256, int* overflow = nullptr,
-                                   int recorded = kDefaultRecordedTriangles) {
+                                   int candidates = kDefaultCandidateTriangles) {
   CapsuleQueryScratch scratch;
-  scratch.Reserve(capacity, recorded);
+  scratch.Reserve(capacity, candidates);
   std::vector<ContactPoint> out(64);
   int count = 0;
   const int found = QueryCapsuleMeshFeatures(mesh, bvh, cap, options, &scratch,
@@ -349,7 +349,7 @@ bool SameBits(const ContactPoint& x, const ContactPoint& y) {
          x.triangle == y.triangle && x.feature == y.feature && x.feature_index == y.feature_index;
 }
 
-// The query (one recorded traversal replayed per search) against the reference (separate BVH
+// The query (one gather, the searches sharing a heap) against the reference (separate BVH
 // searches) on `capsules`: the same return, count and contacts to the bit, and no allocation.
 // Returns the number of capsules that had at least one contact.
 int ExpectQueryMatchesReference(const TriangleMesh& mesh, const std::vector<Capsule>& capsules,
@@ -452,7 +452,7 @@ TEST(CapsuleMesh, FeaturesMatchSeparateSearchesBitForBitInATubeASphereAndOnAGrid
 }
 
 TEST(CapsuleMesh, FeaturesFallBackToSeparateSearchesWhenTheTrianglesInReachOverflow) {
-  // Room for 8 recorded triangles: an element among hundreds takes the separate searches, with
+  // Room for 8 candidate triangles: an element among hundreds takes the separate searches, with
   // the same contacts as a scratch with room for all.
   const TriangleMesh tube = CurvedTube(200, 40, 0.0003, 0.006, 0.6);
   TriangleBvh bvh;

@@ -628,8 +628,6 @@ TEST_F(SceneTest, BakedFileLoadsThroughLoadBakedMesh) {
       << s.message();
 }
 
-// "collision": "distance_field" bakes one field per closed body at load and points the objects at
-// it; PrepareDistanceFields with the same options keeps that bake, with others replaces it.
 // simulation.force_shading: off unless the scene says so; the shipped lumen scenes say so.
 TEST_F(SceneTest, ForceShadingIsASceneSettingTheLumenScenesTurnOn) {
   SceneSpec spec;
@@ -649,6 +647,8 @@ TEST_F(SceneTest, ForceShadingIsASceneSettingTheLumenScenesTurnOn) {
   }
 }
 
+// "collision": "distance_field" bakes one field per closed body at load and points the objects at
+// it; PrepareDistanceFields with the same options keeps that bake, with others replaces it.
 TEST_F(SceneTest, ADistanceFieldSceneBakesItsFieldsAtLoad) {
   core::CollisionBody body;
   ASSERT_NO_FATAL_FAILURE(SaveBall(&body));

@@ -79,7 +79,7 @@
 /// over the record). That record broke ties in tree
 /// order; the tie rule changed which of two triangles at one distance (a shared edge or vertex)
 /// names a contact, so the shipped traces changed at the last bit (the 5 scenario goldens that
-/// moved were re-recorded, scores within 1 point).
+/// moved were re-recorded, scores within 1.6 points).
 /// Limits: two local minima whose normals differ by less than kSeparateNormalAngleRad (a rod
 /// across two parallel ridges) give one contact, the closer; a triangle's status (excluded or
 /// not) depends on the kept normals, so in a groove whose walls differ by about that angle a
@@ -218,27 +218,30 @@ struct CapsuleQueryCandidate {
   double key2 = 0.0;
   int triangle = -1;  ///< the triangle (ties of key2 go to the lower index).
   int slot = -1;      ///< its entry in the candidate arrays.
-  int exact = 0;      ///< 1 once key2 is the exact squared distance.
+  /// 1 once key2 is the exact squared distance. Not the same as the candidate's closest points
+  /// being known: the local-minimum test computes them for a candidate still keyed by its bound.
+  int exact = 0;
 };
 
-/// Default capacity of the gathered candidates (triangles within reach of one element). A 1 mm
-/// element of the NiTi file in the 21,504-triangle procedural canal tooth (canal_niti) has up to 768.
-constexpr int kDefaultRecordedTriangles = 2048;
+/// Default capacity of the gathered candidates (triangles within reach of one element). A
+/// 1.25 mm element of the NiTi file (20 elements) in the 21,504-triangle procedural canal tooth
+/// (canal_niti) gathers up to 882 (median 559; pliant run canal_niti, 20 elements, co-rotational).
+constexpr int kDefaultCandidateTriangles = 2048;
 
 /// Fixed-capacity buffers of QueryCapsuleMeshFeatures, sized once by Reserve (the only call that
 /// allocates); a query uses their sizes as capacities.
 struct CapsuleQueryScratch {
   std::vector<int> triangles;  ///< triangles through one closest point (the local-minimum test).
-  /// The searches' heap of the triangles within reach (max_recorded entries).
+  /// The searches' heap of the triangles within reach (max_candidates entries).
   std::vector<CapsuleQueryCandidate> heap;
-  std::vector<int> candidate_triangles;  ///< triangle of each candidate (max_recorded).
-  /// Closest points of the capsule's axis and each candidate, computed on first use (max_recorded).
+  std::vector<int> candidate_triangles;  ///< triangle of each candidate (max_candidates).
+  /// Closest points of the capsule's axis and each candidate, computed on first use (max_candidates).
   std::vector<SegmentTriangleClosest> candidate_closest;
   std::vector<unsigned char> candidate_known;  ///< 1 once candidate_closest holds the entry.
   /// Room for `max_triangles` (>= 1) triangles through a point (a vertex's valence is far lower)
-  /// and `max_recorded` (>= 0) triangles within reach of one element; a query with more falls back
+  /// and `max_candidates` (>= 0) triangles within reach of one element; a query with more falls back
   /// to separate BVH searches, with the same results. Allocates.
-  void Reserve(int max_triangles, int max_recorded = kDefaultRecordedTriangles);
+  void Reserve(int max_triangles, int max_candidates = kDefaultCandidateTriangles);
 };
 
 /// The distinct local closest features of `mesh` to `capsule` with penetration depth > -margin
