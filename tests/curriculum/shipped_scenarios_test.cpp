@@ -189,8 +189,8 @@ TEST(ShippedScenarios, PeriodontalProbingGoodScriptProbesSixSitesToTheSulcusFloo
     // (0.25 x sqrt 2 + 0.03 mm at the 0.12-0.15 mm the ball sits from the tooth). Trace checker
     // (depth, reference): MB 3.00/2.0, B 1.94/1.5, DB 3.12/3.0, DL 3.10/2.5, L 1.94/1.5,
     // ML 3.00/2.0 mm; the soft floor (100 N/m) lets the ball indent it by up to 1 mm at 0.2 N
-    // (MB was 2.03 before the capsule query's tie rule: its ball either rests on the floor or
-    // indents it, and a tie of two facets' distances picks which).
+    // (MB was 2.03 before the capsule query's tie rule, which changed only which of two equally
+    // near facets names a contact; why that moves MB's deepest tip by 1 mm was not traced).
     EXPECT_GE(site.depth_m, sites[i].reference_depth_m - 0.4e-3);
     EXPECT_LE(site.depth_m, sites[i].reference_depth_m + 1.5e-3);
   }

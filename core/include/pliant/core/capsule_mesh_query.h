@@ -72,7 +72,8 @@
 /// exact ties among them); the reference is also the fallback when the triangles in reach overflow
 /// the scratch. The triangles sharing a candidate's edge or vertex (the local-minimum test) are
 /// taken from the candidates. Measured (canal_niti, co-rotational, 20 elements, exact path; a
-/// median element query there has 559 candidates, 34 exact distances and all 8 searches): the
+/// median element query in the canal's tight part gathers 559 candidates, computes 34 exact
+/// distances and runs all 8 searches): the
 /// collision's p99 777 -> 464 us and the tick's 874 -> 553 us in pliant_bench tick (medians of 3,
 /// docs/PERFORMANCE.md), against the replayed record of the traversal this replaced (one unpruned
 /// walk with the exact segment-box distance of every node in reach, then each search replayed
@@ -225,7 +226,8 @@ struct CapsuleQueryCandidate {
 
 /// Default capacity of the gathered candidates (triangles within reach of one element). A
 /// 1.25 mm element of the NiTi file (20 elements) in the 21,504-triangle procedural canal tooth
-/// (canal_niti) gathers up to 882 (median 559; pliant run canal_niti, 20 elements, co-rotational).
+/// (canal_niti) gathers up to 987 (median 556 over the queries with any; pliant run canal_niti,
+/// 20 elements, co-rotational, the scripted stylus).
 constexpr int kDefaultCandidateTriangles = 2048;
 
 /// Fixed-capacity buffers of QueryCapsuleMeshFeatures, sized once by Reserve (the only call that
