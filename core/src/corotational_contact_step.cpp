@@ -62,7 +62,8 @@
 // transit's way turns back against the last one's (the nodes' moves have a negative sum of dot
 // products), doubled back up to the margin on any other colliding tick. The cycle then damps to a
 // converged tick (canal_niti shaded, 20 elements: 290 warned ticks against 1 484 with a fixed
-// reach; 541 with the held tick's stick retry as well, the code as merged).
+// reach; 541 with the held tick's stick retry as well, as merged; 567 since the capsule query's
+// lowest-index ties, capsule_mesh_query.h).
 // kMaxTransitTicks in a row lift the bound for one tick. Every dental scene's rod moves less than
 // 0.05 mm within a tick, so the bound never acts there (their traces are unchanged to the bit);
 // between collisions the intermediate model keeps its planes and the bound does not apply (the
